@@ -1,0 +1,3 @@
+//! Stage 5 of semvis: regressors that predict carbide content. The only crate linking libtorch.
+
+pub mod mlp;

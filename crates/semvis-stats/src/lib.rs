@@ -1,0 +1,11 @@
+//! Stage 4 of semvis: tables of specimens, descriptive statistics and correlations.
+//!
+//! The table reader is shared by the statistics and the models: it reads a CSV with a header row,
+//! keeps every column as text and parses numeric columns on request, so that a missing column or a
+//! NaN is reported with the file, the row and the column that hold it.
+
+pub mod describe;
+pub mod table;
+
+pub use describe::{describe, Summary};
+pub use table::{Table, TableError};

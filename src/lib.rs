@@ -1,0 +1,17 @@
+//! semvis: SEM micrographs to height fields, 3D visibility networks, network and fractal measures,
+//! statistics and regressors for the carbide content of laser-hardened steel.
+//!
+//! This crate is a facade: each pipeline stage lives in a crate of its own, re-exported here under a
+//! short name, in pipeline order.
+
+pub use semvis_fractal as fractal;
+pub use semvis_image as image;
+pub use semvis_measures as measures;
+pub use semvis_models as models;
+pub use semvis_stats as stats;
+pub use semvis_visibility as visibility;
+
+pub mod output;
+
+/// The version of semvis, as written into result files.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,60 @@
+//! End-to-end tests of the `semvis` program.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn semvis() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_semvis"))
+}
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(name)
+}
+
+#[test]
+fn version_names_the_package_version() {
+    let out = semvis().arg("--version").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.trim(), format!("semvis {}", env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn summary_of_table3_gives_the_hand_computed_means() {
+    let out = semvis()
+        .args(["summary", "--json"])
+        .arg(data("table3.csv"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // x1: 4 x 1000 + 4 x 1400, twice, then 800, 1400, 2000, 950, 850, 0 -> 25200 / 22.
+    let x1 = &json["x1_temperature_c"];
+    assert!((x1["mean"].as_f64().unwrap() - 25200.0 / 22.0).abs() < 1e-9);
+    assert_eq!(x1["count"], 22);
+    assert_eq!(x1["min"], 0.0);
+    assert_eq!(x1["max"], 2000.0);
+    // The specimen names are text: skipped with a note, not an error.
+    assert!(json.get("specimen").is_none());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("\"specimen\" is not numeric"));
+}
+
+#[test]
+fn missing_file_is_a_clear_error() {
+    let out = semvis()
+        .args(["summary", "no-such-table.csv"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no-such-table.csv") && err.contains("cannot read"),
+        "{err}"
+    );
+}
