@@ -18,12 +18,14 @@ struct Cli {
 enum Command {
     /// Summarise the numeric columns of a CSV table (count, mean, standard deviation, min, median, max).
     Summary(cmd::summary::Args),
+    // New commands: one variant here, one arm in `main`, one module in cmd/.
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Summary(args) => cmd::summary::run(args),
+        // New command arms above this line.
     };
     match result {
         Ok(code) => code,

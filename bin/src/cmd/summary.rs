@@ -43,13 +43,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&map)?);
     } else {
         println!("{} ({} rows)", args.csv.display(), table.len());
+        let w = summaries.iter().map(|(n, _)| n.len()).max().unwrap_or(6);
         println!(
-            "{:<10} {:>6} {:>12} {:>12} {:>12} {:>12} {:>12}",
+            "{:<w$} {:>6} {:>12} {:>12} {:>12} {:>12} {:>12}",
             "column", "count", "mean", "std dev", "min", "median", "max"
         );
         for (name, s) in &summaries {
             println!(
-                "{:<10} {:>6} {:>12.4} {:>12.4} {:>12.4} {:>12.4} {:>12.4}",
+                "{:<w$} {:>6} {:>12.4} {:>12.4} {:>12.4} {:>12.4} {:>12.4}",
                 name, s.count, s.mean, s.standard_deviation, s.min, s.median, s.max
             );
         }
