@@ -4,8 +4,14 @@
 //! keeps every column as text and parses numeric columns on request, so that a missing column or a
 //! NaN is reported with the file, the row and the column that hold it.
 
+pub mod correlation;
 pub mod describe;
+pub mod error;
+pub mod precision;
 pub mod table;
 
+pub use correlation::{kendall_tau, pearson, spearman, Kendall};
 pub use describe::{describe, Summary};
+pub use error::StatsError;
+pub use precision::article_precision;
 pub use table::{Table, TableError};
