@@ -5,6 +5,8 @@
 
 use ndarray::Array2;
 
+pub mod synth;
+
 /// Heights on a regular grid, row = y, column = x, with the physical size of one pixel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeightField {
