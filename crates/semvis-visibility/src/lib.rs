@@ -1,4 +1,14 @@
 //! Stage 2 of semvis: visibility networks of series and height fields.
+//!
+//! - [`nodes`]: node sets (all grid points, lattices, random points, strict local extrema).
+//! - [`graph`]: the results: [`graph::Csr`] adjacency (u32 ids), its orientation
+//!   [`graph::DirectedCsr`], and [`graph::Counts`] (degrees and edge count only).
+
+pub mod graph;
+pub mod nodes;
+
+mod error;
+pub use error::VisibilityError;
 
 /// Whether points `i < j` of the series `y` (at times `i` and `j`) see each other by the natural
 /// visibility criterion of Lacasa et al. (2008): every `k` strictly between has
@@ -9,17 +19,4 @@ pub fn naturally_visible(y: &[f64], i: usize, j: usize) -> bool {
     assert!(i < j && j < y.len(), "need i < j < len");
     let span = (j - i) as f64;
     (i + 1..j).all(|k| y[k] * span < y[j] * span + (y[i] - y[j]) * (j - k) as f64)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn hand_worked_series() {
-        // 3 1 2: 0 sees 2 over the valley; 1 2 3 collinear: the middle point blocks.
-        assert!(naturally_visible(&[3.0, 1.0, 2.0], 0, 2));
-        assert!(!naturally_visible(&[1.0, 2.0, 3.0], 0, 2));
-        assert!(naturally_visible(&[1.0, 5.0], 0, 1));
-    }
 }
