@@ -8,10 +8,11 @@ pub mod correlation;
 pub mod describe;
 pub mod error;
 pub mod precision;
+pub mod reproduce;
 pub mod table;
 
 pub use correlation::{kendall_tau, pearson, spearman, Kendall};
-pub use describe::{describe, Summary};
+pub use describe::{describe, descriptive, Descriptive, Summary};
 pub use error::StatsError;
 pub use precision::article_precision;
 pub use table::{Table, TableError};
