@@ -1,0 +1,568 @@
+//! Decoding the pixels of a micrograph into grey levels (f32), one page at a time.
+//!
+//! TIFF goes through our own header parser ([`crate::tiffmeta`]) and then the `tiff` crate; PNG,
+//! JPEG and BMP through the `image` crate; `.npy` through `ndarray-npy`. Every path reads the
+//! declared dimensions first and refuses them against the pixel limit before allocating pixels.
+
+use crate::error::ImageError;
+use crate::tiffmeta::{self, TiffInfo};
+use ndarray::Array2;
+use std::io::Cursor;
+use std::path::Path;
+
+/// Luma weights of ITU-R BT.709 (the ones the `image` crate uses too), in units of 1/10000 so that
+/// a grey colour (R = G = B) maps to exactly its own value.
+pub const LUMA_WEIGHTS_BT709: [u32; 3] = [2126, 7152, 722];
+
+/// The grey image of one page plus what is known about where it came from.
+pub(crate) struct Decoded {
+    pub heights: Array2<f32>,
+    /// Human-readable format, e.g. "TIFF 8-bit palette".
+    pub format: String,
+    /// Pages in the file (1 for everything but multi-page TIFF).
+    pub page_count: usize,
+    /// The TIFF structure, for the metadata readers.
+    pub tiff: Option<TiffInfo>,
+}
+
+fn luma_int(r: u32, g: u32, b: u32) -> f32 {
+    let [wr, wg, wb] = LUMA_WEIGHTS_BT709;
+    // Exact in f64 for 16-bit inputs; one rounding to f32 at the end.
+    ((wr as f64 * r as f64 + wg as f64 * g as f64 + wb as f64 * b as f64) / 10000.0) as f32
+}
+
+fn luma_f(r: f32, g: f32, b: f32) -> f32 {
+    let [wr, wg, wb] = LUMA_WEIGHTS_BT709;
+    ((wr as f64 * r as f64 + wg as f64 * g as f64 + wb as f64 * b as f64) / 10000.0) as f32
+}
+
+fn check_limit(path: &Path, w: u64, h: u64, max_pixels: u64) -> Result<(), ImageError> {
+    if w.saturating_mul(h) > max_pixels {
+        return Err(ImageError::TooLarge {
+            path: path.to_path_buf(),
+            width: w,
+            height: h,
+            max_pixels,
+        });
+    }
+    Ok(())
+}
+
+fn fmt_err(path: &Path, detail: impl Into<String>) -> ImageError {
+    ImageError::Format {
+        path: path.to_path_buf(),
+        detail: detail.into(),
+    }
+}
+
+fn page_err(path: &Path, page: usize, count: usize) -> ImageError {
+    ImageError::BadOption {
+        path: path.to_path_buf(),
+        detail: format!(
+            "page {page} requested, but the file has {count} page{} (pages count from 1)",
+            if count == 1 { "" } else { "s" }
+        ),
+    }
+}
+
+/// Decodes page `page` (1-based) of the image in `bytes`.
+pub(crate) fn decode(
+    path: &Path,
+    bytes: &[u8],
+    page: usize,
+    max_pixels: u64,
+) -> Result<Decoded, ImageError> {
+    if bytes.is_empty() {
+        return Err(ImageError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    if tiffmeta::is_tiff(bytes) {
+        return decode_tiff(path, bytes, page, max_pixels);
+    }
+    if bytes.starts_with(b"\x93NUMPY") {
+        if page != 1 {
+            return Err(page_err(path, page, 1));
+        }
+        return decode_npy(path, bytes, max_pixels);
+    }
+    match image::guess_format(bytes) {
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::Bmp)) => {
+            if page != 1 {
+                return Err(page_err(path, page, 1));
+            }
+            decode_with_image_crate(path, bytes, f, max_pixels)
+        }
+        Ok(f) => Err(ImageError::Unsupported {
+            path: path.to_path_buf(),
+            detail: format!("{f:?} images are not read (TIFF, PNG, JPEG, BMP and .npy are)"),
+        }),
+        Err(_) => {
+            let text = bytes
+                .iter()
+                .take(512)
+                .all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace());
+            Err(fmt_err(
+                path,
+                if text {
+                    "the file is text, not an image (no TIFF, PNG, JPEG, BMP or NumPy signature)"
+                } else {
+                    "no TIFF, PNG, JPEG, BMP or NumPy signature at the start of the file"
+                },
+            ))
+        }
+    }
+}
+
+fn decode_tiff(
+    path: &Path,
+    bytes: &[u8],
+    page: usize,
+    max_pixels: u64,
+) -> Result<Decoded, ImageError> {
+    let info = tiffmeta::parse(bytes).map_err(|d| {
+        if d.starts_with("truncated") {
+            ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: d.trim_start_matches("truncated: ").to_string(),
+            }
+        } else {
+            fmt_err(path, format!("broken TIFF: {d}"))
+        }
+    })?;
+    let page_count = info.ifds.len();
+    if page == 0 || page > page_count {
+        return Err(page_err(path, page, page_count));
+    }
+    let p = page - 1;
+    let w = info
+        .uint(p, tiffmeta::TAG_WIDTH)
+        .ok_or_else(|| fmt_err(path, format!("TIFF page {page} has no ImageWidth tag")))?;
+    let h = info
+        .uint(p, tiffmeta::TAG_HEIGHT)
+        .ok_or_else(|| fmt_err(path, format!("TIFF page {page} has no ImageLength tag")))?;
+    if w == 0 || h == 0 {
+        return Err(fmt_err(
+            path,
+            format!("TIFF page {page} declares {w}x{h} pixels"),
+        ));
+    }
+    check_limit(path, w, h, max_pixels)?;
+    info.check_extents(p, bytes.len()).map_err(|d| {
+        if d.starts_with("truncated") {
+            ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: d.trim_start_matches("truncated: ").to_string(),
+            }
+        } else {
+            fmt_err(path, d)
+        }
+    })?;
+    let photometric = info.uint(p, tiffmeta::TAG_PHOTOMETRIC).unwrap_or(1);
+    let bits = info.uint(p, tiffmeta::TAG_BITS).unwrap_or(1);
+    let samples = info.uint(p, tiffmeta::TAG_SAMPLES).unwrap_or(1);
+
+    // The tiff crate does not decode palette images; it does decode their indices if the page is
+    // relabelled as grey. So patch PhotometricInterpretation 3 -> 1 in a copy, decode, then look
+    // the indices up in the ColorMap ourselves.
+    let palette = photometric == 3;
+    let patched;
+    let data: &[u8] = if palette {
+        if samples != 1 || !(bits == 8 || bits == 16) {
+            return Err(ImageError::Unsupported {
+                path: path.to_path_buf(),
+                detail: format!("{bits}-bit palette TIFF with {samples} samples per pixel (8- and 16-bit palettes are read)"),
+            });
+        }
+        let e = info
+            .entry(p, tiffmeta::TAG_PHOTOMETRIC)
+            .expect("photometric present");
+        let mut copy = bytes.to_vec();
+        let at = e.value_field_at;
+        let one: Vec<u8> = match (e.typ, info.little_endian) {
+            (3, true) => 1u16.to_le_bytes().to_vec(),
+            (3, false) => 1u16.to_be_bytes().to_vec(),
+            (4, true) => 1u32.to_le_bytes().to_vec(),
+            (4, false) => 1u32.to_be_bytes().to_vec(),
+            _ => {
+                return Err(fmt_err(
+                    path,
+                    "PhotometricInterpretation tag of an unexpected type",
+                ))
+            }
+        };
+        copy[at..at + one.len()].copy_from_slice(&one);
+        patched = copy;
+        &patched
+    } else {
+        bytes
+    };
+
+    let needed = (w * h * samples.max(1) * bits.div_ceil(8).max(1)) as usize;
+    let mut limits = tiff::decoder::Limits::default();
+    limits.decoding_buffer_size = limits.decoding_buffer_size.max(needed);
+    let tiff_err = |e: tiff::TiffError| -> ImageError {
+        match e {
+            tiff::TiffError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+                ImageError::Truncated {
+                    path: path.to_path_buf(),
+                    detail: "the pixel data ends early".into(),
+                }
+            }
+            tiff::TiffError::UnsupportedError(u) => ImageError::Unsupported {
+                path: path.to_path_buf(),
+                detail: u.to_string(),
+            },
+            other => fmt_err(path, format!("TIFF decoding failed: {other}")),
+        }
+    };
+    let mut dec = tiff::decoder::Decoder::new(Cursor::new(data))
+        .map_err(tiff_err)?
+        .with_limits(limits);
+    if p > 0 {
+        dec.seek_to_image(p).map_err(tiff_err)?;
+    }
+    let colortype = dec.colortype().map_err(tiff_err)?;
+    let result = dec.read_image().map_err(tiff_err)?;
+    let (w, h) = (w as usize, h as usize);
+    use tiff::decoder::DecodingResult as R;
+    let values: Vec<f32> = match &result {
+        R::U8(v) => v.iter().map(|&x| x as f32).collect(),
+        R::U16(v) => v.iter().map(|&x| x as f32).collect(),
+        R::U32(v) => v.iter().map(|&x| x as f32).collect(),
+        R::U64(v) => v.iter().map(|&x| x as f32).collect(),
+        R::I8(v) => v.iter().map(|&x| x as f32).collect(),
+        R::I16(v) => v.iter().map(|&x| x as f32).collect(),
+        R::I32(v) => v.iter().map(|&x| x as f32).collect(),
+        R::I64(v) => v.iter().map(|&x| x as f32).collect(),
+        R::F32(v) => v.clone(),
+        R::F64(v) => v.iter().map(|&x| x as f32).collect(),
+    };
+    let (grey, format) = if palette {
+        let map = info
+            .uints(p, tiffmeta::TAG_COLORMAP)
+            .ok_or_else(|| fmt_err(path, "palette TIFF without a ColorMap tag"))?;
+        let n = 1usize << bits;
+        if map.len() != 3 * n {
+            return Err(fmt_err(
+                path,
+                format!(
+                    "ColorMap has {} values; a {bits}-bit palette needs {}",
+                    map.len(),
+                    3 * n
+                ),
+            ));
+        }
+        // ColorMap values are 16-bit; divide by 257 so an 8-bit grey palette maps to 0..255.
+        let lut: Vec<f32> = (0..n)
+            .map(|i| {
+                let v = luma_int(map[i] as u32, map[n + i] as u32, map[2 * n + i] as u32) as f64;
+                (v / 257.0) as f32
+            })
+            .collect();
+        let grey: Vec<f32> = values.iter().map(|&i| lut[i as usize]).collect();
+        (grey, format!("TIFF {bits}-bit palette"))
+    } else {
+        use tiff::ColorType as C;
+        match colortype {
+            C::Gray(b) => (values, format!("TIFF {b}-bit grey")),
+            C::RGB(b) | C::RGBA(b) => {
+                let k = if matches!(colortype, C::RGB(_)) { 3 } else { 4 };
+                let grey = values
+                    .chunks_exact(k)
+                    .map(|c| luma_f(c[0], c[1], c[2]))
+                    .collect();
+                (
+                    grey,
+                    format!("TIFF {b}-bit {}", if k == 3 { "RGB" } else { "RGBA" }),
+                )
+            }
+            other => {
+                return Err(ImageError::Unsupported {
+                    path: path.to_path_buf(),
+                    detail: format!(
+                        "TIFF colour type {other:?} (grey, palette, RGB and RGBA are read)"
+                    ),
+                })
+            }
+        }
+    };
+    if grey.len() != w * h {
+        return Err(fmt_err(
+            path,
+            format!("decoded {} pixels for a {w}x{h} page", grey.len()),
+        ));
+    }
+    let heights = Array2::from_shape_vec((h, w), grey).expect("length checked");
+    Ok(Decoded {
+        heights,
+        format,
+        page_count,
+        tiff: Some(info),
+    })
+}
+
+fn decode_with_image_crate(
+    path: &Path,
+    bytes: &[u8],
+    format: image::ImageFormat,
+    max_pixels: u64,
+) -> Result<Decoded, ImageError> {
+    let img_err = |e: image::ImageError| -> ImageError {
+        let s = e.to_string();
+        if s.contains("eof") || s.contains("EOF") || s.contains("end of") || s.contains("truncat") {
+            ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: s,
+            }
+        } else {
+            fmt_err(path, format!("{format:?} decoding failed: {s}"))
+        }
+    };
+    let reader = || {
+        let mut r = image::ImageReader::new(Cursor::new(bytes));
+        r.set_format(format);
+        let mut limits = image::Limits::default();
+        limits.max_alloc = None; // Our own pixel limit is checked from the header instead.
+        r.limits(limits);
+        r
+    };
+    let (w, h) = reader().into_dimensions().map_err(img_err)?;
+    if w == 0 || h == 0 {
+        return Err(fmt_err(path, format!("the image declares {w}x{h} pixels")));
+    }
+    check_limit(path, w as u64, h as u64, max_pixels)?;
+    let img = reader().decode().map_err(img_err)?;
+    let (w, h) = (w as usize, h as usize);
+    use image::DynamicImage as D;
+    let (grey, kind): (Vec<f32>, &str) = match img {
+        D::ImageLuma8(b) => (
+            b.into_raw().into_iter().map(f32::from).collect(),
+            "8-bit grey",
+        ),
+        D::ImageLumaA8(b) => (
+            b.into_raw().chunks_exact(2).map(|c| c[0] as f32).collect(),
+            "8-bit grey+alpha",
+        ),
+        D::ImageLuma16(b) => (
+            b.into_raw().into_iter().map(f32::from).collect(),
+            "16-bit grey",
+        ),
+        D::ImageLumaA16(b) => (
+            b.into_raw().chunks_exact(2).map(|c| c[0] as f32).collect(),
+            "16-bit grey+alpha",
+        ),
+        D::ImageRgb8(b) => (
+            b.into_raw()
+                .chunks_exact(3)
+                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
+                .collect(),
+            "8-bit RGB",
+        ),
+        D::ImageRgba8(b) => (
+            b.into_raw()
+                .chunks_exact(4)
+                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
+                .collect(),
+            "8-bit RGBA",
+        ),
+        D::ImageRgb16(b) => (
+            b.into_raw()
+                .chunks_exact(3)
+                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
+                .collect(),
+            "16-bit RGB",
+        ),
+        D::ImageRgba16(b) => (
+            b.into_raw()
+                .chunks_exact(4)
+                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
+                .collect(),
+            "16-bit RGBA",
+        ),
+        other => (
+            other
+                .to_rgb32f()
+                .into_raw()
+                .chunks_exact(3)
+                .map(|c| luma_f(c[0], c[1], c[2]))
+                .collect(),
+            "float RGB",
+        ),
+    };
+    let heights = Array2::from_shape_vec((h, w), grey)
+        .map_err(|_| fmt_err(path, "decoded pixel count does not match the dimensions"))?;
+    Ok(Decoded {
+        heights,
+        format: format!("{format:?} {kind}"),
+        page_count: 1,
+        tiff: None,
+    })
+}
+
+/// The parts of a `.npy` header we need before reading the data.
+struct NpyHeader {
+    descr: String,
+    shape: Vec<u64>,
+    data_start: usize,
+}
+
+fn npy_header(bytes: &[u8]) -> Result<NpyHeader, String> {
+    if bytes.len() < 10 {
+        return Err("truncated: the NumPy header is cut short".into());
+    }
+    let major = bytes[6];
+    let (len, start): (usize, usize) = match major {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 => {
+            if bytes.len() < 12 {
+                return Err("truncated: the NumPy header is cut short".into());
+            }
+            (
+                u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+                12,
+            )
+        }
+        v => return Err(format!("NumPy format version {v} is unknown")),
+    };
+    let end = start
+        .checked_add(len)
+        .ok_or("NumPy header length overflows")?;
+    let text = bytes
+        .get(start..end)
+        .ok_or("truncated: the NumPy header is cut short")?;
+    let text = String::from_utf8_lossy(text);
+    let field = |key: &str| -> Option<String> {
+        let k = text.find(&format!("'{key}'"))?;
+        let rest = &text[k + key.len() + 2..];
+        let colon = rest.find(':')?;
+        Some(rest[colon + 1..].trim_start().to_string())
+    };
+    let descr = field("descr").ok_or("NumPy header has no 'descr'")?;
+    let descr = descr
+        .trim_start_matches(['\'', '"'])
+        .split(['\'', '"'])
+        .next()
+        .unwrap_or("")
+        .to_string();
+    let shape_text = field("shape").ok_or("NumPy header has no 'shape'")?;
+    let close = shape_text.find(')').ok_or("NumPy 'shape' is not a tuple")?;
+    let shape = shape_text[1..close]
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<u64>()
+                .map_err(|_| format!("NumPy shape entry {s:?} is not a number"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(NpyHeader {
+        descr,
+        shape,
+        data_start: end,
+    })
+}
+
+fn decode_npy(path: &Path, bytes: &[u8], max_pixels: u64) -> Result<Decoded, ImageError> {
+    use ndarray_npy::ReadNpyExt;
+    let hdr = npy_header(bytes).map_err(|d| {
+        if d.starts_with("truncated") {
+            ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: d.trim_start_matches("truncated: ").to_string(),
+            }
+        } else {
+            fmt_err(path, d)
+        }
+    })?;
+    if hdr.shape.len() != 2 {
+        return Err(ImageError::Unsupported {
+            path: path.to_path_buf(),
+            detail: format!(
+                "the NumPy array has {} dimensions (shape {:?}); a 2D height field is needed",
+                hdr.shape.len(),
+                hdr.shape
+            ),
+        });
+    }
+    let (h, w) = (hdr.shape[0], hdr.shape[1]);
+    if w == 0 || h == 0 {
+        return Err(ImageError::TooSmall {
+            path: path.to_path_buf(),
+            width: w as usize,
+            height: h as usize,
+            min: crate::MIN_SIDE,
+            context: String::new(),
+        });
+    }
+    check_limit(path, w, h, max_pixels)?;
+    let kind = hdr.descr.trim_start_matches(['<', '>', '|', '=']);
+    let item: u64 = kind[1..].parse().unwrap_or(0);
+    let need = hdr.data_start as u64 + w * h * item;
+    if (bytes.len() as u64) < need {
+        return Err(ImageError::Truncated {
+            path: path.to_path_buf(),
+            detail: format!(
+                "a {h}x{w} '{}' array needs {need} bytes, the file has {}",
+                hdr.descr,
+                bytes.len()
+            ),
+        });
+    }
+    let cur = || Cursor::new(bytes);
+    let npy_err = |e: ndarray_npy::ReadNpyError| fmt_err(path, format!("NumPy read failed: {e}"));
+    let heights: Array2<f32> = match kind {
+        "f4" => Array2::<f32>::read_npy(cur()).map_err(npy_err)?,
+        "f8" => Array2::<f64>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(|v| v as f32),
+        "i1" => Array2::<i8>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(f32::from),
+        "i2" => Array2::<i16>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(f32::from),
+        "i4" => Array2::<i32>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(|v| v as f32),
+        "i8" => Array2::<i64>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(|v| v as f32),
+        "u1" => Array2::<u8>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(f32::from),
+        "u2" => Array2::<u16>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(f32::from),
+        "u4" => Array2::<u32>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(|v| v as f32),
+        "u8" => Array2::<u64>::read_npy(cur())
+            .map_err(npy_err)?
+            .mapv(|v| v as f32),
+        _ => {
+            return Err(ImageError::Unsupported {
+                path: path.to_path_buf(),
+                detail: format!(
+                    "NumPy dtype '{}' (float and integer arrays are read)",
+                    hdr.descr
+                ),
+            })
+        }
+    };
+    // f64 -> f32 can overflow to infinity; NaN may be stored outright.
+    if let Some(((row, col), &v)) = heights.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        return Err(ImageError::NonFinite {
+            path: path.to_path_buf(),
+            value: v as f64,
+            row,
+            col,
+        });
+    }
+    Ok(Decoded {
+        heights,
+        format: format!("NumPy {}", hdr.descr),
+        page_count: 1,
+        tiff: None,
+    })
+}
