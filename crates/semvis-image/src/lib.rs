@@ -36,6 +36,7 @@ mod error;
 pub mod export;
 pub mod ops;
 mod raster;
+pub mod synth;
 mod tiffmeta;
 
 pub use calibration::{Calibration, CalibrationSource};
