@@ -1,20 +1,22 @@
 //! Stage 3 of semvis: measures of visibility networks.
+//!
+//! - [`graph`]: size, density (the article's eq. 1), degrees, clustering, components.
+//! - [`triangles`]: degree-ordered triangle counting (merge or bitset intersections, rayon).
+//! - [`triads`]: the 16-type triadic census, undirected (from triangles) and directed
+//!   (Batagelj-Mrvar), in u128.
+//! - [`digraph`]: directed graphs for the directed census.
+//! - [`extrema`]: the "extreme number" (strict local extrema of the height field).
+//! - [`edgelist`]: reading "u v" edge lists.
 
-/// Density of an undirected simple graph with `nodes` vertices and `edges` edges, the article's
-/// eq. (1): q = 2m / (n(n - 1)). `None` for fewer than two nodes, where it is undefined.
-pub fn density(nodes: u64, edges: u64) -> Option<f64> {
-    (nodes >= 2).then(|| 2.0 * edges as f64 / (nodes as f64 * (nodes as f64 - 1.0)))
-}
+pub mod digraph;
+pub mod edgelist;
+pub mod extrema;
+pub mod graph;
+pub mod triads;
+pub mod triangles;
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn complete_and_empty_graphs() {
-        assert_eq!(density(5, 10), Some(1.0));
-        assert_eq!(density(5, 0), Some(0.0));
-        assert_eq!(density(4, 3), Some(0.5));
-        assert_eq!(density(1, 0), None);
-    }
-}
+pub use digraph::{Digraph, DirectedAdjacency};
+pub use extrema::{extreme_number, ExtremeNumber};
+pub use graph::{connected_components, degree_histogram, density, measure, GraphMeasures};
+pub use triads::{directed_census, undirected_census, TriadCensus};
+pub use triangles::{triangle_count, Intersection};
