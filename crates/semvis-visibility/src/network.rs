@@ -1,0 +1,458 @@
+//! The exact 3D visibility network of a height field.
+//!
+//! # Definition
+//! The terrain is a height field `Z` (row = y, column = x), always the full field. Nodes are a chosen
+//! list of grid points ([`crate::nodes`]); node id = position in that list. Nodes `a` and `b` are
+//! joined iff the straight segment from `(x_a, y_a, Z_a)` to `(x_b, y_b, Z_b)` passes strictly above
+//! the terrain at every point where its xy-projection crosses a grid line strictly between `a` and
+//! `b`:
+//! - at a crossing of the column line `x = c` (`c` an integer strictly between `x_a` and `x_b`) at
+//!   fractional `y`, the terrain height is the linear interpolation of `Z` at `(floor(y), c)` and
+//!   `(ceil(y), c)`; likewise for row-line crossings;
+//! - a crossing exactly at a grid node uses that node's height, counted once;
+//! - the segment's height there is `Z_a + (Z_b - Z_a) t`, `t` the fraction of the way from `a` to `b`;
+//! - a crossing at exactly the segment's height blocks;
+//! - nodes with no crossing between them (8-neighbours) are always joined.
+//!
+//! The horizontal variant requires every crossing's terrain height to be strictly below
+//! `min(Z_a, Z_b)` (the natural test with both ends lowered to that minimum).
+//!
+//! On a single row this is exactly the 1D natural (horizontal) visibility graph of the row.
+//!
+//! # Exactness
+//! With `D = |x_b - x_a|`, a column crossing `i` steps from `a` lies at `t = i / D` and its `y` has
+//! fractional part `f / D` for an integer `f`; multiplying the comparison by `D` gives
+//! `Z_0 (D - f) + Z_1 f >= Z_a (D - i) + Z_b i` (blocks), with integer weights. Row crossings likewise
+//! with `E = |y_b - y_a|`. These are decided exactly by the strategies of the crate's exact module:
+//! plain f64 when the field's values and spans leave no room for rounding (every 8/16-bit micrograph),
+//! filtered exact expansion arithmetic otherwise. Heights must be finite.
+//!
+//! # Algorithm
+//! Every unordered pair is tested once, in parallel (rayon), walking from `a` to `b` along the
+//! dominant axis (a transposed copy of the field serves steep segments) and stopping at the first
+//! blocking crossing. The strip next to `b` is tested first too, since random terrain blocks near
+//! either end. A max-pyramid accelerates visible pairs: level `k` stores the maximum of `Z` over
+//! `(2^k + 1) x (2^k + 1)` blocks overlapping by one row and column, so a run of `2^k` column steps
+//! whose rows fall in at most two blocks is skipped when the segment's lowest point over the run is
+//! strictly above those blocks' maximum. Every interpolated height in the run is at most that maximum,
+//! so skipping never changes the result; the comparison is exact as above.
+
+use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
+use crate::graph::{Counts, Csr};
+use crate::nodes::{validate, Node};
+use crate::series::Criterion;
+use crate::VisibilityError;
+use ndarray::Array2;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+/// Levels of the max-pyramid: blocks up to `2^MAX_LEVEL` pixels wide.
+const MAX_LEVEL: u32 = 7;
+
+/// One orientation of the field with its max-pyramid.
+#[derive(Debug, Clone)]
+struct View {
+    rows: usize,
+    cols: usize,
+    z: Vec<f32>,
+    /// `levels[k - 1]` is level `k`.
+    levels: Vec<Level>,
+}
+
+#[derive(Debug, Clone)]
+struct Level {
+    brows: usize,
+    bcols: usize,
+    max: Vec<f32>,
+}
+
+impl View {
+    fn new(rows: usize, cols: usize, z: Vec<f32>) -> View {
+        let mut levels: Vec<Level> = Vec::new();
+        for k in 1..=MAX_LEVEL {
+            let l = 1usize << k;
+            if l > rows.max(cols) * 2 {
+                break;
+            }
+            let brows = rows.saturating_sub(1).div_ceil(l).max(1);
+            let bcols = cols.saturating_sub(1).div_ceil(l).max(1);
+            let mut max = vec![f32::NEG_INFINITY; brows * bcols];
+            for br in 0..brows {
+                for bc in 0..bcols {
+                    let m = &mut max[br * bcols + bc];
+                    if k == 1 {
+                        for r in 2 * br..=(2 * br + 2).min(rows - 1) {
+                            for c in 2 * bc..=(2 * bc + 2).min(cols - 1) {
+                                *m = m.max(z[r * cols + c]);
+                            }
+                        }
+                    } else {
+                        // Union of the four half-size blocks (which overlap the same way).
+                        let prev = &levels[k as usize - 2];
+                        for r in 2 * br..(2 * br + 2).min(prev.brows) {
+                            for c in 2 * bc..(2 * bc + 2).min(prev.bcols) {
+                                *m = m.max(prev.max[r * prev.bcols + c]);
+                            }
+                        }
+                    }
+                }
+            }
+            levels.push(Level { brows, bcols, max });
+        }
+        View {
+            rows,
+            cols,
+            z,
+            levels,
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, r: i64, c: i64) -> f64 {
+        debug_assert!(r >= 0 && c >= 0 && (r as usize) < self.rows && (c as usize) < self.cols);
+        self.z[r as usize * self.cols + c as usize] as f64
+    }
+
+    /// Whether strip `i` (between column steps `i` and `i + 1`) holds a blocking crossing.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn strip_blocks<C: Cmp>(&self, s: &Seg, i: i64) -> bool {
+        let (d, e) = (s.d, s.e);
+        let q0 = i * e / d;
+        let num1 = (i + 1) * e;
+        let q1 = num1 / d;
+        let f1 = num1 - q1 * d;
+        if q1 > q0 && f1 != 0 {
+            // A row line crossed strictly inside the strip, at x-offset i + g / e, t = j / e.
+            let j = q1;
+            let g = j * d - i * e;
+            let r = s.ra + s.sy * j;
+            let x0 = s.ca + s.sx * i;
+            if C::ge(
+                self.at(r, x0),
+                (e - g) as f64,
+                self.at(r, x0 + s.sx),
+                g as f64,
+                s.za,
+                (e - j) as f64,
+                s.zb,
+                j as f64,
+            ) {
+                return true;
+            }
+        }
+        if i + 1 < d {
+            let x = s.ca + s.sx * (i + 1);
+            let r0 = s.ra + s.sy * q1;
+            let (h1, w1) = if f1 == 0 {
+                (0.0, 0.0)
+            } else {
+                (self.at(r0 + s.sy, x), f1 as f64)
+            };
+            if C::ge(
+                self.at(r0, x),
+                (d - f1) as f64,
+                h1,
+                w1,
+                s.za,
+                (d - i - 1) as f64,
+                s.zb,
+                (i + 1) as f64,
+            ) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Whether the run of column steps `i..i_end` (level `k`, `x(i)` aligned to `2^k`) can be
+    /// skipped: the segment's lowest point over it is strictly above the blocks' maximum.
+    #[inline(always)]
+    fn run_clears<C: Cmp>(&self, s: &Seg, i: i64, i_end: i64, k: u32) -> bool {
+        let lvl = &self.levels[k as usize - 1];
+        let x = s.ca + s.sx * i;
+        let bc = if s.sx > 0 { x >> k } else { (x >> k) - 1 } as usize;
+        let q_lo = i * s.e / s.d;
+        let q_hi = (i_end * s.e + s.d - 1) / s.d;
+        let (r_lo, r_hi) = if s.sy > 0 {
+            (s.ra + q_lo, s.ra + q_hi)
+        } else {
+            (s.ra - q_hi, s.ra - q_lo)
+        };
+        let last = lvl.brows - 1;
+        let b_lo = ((r_lo >> k) as usize).min(last);
+        let b_hi = if r_hi > r_lo {
+            (((r_hi - 1) >> k) as usize).clamp(b_lo, last)
+        } else {
+            b_lo
+        };
+        let mut m = lvl.max[b_lo * lvl.bcols + bc];
+        if b_hi > b_lo {
+            m = m.max(lvl.max[b_hi * lvl.bcols + bc]);
+        }
+        let im = if s.zb >= s.za { i } else { i_end };
+        !C::ge(
+            m as f64,
+            s.d as f64,
+            0.0,
+            0.0,
+            s.za,
+            (s.d - im) as f64,
+            s.zb,
+            im as f64,
+        )
+    }
+
+    /// Line of sight along the dominant axis (`d >= e`, `d >= 2`).
+    #[inline]
+    fn sees<C: Cmp>(&self, s: &Seg) -> bool {
+        let d = s.d;
+        // Random terrain mostly blocks right next to either end: test both end strips first.
+        if self.strip_blocks::<C>(s, 0) || self.strip_blocks::<C>(s, d - 1) {
+            return false;
+        }
+        let top = self.levels.len() as u32;
+        let mut i = 1;
+        let mut k: u32 = 0;
+        while i < d - 1 {
+            if k > 0 {
+                let x = s.ca + s.sx * i;
+                k = k.min(x.trailing_zeros());
+            }
+            if k > 0 {
+                let i_end = (i + (1 << k)).min(d);
+                if self.run_clears::<C>(s, i, i_end, k) {
+                    i = i_end;
+                    k = (k + 1).min(top);
+                } else {
+                    k -= 1;
+                }
+                continue;
+            }
+            if self.strip_blocks::<C>(s, i) {
+                return false;
+            }
+            i += 1;
+            k = top.min(2);
+        }
+        true
+    }
+}
+
+/// A segment in view coordinates: from `(ra, ca)` to `ra + sy e`, `ca + sx d`, with end heights.
+struct Seg {
+    ra: i64,
+    ca: i64,
+    d: i64,
+    e: i64,
+    sx: i64,
+    sy: i64,
+    za: f64,
+    zb: f64,
+}
+
+/// A height field prepared for line-of-sight tests: the field, its transpose, their max-pyramids and
+/// the arithmetic strategy proven exact for its values. Build once, test many pairs.
+#[derive(Debug, Clone)]
+pub struct Terrain {
+    rows: usize,
+    cols: usize,
+    views: [View; 2],
+    plain: bool,
+}
+
+impl Terrain {
+    /// Prepares `z` (finite heights, at most 2^24 pixels per side).
+    pub fn new(z: &Array2<f32>) -> Result<Terrain, VisibilityError> {
+        let (rows, cols) = z.dim();
+        if rows > 1 << 24 || cols > 1 << 24 || rows.saturating_mul(cols) > 1 << 31 {
+            return Err(VisibilityError::TooLarge { rows, cols });
+        }
+        if let Some(index) = z.iter().position(|v| !v.is_finite()) {
+            return Err(VisibilityError::NonFinite {
+                what: "height field",
+                index,
+            });
+        }
+        let flat: Vec<f32> = z.iter().copied().collect();
+        let mut t = vec![0f32; flat.len()];
+        for r in 0..rows {
+            for c in 0..cols {
+                t[c * rows + r] = flat[r * cols + c];
+            }
+        }
+        let plain = plain_is_exact(flat.iter().map(|&v| v as f64), rows.max(cols) as u64);
+        Ok(Terrain {
+            rows,
+            cols,
+            views: [View::new(rows, cols, flat), View::new(cols, rows, t)],
+            plain,
+        })
+    }
+
+    /// Rows of the field.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Columns of the field.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Whether plain f64 arithmetic was proven exact for this field (else the filtered exact
+    /// arithmetic is used; both give the same, exact, answers).
+    pub fn uses_plain_arithmetic(&self) -> bool {
+        self.plain
+    }
+
+    /// Height at grid point `(row, col)`.
+    pub fn height(&self, (r, c): Node) -> f32 {
+        self.views[0].z[r as usize * self.cols + c as usize]
+    }
+
+    /// Whether grid points `a` and `b` (inside the field, distinct) are joined, by `criterion`.
+    pub fn line_of_sight(&self, a: Node, b: Node, criterion: Criterion) -> bool {
+        if self.plain {
+            self.los::<Plain>(a, b, criterion)
+        } else {
+            self.los::<Robust>(a, b, criterion)
+        }
+    }
+
+    #[inline]
+    fn los<C: Cmp>(&self, a: Node, b: Node, criterion: Criterion) -> bool {
+        let (ra, ca, rb, cb) = (a.0 as i64, a.1 as i64, b.0 as i64, b.1 as i64);
+        let (dx, dy) = (cb - ca, rb - ra);
+        let (mut za, mut zb) = (self.height(a) as f64, self.height(b) as f64);
+        if criterion == Criterion::Horizontal {
+            za = za.min(zb);
+            zb = za;
+        }
+        let sgn = |v: i64| if v < 0 { -1 } else { 1 };
+        let (view, seg) = if dx.abs() >= dy.abs() {
+            (
+                &self.views[0],
+                Seg {
+                    ra,
+                    ca,
+                    d: dx.abs(),
+                    e: dy.abs(),
+                    sx: sgn(dx),
+                    sy: sgn(dy),
+                    za,
+                    zb,
+                },
+            )
+        } else {
+            (
+                &self.views[1],
+                Seg {
+                    ra: ca,
+                    ca: ra,
+                    d: dy.abs(),
+                    e: dx.abs(),
+                    sx: sgn(dy),
+                    sy: sgn(dx),
+                    za,
+                    zb,
+                },
+            )
+        };
+        seg.d <= 1 || view.sees::<C>(&seg)
+    }
+
+    /// Tests every unordered pair of `nodes` in parallel; calls `found(u, upper)` once for each node
+    /// `u` with its neighbours `v > u`, ascending.
+    fn all_pairs<C: Cmp>(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        found: &(impl Fn(usize, &[u32]) + Sync),
+    ) {
+        let n = nodes.len();
+        // Node u tests n - 1 - u partners: pairing u = p with u = n - 1 - p gives every task about
+        // n tests, which balances the threads.
+        (0..n.div_ceil(2))
+            .into_par_iter()
+            .for_each_init(Vec::new, |buf: &mut Vec<u32>, p| {
+                let w = n - 1 - p;
+                for u in if w == p { p..p + 1 } else { p..p + 2 } {
+                    let u = if u == p { p } else { w };
+                    buf.clear();
+                    let a = nodes[u];
+                    for (v, &b) in nodes.iter().enumerate().skip(u + 1) {
+                        if self.los::<C>(a, b, criterion) {
+                            buf.push(v as u32);
+                        }
+                    }
+                    found(u, buf);
+                }
+            });
+    }
+
+    fn dispatch(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        found: &(impl Fn(usize, &[u32]) + Sync),
+    ) {
+        if self.plain {
+            self.all_pairs::<Plain>(nodes, criterion, found)
+        } else {
+            self.all_pairs::<Robust>(nodes, criterion, found)
+        }
+    }
+
+    /// The visibility network over `nodes` (checked: inside the field, distinct).
+    pub fn network(&self, nodes: &[Node], criterion: Criterion) -> Result<Csr, VisibilityError> {
+        validate(nodes, self.rows, self.cols)?;
+        let upper: Vec<std::sync::Mutex<Vec<u32>>> = (0..nodes.len())
+            .map(|_| std::sync::Mutex::new(Vec::new()))
+            .collect();
+        self.dispatch(nodes, criterion, &|u, list| {
+            *upper[u].lock().expect("no panics while holding the lock") = list.to_vec();
+        });
+        let upper: Vec<Vec<u32>> = upper
+            .into_iter()
+            .map(|m| m.into_inner().expect("no panics while holding the lock"))
+            .collect();
+        Ok(Csr::from_upper_lists(&upper))
+    }
+
+    /// Degrees and edge count of the visibility network over `nodes`, in O(n) memory.
+    pub fn counts(&self, nodes: &[Node], criterion: Criterion) -> Result<Counts, VisibilityError> {
+        validate(nodes, self.rows, self.cols)?;
+        let degrees: Vec<AtomicU32> = (0..nodes.len()).map(|_| AtomicU32::new(0)).collect();
+        let edges = AtomicU64::new(0);
+        self.dispatch(nodes, criterion, &|u, list| {
+            degrees[u].fetch_add(list.len() as u32, Ordering::Relaxed);
+            for &v in list {
+                degrees[v as usize].fetch_add(1, Ordering::Relaxed);
+            }
+            edges.fetch_add(list.len() as u64, Ordering::Relaxed);
+        });
+        Ok(Counts {
+            degrees: degrees.into_iter().map(AtomicU32::into_inner).collect(),
+            edges: edges.into_inner(),
+        })
+    }
+}
+
+/// The 3D visibility network of `z` over `nodes` (see the module docs for the definition).
+pub fn visibility_network(
+    z: &Array2<f32>,
+    nodes: &[Node],
+    criterion: Criterion,
+) -> Result<Csr, VisibilityError> {
+    Terrain::new(z)?.network(nodes, criterion)
+}
+
+/// Degrees and edge count of the 3D visibility network of `z` over `nodes`, storing no edge.
+pub fn visibility_counts(
+    z: &Array2<f32>,
+    nodes: &[Node],
+    criterion: Criterion,
+) -> Result<Counts, VisibilityError> {
+    Terrain::new(z)?.counts(nodes, criterion)
+}
