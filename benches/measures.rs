@@ -1,17 +1,75 @@
 //! Criterion benchmarks of the measures stage. Run with `cargo bench --bench measures`.
+//!
+//! The triad census at the article's two possible scales (see issue 5): dense, G(n = 6000,
+//! p = 0.2) with about 3.6 million edges, and sparse, n = 10^6 nodes with m = 5 * 10^6 random edges.
+//! Graph generation is outside the timed loop.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use semvis::measures::triads::{directed_census, undirected_census, undirected_census_with};
+use semvis::measures::triangles::Intersection;
+use semvis::visibility::graph::Csr;
 
-fn density_of_counts(c: &mut Criterion) {
-    // Wiring check until this stage has its own benchmarks.
-    c.bench_function("measures: density of 1e3 graphs", |b| {
-        b.iter(|| {
-            (2..1002u64)
-                .filter_map(|n| semvis::measures::density(black_box(n), n))
-                .sum::<f64>()
-        })
-    });
+/// Erdős-Rényi G(n, p), seeded.
+fn gnp(n: u32, p: f64, seed: u64) -> Csr {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut edges = Vec::new();
+    for u in 0..n {
+        for v in u + 1..n {
+            if rng.gen_bool(p) {
+                edges.push((u, v));
+            }
+        }
+    }
+    Csr::from_edges(n as usize, &edges)
 }
 
-criterion_group!(benches, density_of_counts);
+/// `m` uniformly random node pairs on `n` nodes (loops and repeats dropped: about m edges).
+fn gnm(n: u32, m: usize, seed: u64) -> Csr {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let edges: Vec<(u32, u32)> = (0..m)
+        .map(|_| (rng.gen_range(0..n), rng.gen_range(0..n)))
+        .collect();
+    Csr::from_edges(n as usize, &edges)
+}
+
+fn census(c: &mut Criterion) {
+    let mut group = c.benchmark_group("triad census");
+    group.sample_size(10);
+
+    let dense = gnp(6000, 0.2, 1);
+    eprintln!(
+        "dense: n = {}, m = {}",
+        dense.node_count(),
+        dense.edge_count()
+    );
+    group.bench_function("undirected G(6000, 0.2), auto (bitset)", |b| {
+        b.iter(|| undirected_census(black_box(&dense)))
+    });
+    group.bench_function("undirected G(6000, 0.2), merge", |b| {
+        b.iter(|| undirected_census_with(black_box(&dense), Intersection::Merge))
+    });
+    drop(dense);
+
+    let sparse = gnm(1_000_000, 5_000_000, 2);
+    eprintln!(
+        "sparse: n = {}, m = {}",
+        sparse.node_count(),
+        sparse.edge_count()
+    );
+    group.bench_function("undirected n = 1e6, m = 5e6, auto (merge)", |b| {
+        b.iter(|| undirected_census(black_box(&sparse)))
+    });
+    // The directed algorithm on the same graph oriented by random heights.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let heights: Vec<f32> = (0..sparse.node_count()).map(|_| rng.gen()).collect();
+    let oriented = sparse.orient_by_height(&heights);
+    group.bench_function("directed (Batagelj-Mrvar) n = 1e6, m = 5e6", |b| {
+        b.iter(|| directed_census(black_box(&oriented)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, census);
 criterion_main!(benches);

@@ -18,5 +18,5 @@ pub mod triangles;
 pub use digraph::{Digraph, DirectedAdjacency};
 pub use extrema::{extreme_number, ExtremeNumber};
 pub use graph::{connected_components, degree_histogram, density, measure, GraphMeasures};
-pub use triads::{directed_census, undirected_census, TriadCensus};
+pub use triads::{census_report, directed_census, undirected_census, CensusReport, TriadCensus};
 pub use triangles::{triangle_count, Intersection};

@@ -211,6 +211,63 @@ fn union_sorted(a: &[u32], b: &[u32]) -> Vec<u32> {
     out
 }
 
+/// What `semvis triads` reports about a graph read from an edge list.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CensusReport {
+    /// Number of nodes n (isolated ones included).
+    pub nodes: u64,
+    /// Number of edges (undirected) or arcs (directed), loops and repeats dropped.
+    pub edges: u64,
+    /// Undirected: 2m / (n(n-1)) (eq. 1); directed: arcs / (n(n-1)). `None` for n < 2.
+    pub density: Option<f64>,
+    /// Triangles of the graph (of the underlying undirected graph when directed).
+    pub triangles: u64,
+    /// The 16 counts by type name.
+    pub triad_census: TriadCensus,
+}
+
+/// Error for graphs whose node ids do not fit the u32 ids of the CSR types.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{nodes} nodes do not fit u32 node ids (at most 4294967296 nodes)")]
+pub struct TooManyNodes {
+    /// The node count asked for.
+    pub nodes: usize,
+}
+
+/// Census and size of the graph on `nodes` nodes with the given pairs (arcs when `directed`);
+/// loops and repeated pairs are dropped. Every id must be below `nodes`.
+pub fn census_report(
+    nodes: usize,
+    pairs: &[(u32, u32)],
+    directed: bool,
+) -> Result<CensusReport, TooManyNodes> {
+    if nodes as u64 > 1 << 32 {
+        return Err(TooManyNodes { nodes });
+    }
+    let undirected = Csr::from_edges(nodes, pairs);
+    let triangles = crate::triangles::triangle_count(&undirected);
+    let n = nodes as u64;
+    if directed {
+        let g = crate::digraph::Digraph::from_arcs(nodes, pairs);
+        let arcs = g.arc_count();
+        Ok(CensusReport {
+            nodes: n,
+            edges: arcs,
+            density: (n >= 2).then(|| arcs as f64 / (n as f64 * (n as f64 - 1.0))),
+            triangles,
+            triad_census: directed_census(&g),
+        })
+    } else {
+        Ok(CensusReport {
+            nodes: n,
+            edges: undirected.edge_count(),
+            density: crate::graph::density(n, undirected.edge_count()),
+            triangles,
+            triad_census: undirected_census(&undirected),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -298,5 +355,20 @@ mod tests {
             "{json}"
         );
         assert!(json.ends_with("\"210\":0,\"300\":0}"), "{json}");
+    }
+
+    #[test]
+    fn reports_of_edge_lists() {
+        // A directed 3-cycle: 3 arcs, density 3/6, one triangle, one 030C.
+        let r = census_report(3, &[(0, 1), (1, 2), (2, 0)], true).unwrap();
+        assert_eq!((r.nodes, r.edges, r.triangles), (3, 3, 1));
+        assert_eq!(r.density, Some(0.5));
+        assert_eq!(r.triad_census.get("030C"), Some(1));
+        // Undirected, with a repeat and a loop dropped and an isolated node 3.
+        let r = census_report(4, &[(0, 1), (1, 0), (2, 2), (1, 2)], false).unwrap();
+        assert_eq!((r.edges, r.triangles), (2, 0));
+        assert_eq!(r.density, Some(4.0 / 12.0));
+        assert_eq!(r.triad_census.get("201"), Some(1));
+        assert_eq!(r.triad_census.total(), 4);
     }
 }

@@ -218,6 +218,30 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Result<f64, StatsError> {
     pearson(&average_ranks(x), &average_ranks(y))
 }
 
+/// The three coefficients of one paired sample, as `semvis correlate` reports them.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Correlations {
+    /// Kendall's tau-b.
+    pub kendall_tau: f64,
+    /// Two-sided p-value of Kendall's tau (normal approximation, tie-corrected variance).
+    pub kendall_p: f64,
+    /// Pearson's r.
+    pub pearson_r: f64,
+    /// Spearman's rho (average ranks for ties).
+    pub spearman_rho: f64,
+}
+
+/// Kendall's tau-b with its p-value, Pearson's r and Spearman's rho of a paired sample.
+pub fn correlate(x: &[f64], y: &[f64]) -> Result<Correlations, StatsError> {
+    let k = kendall_tau(x, y)?;
+    Ok(Correlations {
+        kendall_tau: k.tau,
+        kendall_p: k.p_value,
+        pearson_r: pearson(x, y)?,
+        spearman_rho: spearman(x, y)?,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

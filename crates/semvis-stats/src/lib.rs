@@ -11,7 +11,7 @@ pub mod precision;
 pub mod reproduce;
 pub mod table;
 
-pub use correlation::{kendall_tau, pearson, spearman, Kendall};
+pub use correlation::{correlate, kendall_tau, pearson, spearman, Correlations, Kendall};
 pub use describe::{describe, descriptive, Descriptive, Summary};
 pub use error::StatsError;
 pub use precision::article_precision;

@@ -1,0 +1,75 @@
+//! `semvis stats`: the ten descriptive statistics of the article's Table 6 for a table's columns.
+
+use anyhow::{Context, Result};
+use semvis::stats::{descriptive, Descriptive, Table};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// CSV file with a header row (e.g. data/table5.csv).
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// Comma-separated column names (default: every column); non-numeric ones are skipped.
+    #[arg(long, value_delimiter = ',')]
+    pub columns: Option<Vec<String>>,
+    /// Print one JSON object: column name -> the ten statistics (null where undefined).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let table = Table::read(&args.csv)?;
+    let names = match &args.columns {
+        Some(cols) => {
+            for c in cols {
+                table.column_index(c)?;
+            }
+            cols.clone()
+        }
+        None => table.headers.clone(),
+    };
+    let mut results: Vec<(String, Descriptive)> = Vec::new();
+    for name in &names {
+        if !table.is_numeric(table.column_index(name)?) {
+            eprintln!(
+                "semvis: note: {}: column {name:?} is not numeric; skipped",
+                args.csv.display()
+            );
+            continue;
+        }
+        let values = table.numeric_column(name)?;
+        let d = descriptive(&values)
+            .with_context(|| format!("{}: column {name:?}", args.csv.display()))?;
+        results.push((name.clone(), d));
+    }
+    if args.json {
+        let map: serde_json::Map<String, serde_json::Value> = results
+            .iter()
+            .map(|(n, d)| Ok((n.clone(), serde_json::to_value(d)?)))
+            .collect::<Result<_, serde_json::Error>>()?;
+        println!("{}", serde_json::to_string_pretty(&map)?);
+    } else {
+        let w = Descriptive::NAMES
+            .iter()
+            .map(|n| n.len())
+            .max()
+            .unwrap_or(0);
+        print!("{:<w$}", "statistic");
+        for (n, _) in &results {
+            print!(" {n:>20}");
+        }
+        println!();
+        for stat in Descriptive::NAMES {
+            print!("{stat:<w$}");
+            for (_, d) in &results {
+                match d.get(stat).flatten() {
+                    Some(v) => print!(" {v:>20.7}"),
+                    None => print!(" {:>20}", "undefined"),
+                }
+            }
+            println!();
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,164 @@
+//! End-to-end tests of the measures and statistics commands: triads, stats, correlate, precision,
+//! reproduce.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn semvis(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_semvis"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_owned()
+}
+
+#[test]
+fn triads_of_a_hand_worked_undirected_graph() {
+    let dir = tempfile::tempdir().unwrap();
+    // Triangle 0-1-2, edge 2-3, node 4 isolated (declared with --nodes 5).
+    let f = write(
+        dir.path(),
+        "g.txt",
+        "# test graph\n0 1\n1 2\n2 0\n2 3 # pendant\n",
+    );
+    let out = semvis(&["triads", "--edges", &f, "--nodes", "5", "--json"]);
+    let j = json_of(&out);
+    assert_eq!(j["nodes"], 5);
+    assert_eq!(j["edges"], 4);
+    assert_eq!(j["triangles"], 1);
+    assert!((j["density"].as_f64().unwrap() - 0.4).abs() < 1e-15);
+    let c = j["triad_census"].as_object().unwrap();
+    assert_eq!(c.len(), 16);
+    // The printed keys come in the standard MAN order.
+    let text = String::from_utf8_lossy(&out.stdout);
+    let order = [
+        "003", "012", "102", "021D", "021U", "021C", "111D", "111U", "030T", "030C", "201", "120D",
+        "120U", "120C", "210", "300",
+    ];
+    let pos: Vec<usize> = order
+        .iter()
+        .map(|n| text.find(&format!("\"{n}\"")).unwrap())
+        .collect();
+    assert!(pos.windows(2).all(|w| w[0] < w[1]), "{text}");
+    // Hand count: 003 = 2, 102 = 5, 201 = 2, 300 = 1 (see the library's test for the triples).
+    for (name, count) in [("003", 2), ("102", 5), ("201", 2), ("300", 1), ("012", 0)] {
+        assert_eq!(c[name], count, "{name}");
+    }
+    assert_eq!(c.values().map(|v| v.as_u64().unwrap()).sum::<u64>(), 10);
+}
+
+#[test]
+fn triads_directed_cycle_and_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(dir.path(), "c.txt", "0 1\n1 2\n2 0\n");
+    let j = json_of(&semvis(&["triads", "--edges", &f, "--directed", "--json"]));
+    assert_eq!(j["edges"], 3);
+    assert_eq!(j["triad_census"]["030C"], 1);
+    assert_eq!(j["triad_census"]["300"], 0);
+    let bad = write(dir.path(), "bad.txt", "0 1\n1 two\n");
+    let out = semvis(&["triads", "--edges", &bad]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.txt") && err.contains("line 2"), "{err}");
+}
+
+#[test]
+fn stats_of_table5_gives_the_ten_statistics() {
+    let out = semvis(&["stats", "--csv", "data/table5.csv", "--json"]);
+    // The specimen column is text: skipped with a note.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("\"specimen\""));
+    let j = json_of(&out);
+    let edges = j["number_of_edges"].as_object().unwrap();
+    assert_eq!(edges.len(), 10);
+    // Table 6 prints 7.454659 and 0.1024648 for these.
+    assert!((edges["kurtosis"].as_f64().unwrap() - 7.454659).abs() < 1e-6);
+    assert!((edges["coefficient_of_dispersion"].as_f64().unwrap() - 0.1024648).abs() < 1e-7);
+    assert!(j.get("specimen").is_none());
+    let one = json_of(&semvis(&[
+        "stats",
+        "--csv",
+        "data/table5.csv",
+        "--columns",
+        "extreme_number",
+        "--json",
+    ]));
+    assert_eq!(one.as_object().unwrap().len(), 1);
+    assert_eq!(one["extreme_number"]["mean"], 121792.0);
+    let out = semvis(&["stats", "--csv", "data/table5.csv", "--columns", "nope"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no column named \"nope\""));
+}
+
+#[test]
+fn correlate_and_precision_on_the_article_tables() {
+    let j = json_of(&semvis(&[
+        "correlate",
+        "--csv",
+        "data/table3.csv",
+        "--x",
+        "x5_density_3d_vn",
+        "--y",
+        "y_carbide_content",
+        "--json",
+    ]));
+    // The article's 0.131.
+    assert!((j["kendall_tau"].as_f64().unwrap() - 0.131).abs() < 1e-3);
+    for key in ["kendall_p", "pearson_r", "spearman_rho"] {
+        let v = j[key].as_f64().unwrap();
+        assert!((-1.0..=1.0).contains(&v), "{key} {v}");
+    }
+    let j = json_of(&semvis(&[
+        "precision",
+        "--csv",
+        "data/table4.csv",
+        "--measured",
+        "measured",
+        "--predicted",
+        "mr,gp",
+        "--json",
+    ]));
+    assert_eq!(j.as_object().unwrap().len(), 2);
+    assert!((j["mr"].as_f64().unwrap() - 80.87).abs() < 0.01);
+    assert!((j["gp"].as_f64().unwrap() - 85.57).abs() < 0.01);
+}
+
+#[test]
+fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
+    let out = semvis(&["reproduce"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("36 of 36 values match"), "{text}");
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["table3.csv", "table4.csv", "table5.csv", "table6.csv"] {
+        std::fs::copy(root().join("data").join(f), dir.path().join(f)).unwrap();
+    }
+    // Change one measured carbide content: the precisions no longer match.
+    let t4 = std::fs::read_to_string(dir.path().join("table4.csv")).unwrap();
+    std::fs::write(
+        dir.path().join("table4.csv"),
+        t4.replace("S14,19,", "S14,29,"),
+    )
+    .unwrap();
+    let out = semvis(&["reproduce", "--data", dir.path().to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("NO"));
+}
