@@ -1,25 +1,30 @@
-//! Stage 3 of semvis: Hurst exponent and fractal dimensions.
+//! Stage 3 of semvis: Hurst exponent and fractal dimensions of series and height fields.
+//!
+//! * [`hurst`]: H of a 1D series by calibrated rescaled range, DFA-1 and the variogram, reading the
+//!   series as a noise or as a path ([`SeriesKind`]).
+//! * [`surface`]: the article's 3D method (x4): rows laid end to end, H, and `D3 = 3 - H`; also the
+//!   per-row mean of H.
+//! * [`boxcount`]: the box-counting dimension of the binarised micrograph (x3) and differential box
+//!   counting of the grey surface.
+//!
+//! Every estimator returns its log-log fit (points, slope, R^2) so a plot can show it, and refuses
+//! input it cannot measure (too short, constant, too thin, not finite) with a [`FractalError`].
 
-/// The profile of a noise: running sum of its deviations from the mean (the path whose increments
-/// the noise is), as DFA integrates its input first.
-pub fn profile(noise: &[f64]) -> Vec<f64> {
-    let mean = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
-    noise
-        .iter()
-        .scan(0.0, |acc, v| {
-            *acc += v - mean;
-            Some(*acc)
-        })
-        .collect()
-}
+pub mod boxcount;
+pub mod error;
+pub mod fit;
+pub mod hurst;
+mod rs_table;
+pub mod surface;
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn profile_of_a_small_noise() {
-        // mean 2: deviations -1, 1, -2, 2 -> running sums -1, 0, -2, 0.
-        assert_eq!(profile(&[1.0, 3.0, 0.0, 4.0]), [-1.0, 0.0, -2.0, 0.0]);
-    }
-}
+pub use boxcount::{
+    box_dimension, box_dimension_of_mask, differential_box_counting, otsu_threshold, BoxDimension,
+    BoxOptions, DbcDimension, IMAGEJ_BOX_SIZES,
+};
+pub use error::FractalError;
+pub use fit::LogLogFit;
+pub use hurst::{
+    dfa, estimate, increments, profile, rescaled_range, variogram, DfaOptions, HurstEstimate,
+    HurstOptions, HurstReport, RsEstimate, RsOptions, SeriesKind, VariogramOptions,
+};
+pub use surface::{surface_hurst, Estimator, Order, SurfaceHurst};

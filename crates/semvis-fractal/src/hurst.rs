@@ -1,0 +1,496 @@
+//! Hurst exponent of a 1D series: rescaled range (R/S), detrended fluctuation analysis (DFA-1) and
+//! the variogram of a path.
+//!
+//! # Noise or path
+//! R/S and DFA read their input as a *noise* (stationary increments, such as fractional Gaussian
+//! noise); the variogram reads a *path* (the running sum of a noise, such as fractional Brownian
+//! motion). [`SeriesKind`] says which the data are; [`estimate`] turns a path into its increments for
+//! R/S and DFA and a noise into its running sum for the variogram, so all three estimate the same H.
+//!
+//! # Scales and fits
+//! * R/S: window sizes `n` are the powers of two from [`RsOptions::min_window`] (16) to
+//!   [`RsOptions::max_window`] (default: a quarter of the series, at most 2^15, the top of the
+//!   calibration table). The series is cut into `floor(N/n)` non-overlapping windows from the start;
+//!   in each, `R` is the range of the cumulative deviations from the window's mean and `S` the
+//!   standard deviation (divisor `n`); `R/S(n)` is the mean over the windows (windows with `S = 0` are
+//!   skipped). The raw estimate is the slope of `ln R/S(n)` on `ln n`.
+//! * DFA-1: the profile (running sum of deviations from the mean) is cut into non-overlapping
+//!   segments of `s` points from the start and again from the end (Kantelhardt et al. 2001, so no data
+//!   are left out); a least-squares line is removed in each; `F(s)` is the root mean square of the
+//!   residuals over all segments. Scales `s` are `round(2^(k/2))` from [`DfaOptions::min_scale`] (16)
+//!   to [`DfaOptions::max_scale`] (default a quarter of the series). H is the slope of `ln F` on
+//!   `ln s`.
+//! * Variogram: `V(k) = mean_t (B[t+k] - B[t])^2` of the path `B` at lags `k` that are powers of two
+//!   from 1 to [`VariogramOptions::max_lag`] (default `N/16`, at most 1024); for fBm `V(k) ~ k^2H`,
+//!   so H is half the slope of `ln V` on `ln k`.
+//!
+//! # Small-sample correction of R/S
+//! Three values are reported: the raw slope; the Anis-Lloyd-Peters value `0.5 + slope of
+//! ln(R/S(n) / E_AL(n))`, with `E_AL` the expected R/S of white noise of Anis and Lloyd (1976) with
+//! Peters' factor `(n - 1/2)/n` (the gamma ratio is computed exactly by recursion at every `n`, not
+//! with the `n > 340` approximation); and the calibrated value that [`rescaled_range`] returns as
+//! `hurst`. The calibration: `E[R/S](n)` of exact Davies-Harte fGn was tabulated by simulation
+//! (`examples/calibrate_rs.rs`, 64 series of 2^17 points for each of 21 values of H from 0.01 to
+//! 0.99) for `n = 2^3 .. 2^15`; for the window sizes actually used, the slope that each tabulated H
+//! would give is computed, and the measured raw slope is mapped back to H by linear interpolation in
+//! that monotone relation (linear extrapolation outside it, flagged by `calibrated_in_range`).
+//! The Anis-Lloyd-Peters value alone reads about 0.83 at H = 0.9 (see the crate docs for the
+//! measured errors).
+
+use crate::error::FractalError;
+use crate::fit::{ols_slope, LogLogFit};
+use crate::rs_table::{RS_TABLE_HURST, RS_TABLE_LN_MEAN, RS_TABLE_LOG2_WINDOW};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How a series is read: as a noise (stationary increments) or as a path (their running sum).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SeriesKind {
+    /// Stationary increments (fGn-like); R/S and DFA apply directly. The article's reading of grey
+    /// levels, and the default.
+    #[default]
+    Noise,
+    /// A path with stationary increments (fBm-like), such as a topography; R/S and DFA are applied
+    /// to its increments, the variogram to the path itself.
+    Path,
+}
+
+/// Window sizes of the R/S estimator (powers of two, in samples).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RsOptions {
+    /// Smallest window, samples (rounded up to a power of two, at least 8). Default 16.
+    pub min_window: usize,
+    /// Largest window, samples (rounded down to a power of two); `None`: a quarter of the series,
+    /// at most 2^15.
+    pub max_window: Option<usize>,
+}
+
+impl Default for RsOptions {
+    fn default() -> Self {
+        RsOptions {
+            min_window: 16,
+            max_window: None,
+        }
+    }
+}
+
+/// Scales of DFA-1 (segment lengths, samples).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfaOptions {
+    /// Smallest segment, samples (at least 4). Default 16.
+    pub min_scale: usize,
+    /// Largest segment, samples; `None`: a quarter of the series.
+    pub max_scale: Option<usize>,
+}
+
+impl Default for DfaOptions {
+    fn default() -> Self {
+        DfaOptions {
+            min_scale: 16,
+            max_scale: None,
+        }
+    }
+}
+
+/// Lags of the variogram (powers of two, samples).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VariogramOptions {
+    /// Largest lag, samples; `None`: `N/16`, at most 1024 (at least 2 lags are needed).
+    pub max_lag: Option<usize>,
+}
+
+#[allow(clippy::derivable_impls)]
+impl Default for VariogramOptions {
+    fn default() -> Self {
+        VariogramOptions { max_lag: None }
+    }
+}
+
+/// Result of the R/S estimator.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RsEstimate {
+    /// Calibrated Hurst exponent (dimensionless), the one to use.
+    pub hurst: f64,
+    /// Raw slope of `ln R/S` on `ln n`.
+    pub hurst_raw: f64,
+    /// Anis-Lloyd-Peters corrected value.
+    pub hurst_anis_lloyd: f64,
+    /// Whether the raw slope fell inside the calibration table (otherwise `hurst` is extrapolated).
+    pub calibrated_in_range: bool,
+    /// The raw log-log fit: `ln n` against `ln R/S(n)`; its `r2` is the fit's R^2.
+    pub fit: LogLogFit,
+}
+
+/// Result of DFA-1 or the variogram.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HurstEstimate {
+    /// Hurst exponent (dimensionless).
+    pub hurst: f64,
+    /// The log-log fit (`ln` scale against `ln` statistic); `hurst` is its slope (DFA) or half of it
+    /// (variogram).
+    pub fit: LogLogFit,
+}
+
+/// All three estimators on one series.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HurstReport {
+    /// How the input was read.
+    pub kind: SeriesKind,
+    /// Number of values of the input.
+    pub len: usize,
+    /// R/S on the noise.
+    pub rs: RsEstimate,
+    /// DFA-1 on the noise.
+    pub dfa: HurstEstimate,
+    /// Variogram of the path.
+    pub variogram: HurstEstimate,
+}
+
+/// Options of all three estimators.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HurstOptions {
+    /// R/S window sizes.
+    pub rs: RsOptions,
+    /// DFA scales.
+    pub dfa: DfaOptions,
+    /// Variogram lags.
+    pub variogram: VariogramOptions,
+}
+
+/// Checks that a series is finite and not constant.
+pub(crate) fn check_series(x: &[f64]) -> Result<(), FractalError> {
+    if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(FractalError::NonFinite { index, value });
+    }
+    if let Some(&first) = x.first() {
+        if x.iter().all(|&v| v == first) {
+            return Err(FractalError::Constant {
+                what: "series",
+                value: first,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Increments `x[i+1] - x[i]` of a path (one value fewer).
+pub fn increments(path: &[f64]) -> Vec<f64> {
+    path.windows(2).map(|w| w[1] - w[0]).collect()
+}
+
+/// The profile of a noise: running sum of its deviations from the mean (the path whose increments
+/// the noise is), as DFA integrates its input first.
+pub fn profile(noise: &[f64]) -> Vec<f64> {
+    let mean = noise.iter().sum::<f64>() / noise.len().max(1) as f64;
+    noise
+        .iter()
+        .scan(0.0, |acc, v| {
+            *acc += v - mean;
+            Some(*acc)
+        })
+        .collect()
+}
+
+/// R/S statistic of one window: range of the cumulative deviations from the mean over the standard
+/// deviation (divisor `n`); `None` when the window is constant.
+pub fn rs_of_window(w: &[f64]) -> Option<f64> {
+    let n = w.len() as f64;
+    let mean = w.iter().sum::<f64>() / n;
+    let (mut acc, mut lo, mut hi, mut ss) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for &v in w {
+        let d = v - mean;
+        acc += d;
+        lo = lo.min(acc);
+        hi = hi.max(acc);
+        ss += d * d;
+    }
+    let s = (ss / n).sqrt();
+    (s > 0.0).then(|| (hi - lo) / s)
+}
+
+/// Window sizes of R/S for a series of `len` values.
+fn rs_windows(len: usize, opt: &RsOptions) -> Result<Vec<usize>, FractalError> {
+    let lo = opt.min_window.max(8).next_power_of_two();
+    let table_max = 1usize << RS_TABLE_LOG2_WINDOW[RS_TABLE_LOG2_WINDOW.len() - 1];
+    let hi_req = opt.max_window.unwrap_or((len / 4).min(table_max));
+    let hi = if hi_req == 0 {
+        0
+    } else {
+        1usize << (usize::BITS - 1 - hi_req.leading_zeros())
+    };
+    let hi = hi.min(len);
+    let windows: Vec<usize> = (0..usize::BITS)
+        .map(|k| 1usize << k)
+        .filter(|&n| n >= lo && n <= hi)
+        .collect();
+    if windows.len() < 3 {
+        let min = if opt.max_window.is_some() {
+            (lo * 4).max(opt.max_window.unwrap_or(0))
+        } else {
+            lo * 16
+        };
+        return Err(FractalError::TooShort {
+            method: "R/S (3 window sizes needed)",
+            len,
+            min,
+        });
+    }
+    Ok(windows)
+}
+
+/// Mean R/S over the non-overlapping windows of each size: `(n, mean R/S)` for every window size
+/// with at least one non-constant window.
+pub fn rs_curve(x: &[f64], windows: &[usize]) -> Vec<(usize, f64)> {
+    windows
+        .par_iter()
+        .filter_map(|&n| {
+            let vals: Vec<f64> = x.par_chunks_exact(n).filter_map(rs_of_window).collect();
+            (!vals.is_empty()).then(|| (n, vals.iter().sum::<f64>() / vals.len() as f64))
+        })
+        .collect()
+}
+
+/// Expected R/S of `n` independent Gaussian values, Anis and Lloyd (1976) with Peters' factor
+/// `(n - 1/2)/n`; the gamma ratio `Gamma((n-1)/2) / Gamma(n/2)` is exact for every `n >= 2`.
+pub fn anis_lloyd_expected_rs(n: usize) -> f64 {
+    assert!(n >= 2, "expected R/S needs n >= 2");
+    // r(n) = Gamma((n-1)/2) / Gamma(n/2); r(2) = sqrt(pi), r(3) = 2 / sqrt(pi),
+    // r(n+2) = (n-1)/n r(n).
+    let sp = std::f64::consts::PI.sqrt();
+    let mut r = if n % 2 == 0 { sp } else { 2.0 / sp };
+    let mut k = if n % 2 == 0 { 2 } else { 3 };
+    while k < n {
+        r *= (k as f64 - 1.0) / k as f64;
+        k += 2;
+    }
+    let sum: f64 = (1..n).map(|i| ((n - i) as f64 / i as f64).sqrt()).sum();
+    (n as f64 - 0.5) / n as f64 * r / sp * sum
+}
+
+/// Hurst exponent by rescaled range on a noise (see the module docs for the windows and the
+/// correction). Errors for series that are too short, constant or not finite.
+pub fn rescaled_range(x: &[f64], opt: &RsOptions) -> Result<RsEstimate, FractalError> {
+    check_series(x)?;
+    let windows = rs_windows(x.len(), opt)?;
+    let curve = rs_curve(x, &windows);
+    if curve.len() < 3 {
+        return Err(FractalError::InvalidOption(format!(
+            "R/S: only {} window sizes have a non-constant window",
+            curve.len()
+        )));
+    }
+    let lx: Vec<f64> = curve.iter().map(|&(n, _)| (n as f64).ln()).collect();
+    let ly: Vec<f64> = curve.iter().map(|&(_, v)| v.ln()).collect();
+    let fit = LogLogFit::new(lx.clone(), ly.clone()).expect("3 distinct window sizes");
+    let corrected: Vec<f64> = curve
+        .iter()
+        .map(|&(n, v)| v.ln() - anis_lloyd_expected_rs(n).ln())
+        .collect();
+    let hurst_anis_lloyd = 0.5 + ols_slope(&lx, &corrected);
+    let used: Vec<usize> = curve.iter().map(|&(n, _)| n).collect();
+    let (hurst, calibrated_in_range) = calibrate_rs(fit.slope, &used);
+    Ok(RsEstimate {
+        hurst,
+        hurst_raw: fit.slope,
+        hurst_anis_lloyd,
+        calibrated_in_range,
+        fit,
+    })
+}
+
+/// Tabulated `ln E[R/S](n)` of fGn with Hurst exponent index `j` at window size `n` (interpolated
+/// linearly in `log2 n` between table entries, extrapolated from the ends).
+fn table_ln_rs(j: usize, n: usize) -> f64 {
+    let l = (n as f64).log2();
+    let w = &RS_TABLE_LOG2_WINDOW;
+    let row = &RS_TABLE_LN_MEAN[j];
+    let last = w.len() - 1;
+    let i = w
+        .iter()
+        .position(|&k| k as f64 >= l)
+        .unwrap_or(last)
+        .clamp(1, last);
+    let (x0, x1) = (w[i - 1] as f64, w[i] as f64);
+    row[i - 1] + (row[i] - row[i - 1]) * (l - x0) / (x1 - x0)
+}
+
+/// Maps a raw R/S slope measured with window sizes `windows` to H through the table; the flag says
+/// whether the slope lay inside the table's range.
+pub fn calibrate_rs(raw_slope: f64, windows: &[usize]) -> (f64, bool) {
+    let lx: Vec<f64> = windows.iter().map(|&n| (n as f64).ln()).collect();
+    let slopes: Vec<f64> = (0..RS_TABLE_HURST.len())
+        .map(|j| {
+            let ly: Vec<f64> = windows.iter().map(|&n| table_ln_rs(j, n)).collect();
+            ols_slope(&lx, &ly)
+        })
+        .collect();
+    let last = slopes.len() - 1;
+    let in_range = raw_slope >= slopes[0] && raw_slope <= slopes[last];
+    // First segment whose upper end reaches the slope (the relation is increasing; the tests check).
+    let i = slopes
+        .iter()
+        .position(|&s| s >= raw_slope)
+        .unwrap_or(last)
+        .clamp(1, last);
+    let (s0, s1) = (slopes[i - 1], slopes[i]);
+    let (h0, h1) = (RS_TABLE_HURST[i - 1], RS_TABLE_HURST[i]);
+    (h0 + (h1 - h0) * (raw_slope - s0) / (s1 - s0), in_range)
+}
+
+/// DFA-1 scales for a series of `len` values.
+fn dfa_scales(len: usize, opt: &DfaOptions) -> Result<Vec<usize>, FractalError> {
+    let lo = opt.min_scale.max(4);
+    let hi = opt.max_scale.unwrap_or(len / 4).min(len);
+    let mut scales: Vec<usize> = (0..128)
+        .map(|k| 2f64.powf(k as f64 / 2.0).round() as usize)
+        .filter(|&s| s >= lo && s <= hi)
+        .collect();
+    scales.dedup();
+    if scales.len() < 3 {
+        return Err(FractalError::TooShort {
+            method: "DFA (3 scales needed)",
+            len,
+            min: 4 * 2f64
+                .powf(((lo as f64).log2() * 2.0).ceil() / 2.0 + 1.0)
+                .round() as usize,
+        });
+    }
+    Ok(scales)
+}
+
+/// Mean squared residual of a least-squares line through `y` against `0, 1, ..., s-1`.
+fn detrended_ms(y: &[f64]) -> f64 {
+    let s = y.len() as f64;
+    let tm = (s - 1.0) / 2.0;
+    let ym = y.iter().sum::<f64>() / s;
+    let (mut stt, mut sty, mut syy) = (0.0, 0.0, 0.0);
+    for (t, &v) in y.iter().enumerate() {
+        let dt = t as f64 - tm;
+        let dy = v - ym;
+        stt += dt * dt;
+        sty += dt * dy;
+        syy += dy * dy;
+    }
+    ((syy - sty * sty / stt) / s).max(0.0)
+}
+
+/// Fluctuation function `F(s)` of DFA-1 on the profile `y` (forward and backward segments).
+pub fn dfa_fluctuation(y: &[f64], s: usize) -> f64 {
+    let n = y.len();
+    let k = n / s;
+    let fwd = y.par_chunks_exact(s).map(detrended_ms).sum::<f64>();
+    let back = if n % s == 0 {
+        fwd
+    } else {
+        y[n % s..]
+            .par_chunks_exact(s)
+            .map(detrended_ms)
+            .sum::<f64>()
+    };
+    ((fwd + back) / (2 * k) as f64).sqrt()
+}
+
+/// Hurst exponent by DFA-1 on a noise (see the module docs). Errors for series that are too short,
+/// constant or not finite.
+pub fn dfa(x: &[f64], opt: &DfaOptions) -> Result<HurstEstimate, FractalError> {
+    check_series(x)?;
+    let scales = dfa_scales(x.len(), opt)?;
+    let y = profile(x);
+    let f: Vec<(usize, f64)> = scales
+        .par_iter()
+        .map(|&s| (s, dfa_fluctuation(&y, s)))
+        .filter(|&(_, f)| f > 0.0)
+        .collect();
+    if f.len() < 3 {
+        return Err(FractalError::InvalidOption(format!(
+            "DFA: only {} scales have a non-zero fluctuation (the series is a straight line at those scales)",
+            f.len()
+        )));
+    }
+    let fit = LogLogFit::new(
+        f.iter().map(|&(s, _)| (s as f64).ln()).collect(),
+        f.iter().map(|&(_, v)| v.ln()).collect(),
+    )
+    .expect("3 distinct scales");
+    Ok(HurstEstimate {
+        hurst: fit.slope,
+        fit,
+    })
+}
+
+/// Variogram `V(k) = mean (B[t+k] - B[t])^2` of a path at lag `k` (samples).
+pub fn variogram_at(path: &[f64], k: usize) -> f64 {
+    let m = path.len() - k;
+    path[k..]
+        .par_iter()
+        .zip(&path[..m])
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        / m as f64
+}
+
+/// Hurst exponent of a path from its variogram: half the slope of `ln V(k)` on `ln k` (see the
+/// module docs). Errors for paths that are too short, constant or not finite.
+pub fn variogram(path: &[f64], opt: &VariogramOptions) -> Result<HurstEstimate, FractalError> {
+    check_series(path)?;
+    let hi = opt
+        .max_lag
+        .unwrap_or((path.len() / 16).min(1024))
+        .min(path.len().saturating_sub(1));
+    let lags: Vec<usize> = (0..usize::BITS)
+        .map(|k| 1usize << k)
+        .filter(|&k| k <= hi)
+        .collect();
+    if lags.len() < 2 {
+        return Err(FractalError::TooShort {
+            method: "the variogram (lags 1 and 2 needed)",
+            len: path.len(),
+            min: if opt.max_lag.is_some() { 3 } else { 32 },
+        });
+    }
+    let v: Vec<(usize, f64)> = lags
+        .iter()
+        .map(|&k| (k, variogram_at(path, k)))
+        .filter(|&(_, v)| v > 0.0)
+        .collect();
+    if v.len() < 2 {
+        return Err(FractalError::InvalidOption(
+            "variogram: the path does not change at 2 of the lags".into(),
+        ));
+    }
+    let fit = LogLogFit::new(
+        v.iter().map(|&(k, _)| (k as f64).ln()).collect(),
+        v.iter().map(|&(_, v)| v.ln()).collect(),
+    )
+    .expect("2 distinct lags");
+    Ok(HurstEstimate {
+        hurst: fit.slope / 2.0,
+        fit,
+    })
+}
+
+/// All three estimators on one series read as `kind` (see the module docs): R/S and DFA on the
+/// noise (the increments of a path), the variogram on the path (the running sum of a noise).
+pub fn estimate(
+    x: &[f64],
+    kind: SeriesKind,
+    opt: &HurstOptions,
+) -> Result<HurstReport, FractalError> {
+    check_series(x)?;
+    let (noise, path) = match kind {
+        SeriesKind::Noise => (x.to_vec(), profile(x)),
+        SeriesKind::Path => (increments(x), x.to_vec()),
+    };
+    let ((rs, dfa), variogram) = rayon::join(
+        || rayon::join(|| rescaled_range(&noise, &opt.rs), || dfa(&noise, &opt.dfa)),
+        || variogram(&path, &opt.variogram),
+    );
+    Ok(HurstReport {
+        kind,
+        len: x.len(),
+        rs: rs?,
+        dfa: dfa?,
+        variogram: variogram?,
+    })
+}
