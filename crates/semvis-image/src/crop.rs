@@ -3,10 +3,12 @@
 //! Detection (`--crop auto` when the metadata does not give the scanned rows): SEM databars,
 //! Zeiss's white-framed info box as well as FEI's dark text band, start with a *rule line*: a row
 //! that is almost uniform (at least 97 % of its pixels within 2 % of the grey range of the row's
-//! median), at an extreme grey level (within 15 % of the image's minimum or maximum), and differs
-//! from the row above it by at least a quarter of the range. A candidate counts only if the band
+//! median), at an extreme grey level (within 5 % of the image's minimum or maximum), and not the
+//! continuation of a uniform area (fewer than half of the row above lie within that 2 % of the
+//! line's level; FEI's blank scanned area is uniform black). A candidate counts only if the band
 //! from it to the bottom is at least 70 % extreme pixels (within 10 % of the minimum or maximum:
-//! white box, black frame, text). The topmost candidate in the bottom 30 % of the rows is the top
+//! white box, black frame, text) and at least 20 % of the band lies at the extreme opposite to the
+//! line's (the white box under Zeiss's black frame line, the black band under FEI's white line). The topmost candidate in the bottom 30 % of the rows is the top
 //! of the databar; everything from it down is removed. A constant image has no databar.
 
 use ndarray::{s, Array2, ArrayView2};
@@ -131,13 +133,18 @@ pub fn detect_databar(img: ArrayView2<f32>) -> Option<usize> {
         let v = v as f64;
         v <= lo as f64 + frac * range || v >= hi as f64 - frac * range
     };
-    let row_mean = |y: usize| img.row(y).iter().map(|&v| v as f64).sum::<f64>() / w as f64;
     // Extreme-pixel counts of every row, summed from the bottom for the band test.
     let start = h - (h * 3 / 10).max(2);
-    let mut band_extreme = vec![0usize; h + 1];
+    let (lo64, hi64) = (lo as f64, hi as f64);
+    let dark = |v: f32| (v as f64) <= lo64 + 0.10 * range;
+    let bright = |v: f32| (v as f64) >= hi64 - 0.10 * range;
+    // Counts of dark and bright pixels of the rows y.., summed from the bottom.
+    let mut band_dark = vec![0usize; h + 1];
+    let mut band_bright = vec![0usize; h + 1];
     for y in (start..h).rev() {
-        let e = img.row(y).iter().filter(|&&v| extreme(v, 0.10)).count();
-        band_extreme[y] = band_extreme[y + 1] + e;
+        let row = img.row(y);
+        band_dark[y] = band_dark[y + 1] + row.iter().filter(|&&v| dark(v)).count();
+        band_bright[y] = band_bright[y + 1] + row.iter().filter(|&&v| bright(v)).count();
     }
     let mut row = Vec::with_capacity(w);
     for y in start.max(1)..h - 1 {
@@ -145,7 +152,7 @@ pub fn detect_databar(img: ArrayView2<f32>) -> Option<usize> {
         row.extend(img.row(y).iter().copied());
         row.sort_by(f32::total_cmp);
         let med = row[w / 2];
-        if !extreme(med, 0.15) {
+        if !extreme(med, 0.05) {
             continue;
         }
         let tol = 0.02 * range;
@@ -156,11 +163,21 @@ pub fn detect_databar(img: ArrayView2<f32>) -> Option<usize> {
         if (near as f64) < 0.97 * w as f64 {
             continue;
         }
-        if (row_mean(y - 1) - med as f64).abs() < 0.25 * range {
+        // The row above must not continue the same level (a uniform area is not a line).
+        let above = img
+            .row(y - 1)
+            .iter()
+            .filter(|&&v| ((v - med) as f64).abs() <= tol)
+            .count();
+        if above as f64 >= 0.5 * w as f64 {
             continue;
         }
-        let band = band_extreme[y] as f64 / ((h - y) * w) as f64;
-        if band >= 0.70 {
+        let n = ((h - y) * w) as f64;
+        let (d, b) = (band_dark[y] as f64 / n, band_bright[y] as f64 / n);
+        // Mostly extreme, and holding the other extreme too (box or text), which a dark or
+        // bright stretch of specimen does not.
+        let other = if bright(med) { d } else { b };
+        if d + b >= 0.70 && other >= 0.20 {
             return Some(y);
         }
     }

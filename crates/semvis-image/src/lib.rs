@@ -34,6 +34,7 @@ pub mod calibration;
 pub mod crop;
 mod error;
 pub mod export;
+pub mod micrograph;
 pub mod ops;
 mod raster;
 pub mod synth;

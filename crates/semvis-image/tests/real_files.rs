@@ -198,3 +198,24 @@ fn fei_bad_floats_warn_and_still_read() {
         (Some(2e-4), CalibrationSource::User)
     );
 }
+
+#[test]
+fn databar_detection_alone_agrees_with_the_metadata_on_fei_files() {
+    use semvis_image::crop::detect_databar;
+    let none = ReadOptions {
+        crop: CropSpec::None,
+        ..Default::default()
+    };
+    for (name, top) in [
+        ("FEI-Helios-Ebeam-8bits.tif", Some(442)),
+        ("FEI-Helios-Ebeam-16bits.tif", Some(442)),
+        // The navcam databar is blank like its scanned area: one constant image, nothing to find.
+        ("FEI-Helios-navcam.tif", None),
+        ("test_tiff_Zeiss_SEM_1k.tif", Some(691)),
+        ("test_tiff_Zeiss_SEM_512pix.tif", Some(350)),
+    ] {
+        let Some(p) = sem(name) else { return };
+        let f = read_height_field(&p, &none).unwrap();
+        assert_eq!(detect_databar(f.heights.view()), top, "{name}");
+    }
+}

@@ -1,0 +1,282 @@
+//! Synthetic micrographs for tests and `data/`: fBm surfaces of a chosen Hurst exponent written as
+//! 8- or 16-bit grey TIFF or PNG, optionally with a fake databar.
+//!
+//! # How a micrograph is made
+//! 1. A surface from [`crate::synth`]: by default [`SurfaceKind::RowCutPath`], one exact
+//!    (Davies-Harte) fBm path of `rows · cols` points cut into rows (each row an exact fBm path;
+//!    the rows laid end to end give the path back); or [`SurfaceKind::Spectral`], the isotropic
+//!    spectral-synthesis surface.
+//! 2. Linear map of the surface's [min, max] to grey levels [8 %, 92 %] of full scale (255 or
+//!    65535), rounded. Linear, so the Hurst exponent is unchanged; the margins keep the image
+//!    content away from the extreme levels the databar uses.
+//! 3. Optionally `databar_rows` rows appended below (the stored frame gets taller; the scanned
+//!    area keeps `rows` rows): [`DatabarStyle::ZeissBox`] is a black rule line, then white with
+//!    black glyph blocks and a black bottom line; [`DatabarStyle::FeiBand`] a white rule line, then
+//!    black with white glyph blocks. The glyph pattern is fixed (not random), so detection does
+//!    not depend on the seed.
+//! 4. TIFF only: a pixel size is written as XResolution/YResolution per centimetre.
+
+use crate::synth::{try_fbm_surface, try_fbm_surface_spectral};
+use crate::ImageError;
+use ndarray::Array2;
+use std::path::PathBuf;
+
+/// Which fBm surface to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SurfaceKind {
+    /// One exact fBm path cut into rows ([`crate::synth::fbm_surface`]).
+    #[default]
+    RowCutPath,
+    /// Isotropic spectral synthesis ([`crate::synth::fbm_surface_spectral`]).
+    Spectral,
+}
+
+/// What the fake databar looks like.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DatabarStyle {
+    /// White box with a black frame and black text (as Zeiss's data zone).
+    #[default]
+    ZeissBox,
+    /// Black band under a white rule line, white text (as FEI's databar).
+    FeiBand,
+}
+
+/// Grey depth of the written file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BitDepth {
+    /// 0..255.
+    #[default]
+    Eight,
+    /// 0..65535.
+    Sixteen,
+}
+
+/// File format of the written micrograph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FileFormat {
+    /// Uncompressed grey TIFF.
+    #[default]
+    Tiff,
+    /// Grey PNG.
+    Png,
+}
+
+/// Everything that defines a synthetic micrograph.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MicrographSpec {
+    /// Rows of the scanned area (pixels).
+    pub rows: usize,
+    /// Columns (pixels).
+    pub cols: usize,
+    /// Hurst exponent in (0, 1).
+    pub hurst: f64,
+    /// Seed of the ChaCha8 generator.
+    pub seed: u64,
+    /// Which surface.
+    pub surface: SurfaceKind,
+    /// Grey depth.
+    pub bits: BitDepth,
+    /// Rows of fake databar appended below the scanned area (0 = none).
+    pub databar_rows: usize,
+    /// Look of the databar.
+    pub databar_style: DatabarStyle,
+    /// Pixel size written into TIFF resolution tags (metres); `None` = none written.
+    pub pixel_size_m: Option<f64>,
+}
+
+impl Default for MicrographSpec {
+    fn default() -> Self {
+        MicrographSpec {
+            rows: 192,
+            cols: 256,
+            hurst: 0.5,
+            seed: 1,
+            surface: SurfaceKind::RowCutPath,
+            bits: BitDepth::Eight,
+            databar_rows: 0,
+            databar_style: DatabarStyle::ZeissBox,
+            pixel_size_m: None,
+        }
+    }
+}
+
+fn spec_err(detail: String) -> ImageError {
+    ImageError::Encode {
+        path: PathBuf::from("<synthetic micrograph>"),
+        detail,
+    }
+}
+
+/// The grey levels of the micrograph (scanned area plus databar), `[[y, x]]`, as written.
+pub fn micrograph_grey(spec: &MicrographSpec) -> Result<Array2<u16>, ImageError> {
+    if spec.rows < 2 || spec.cols < 2 {
+        return Err(spec_err(format!(
+            "a {}x{} micrograph is too small",
+            spec.cols, spec.rows
+        )));
+    }
+    let surface = match spec.surface {
+        SurfaceKind::RowCutPath => try_fbm_surface(spec.rows, spec.cols, spec.hurst, spec.seed),
+        SurfaceKind::Spectral => {
+            try_fbm_surface_spectral(spec.rows, spec.cols, spec.hurst, spec.seed)
+        }
+    }
+    .map_err(|e| spec_err(e.to_string()))?;
+    let full = match spec.bits {
+        BitDepth::Eight => 255.0,
+        BitDepth::Sixteen => 65535.0,
+    };
+    let (lo, hi) = surface
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v as f64), b.max(v as f64))
+        });
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let h = spec.rows + spec.databar_rows;
+    let (ink, paper) = match spec.databar_style {
+        DatabarStyle::ZeissBox => (0.0, full),
+        DatabarStyle::FeiBand => (full, 0.0),
+    };
+    Ok(Array2::from_shape_fn((h, spec.cols), |(y, x)| {
+        if y < spec.rows {
+            let t = (surface[[y, x]] as f64 - lo) / span;
+            (full * (0.08 + 0.84 * t)).round() as u16
+        } else {
+            let r = y - spec.rows;
+            let rule = r == 0
+                || (spec.databar_style == DatabarStyle::ZeissBox && r + 1 == spec.databar_rows);
+            // Glyph blocks: 3-pixel cells, a fixed pattern inside a margin of 2 rows.
+            let glyph = r >= 2
+                && r + 2 < spec.databar_rows
+                && x % 8 < 5
+                && ((x / 8) * 7 + r / 3) % 3 != 0
+                && (r / 3) % 2 == 0;
+            let v = if rule || glyph { ink } else { paper };
+            v as u16
+        }
+    }))
+}
+
+/// Best rational approximation n/d with both fitting in u32 (d a power of ten).
+fn rational(v: f64) -> tiff::encoder::Rational {
+    let mut d: u64 = 1;
+    while d < 1_000_000_000 && v * (d as f64) * 10.0 < u32::MAX as f64 {
+        d *= 10;
+    }
+    tiff::encoder::Rational {
+        n: (v * d as f64).round() as u32,
+        d: d as u32,
+    }
+}
+
+/// Encodes the micrograph as a file (bytes). Returns the bytes and the grey levels written.
+pub fn encode_micrograph(
+    spec: &MicrographSpec,
+    format: FileFormat,
+) -> Result<(Vec<u8>, Array2<u16>), ImageError> {
+    let grey = micrograph_grey(spec)?;
+    let (h, w) = grey.dim();
+    let bytes = match format {
+        FileFormat::Tiff => {
+            use tiff::encoder::{colortype, TiffEncoder};
+            let mut out = std::io::Cursor::new(Vec::new());
+            let terr = |e: tiff::TiffError| spec_err(format!("TIFF: {e}"));
+            let mut enc = TiffEncoder::new(&mut out).map_err(terr)?;
+            let px_per_cm = spec.pixel_size_m.map(|p| 0.01 / p);
+            match spec.bits {
+                BitDepth::Eight => {
+                    let data: Vec<u8> = grey.iter().map(|&v| v as u8).collect();
+                    let mut img = enc
+                        .new_image::<colortype::Gray8>(w as u32, h as u32)
+                        .map_err(terr)?;
+                    if let Some(r) = px_per_cm {
+                        img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
+                    }
+                    img.write_data(&data).map_err(terr)?;
+                }
+                BitDepth::Sixteen => {
+                    let data: Vec<u16> = grey.iter().copied().collect();
+                    let mut img = enc
+                        .new_image::<colortype::Gray16>(w as u32, h as u32)
+                        .map_err(terr)?;
+                    if let Some(r) = px_per_cm {
+                        img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
+                    }
+                    img.write_data(&data).map_err(terr)?;
+                }
+            }
+            out.into_inner()
+        }
+        FileFormat::Png => {
+            let mut out = std::io::Cursor::new(Vec::new());
+            let perr = |e: image::ImageError| spec_err(format!("PNG: {e}"));
+            match spec.bits {
+                BitDepth::Eight => {
+                    let data: Vec<u8> = grey.iter().map(|&v| v as u8).collect();
+                    image::GrayImage::from_raw(w as u32, h as u32, data)
+                        .expect("size")
+                        .write_to(&mut out, image::ImageFormat::Png)
+                        .map_err(perr)?;
+                }
+                BitDepth::Sixteen => {
+                    let data: Vec<u16> = grey.iter().copied().collect();
+                    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
+                        w as u32, h as u32, data,
+                    )
+                    .expect("size")
+                    .write_to(&mut out, image::ImageFormat::Png)
+                    .map_err(perr)?;
+                }
+            }
+            out.into_inner()
+        }
+    };
+    Ok((bytes, grey))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grey_levels_stay_inside_the_margins_and_databar_is_extreme() {
+        let spec = MicrographSpec {
+            rows: 40,
+            cols: 64,
+            databar_rows: 10,
+            ..Default::default()
+        };
+        let g = micrograph_grey(&spec).unwrap();
+        assert_eq!(g.dim(), (50, 64));
+        let scan = g.slice(ndarray::s![..40, ..]);
+        let (lo, hi) = scan
+            .iter()
+            .fold((u16::MAX, 0), |(a, b), &v| (a.min(v), b.max(v)));
+        // 0.08 * 255 = 20.4 and 0.92 * 255 = 234.6: the surface's min and max land there.
+        assert_eq!((lo, hi), (20, 235));
+        assert!(g.row(40).iter().all(|&v| v == 0), "rule line");
+        assert!(g
+            .slice(ndarray::s![40.., ..])
+            .iter()
+            .all(|&v| v == 0 || v == 255));
+        // Same seed, same micrograph; another seed, another.
+        assert_eq!(g, micrograph_grey(&spec).unwrap());
+        assert_ne!(
+            g,
+            micrograph_grey(&MicrographSpec {
+                seed: 2,
+                ..spec.clone()
+            })
+            .unwrap()
+        );
+        assert!(micrograph_grey(&MicrographSpec { hurst: 1.5, ..spec }).is_err());
+    }
+
+    #[test]
+    fn rational_is_close() {
+        for v in [1e6, 1.7167e6, 3.3, 123456.789] {
+            let r = rational(v);
+            assert!(((r.n as f64 / r.d as f64) - v).abs() / v < 1e-8, "{v}");
+        }
+    }
+}
