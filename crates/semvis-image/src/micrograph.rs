@@ -234,6 +234,65 @@ pub fn encode_micrograph(
     Ok((bytes, grey))
 }
 
+/// The synthetic micrographs shipped in `data/micrographs/`: file name, spec and format. The
+/// example `make_micrographs` writes them; a test checks the shipped bytes are what it writes.
+pub fn shipped() -> Vec<(&'static str, MicrographSpec, FileFormat)> {
+    let base = MicrographSpec {
+        rows: 192,
+        cols: 256,
+        pixel_size_m: Some(10e-9),
+        ..Default::default()
+    };
+    vec![
+        (
+            "fbm_h030_256x192_8bit_zeissbar.tif",
+            MicrographSpec {
+                hurst: 0.3,
+                seed: 30,
+                databar_rows: 24,
+                ..base.clone()
+            },
+            FileFormat::Tiff,
+        ),
+        (
+            "fbm_h070_256x192_16bit_feibar.tif",
+            MicrographSpec {
+                hurst: 0.7,
+                seed: 70,
+                bits: BitDepth::Sixteen,
+                databar_rows: 20,
+                databar_style: DatabarStyle::FeiBand,
+                ..base.clone()
+            },
+            FileFormat::Tiff,
+        ),
+        (
+            "fbm_h050_256x192_8bit.png",
+            MicrographSpec {
+                hurst: 0.5,
+                seed: 50,
+                pixel_size_m: None,
+                ..base.clone()
+            },
+            FileFormat::Png,
+        ),
+        (
+            "fbm_h080_spectral_192x192_16bit.png",
+            MicrographSpec {
+                rows: 192,
+                cols: 192,
+                hurst: 0.8,
+                seed: 80,
+                surface: SurfaceKind::Spectral,
+                bits: BitDepth::Sixteen,
+                pixel_size_m: None,
+                ..base
+            },
+            FileFormat::Png,
+        ),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

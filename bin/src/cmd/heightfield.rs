@@ -1,0 +1,159 @@
+//! `semvis heightfield`: read a micrograph, lift it to a calibrated height field, report it.
+
+use anyhow::{Context, Result};
+use semvis::image::{export, read_height_field, CropSpec, HeightField, ReadOptions};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
+    pub image: PathBuf,
+    /// Page of a multi-page TIFF, counted from 1.
+    #[arg(long, default_value_t = 1)]
+    pub page: usize,
+    /// Databar removal: auto (metadata, else detection), none, bottom:PX, or x,y,w,h to keep.
+    #[arg(long, default_value = "auto")]
+    pub crop: CropSpec,
+    /// Block-average so that the longer side has N pixels.
+    #[arg(long, value_name = "N")]
+    pub resample: Option<usize>,
+    /// Subtract the least-squares plane.
+    #[arg(long)]
+    pub level: bool,
+    /// Pixel size in metres; overrides the file's metadata.
+    #[arg(long, value_name = "M")]
+    pub pixel_size: Option<f64>,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+    /// Write the heights as a float32 .npy file.
+    #[arg(long, value_name = "F")]
+    pub save_npy: Option<PathBuf>,
+    /// Write the heights as a 16-bit grey PNG (min..max mapped to 0..65535).
+    #[arg(long, value_name = "F")]
+    pub save_png: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn opt(v: Option<f64>) -> Value {
+    v.map_or(Value::Null, Value::from)
+}
+
+fn report(f: &HeightField, png_range: Option<(f64, f64)>, args: &Args) -> Value {
+    let p = &f.provenance;
+    let (min, max, mean) = f.min_max_mean().expect("a read field is never empty");
+    json!({
+        "file": args.image.display().to_string(),
+        "format": p.format,
+        "page": p.page,
+        "page_count": p.page_count,
+        "width": f.width(),
+        "height": f.height(),
+        "original_width": p.original_size.0,
+        "original_height": p.original_size.1,
+        "pixel_size_m": opt(f.pixel_size_m),
+        "calibration_source": p.calibration_source.as_str(),
+        "calibration_detail": p.calibration_detail,
+        "crop": {
+            "method": p.crop.method.as_str(),
+            "x": p.crop.x,
+            "y": p.crop.y,
+            "width": p.crop.width,
+            "height": p.crop.height,
+            "removed_bottom_rows": p.crop.removed_bottom_rows,
+            "detail": p.crop.detail,
+        },
+        "instrument": p.instrument,
+        "scan_height_m": opt(p.scan_height_m),
+        "beam_voltage_v": opt(p.beam_voltage_v),
+        "working_distance_m": opt(p.working_distance_m),
+        "resample_factor": p.resample_factor,
+        "levelled": p.levelled,
+        "min": min,
+        "max": max,
+        "mean": mean,
+        "warnings": f.warnings,
+        "saved_npy": args.save_npy.as_ref().map(|p| p.display().to_string()),
+        "saved_png": args.save_png.as_ref().map(|p| p.display().to_string()),
+        "png_range": png_range.map(|(a, b)| json!([a, b])),
+    })
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let options = ReadOptions {
+        page: args.page,
+        crop: args.crop,
+        resample: args.resample,
+        level: args.level,
+        max_pixels: args.max_pixels,
+        pixel_size_m: args.pixel_size,
+    };
+    let field = read_height_field(&args.image, &options)?;
+    for w in &field.warnings {
+        eprintln!("semvis: warning: {}: {w}", args.image.display());
+    }
+    if let Some(out) = &args.save_npy {
+        let bytes = export::to_npy_bytes(&field)?;
+        semvis::output::write_atomic(out, &bytes)
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    let mut png_range = None;
+    if let Some(out) = &args.save_png {
+        let (bytes, range) = export::to_png16_bytes(&field)?;
+        semvis::output::write_atomic(out, &bytes)
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+        png_range = Some(range);
+    }
+    let r = report(&field, png_range, &args);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let p = &field.provenance;
+    println!(
+        "{} (page {} of {}, {})",
+        args.image.display(),
+        p.page,
+        p.page_count,
+        p.format
+    );
+    println!(
+        "height field: {} x {} pixels (stored frame {} x {})",
+        field.width(),
+        field.height(),
+        p.original_size.0,
+        p.original_size.1
+    );
+    match field.pixel_size_m {
+        Some(px) => println!(
+            "pixel size: {px:.6e} m ({}: {})",
+            p.calibration_source, p.calibration_detail
+        ),
+        None => println!("pixel size: uncalibrated (distances are in pixels)"),
+    }
+    println!(
+        "instrument: {}",
+        p.instrument.as_deref().unwrap_or("unknown")
+    );
+    println!("crop: {} ({})", p.crop.method.as_str(), p.crop.detail);
+    if p.resample_factor != 1.0 {
+        println!("resampled: {} source pixels per pixel", p.resample_factor);
+    }
+    if p.levelled {
+        println!("levelled: least-squares plane subtracted");
+    }
+    println!(
+        "heights: min {} max {} mean {}",
+        r["min"], r["max"], r["mean"]
+    );
+    for (flag, path) in [("npy", &args.save_npy), ("png", &args.save_png)] {
+        if let Some(path) = path {
+            println!("saved {flag}: {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
