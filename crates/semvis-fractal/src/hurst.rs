@@ -494,3 +494,42 @@ pub fn estimate(
         variogram: variogram?,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calibration_reproduces_its_table() {
+        // The slope that the table itself gives for H_j maps back to H_j, for several window sets.
+        for (lo, hi) in [(3u32, 15u32), (4, 14), (4, 8), (5, 12)] {
+            let windows: Vec<usize> = (lo..=hi).map(|k| 1usize << k).collect();
+            let lx: Vec<f64> = windows.iter().map(|&n| (n as f64).ln()).collect();
+            for (j, &h) in RS_TABLE_HURST.iter().enumerate() {
+                let ly: Vec<f64> = windows.iter().map(|&n| table_ln_rs(j, n)).collect();
+                let (got, inside) = calibrate_rs(ols_slope(&lx, &ly), &windows);
+                assert!(
+                    (got - h).abs() < 1e-9 && inside,
+                    "2^{lo}..2^{hi}, H = {h}: {got}"
+                );
+            }
+        }
+        // Interpolation in log2 n between table columns: halfway between 2^4 and 2^5.
+        let mid = table_ln_rs(10, 23);
+        let l = 23f64.log2();
+        let expect = RS_TABLE_LN_MEAN[10][1]
+            + (RS_TABLE_LN_MEAN[10][2] - RS_TABLE_LN_MEAN[10][1]) * (l - 4.0);
+        assert!((mid - expect).abs() < 1e-12);
+    }
+
+    #[test]
+    fn table_rises_with_window_and_with_hurst() {
+        for row in RS_TABLE_LN_MEAN.iter() {
+            assert!(row.windows(2).all(|w| w[1] > w[0]));
+        }
+        for j in 1..RS_TABLE_HURST.len() {
+            let last = RS_TABLE_LOG2_WINDOW.len() - 1;
+            assert!(RS_TABLE_LN_MEAN[j][last] > RS_TABLE_LN_MEAN[j - 1][last]);
+        }
+    }
+}

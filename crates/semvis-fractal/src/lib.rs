@@ -10,10 +10,14 @@
 //! Every estimator returns its log-log fit (points, slope, R^2) so a plot can show it, and refuses
 //! input it cannot measure (too short, constant, too thin, not finite) with a [`FractalError`].
 
+/// The array crate of the surfaces' type, re-exported so callers name the same version.
+pub use ndarray;
+
 pub mod boxcount;
 pub mod error;
 pub mod fit;
 pub mod hurst;
+pub mod input;
 mod rs_table;
 pub mod surface;
 
@@ -27,4 +31,5 @@ pub use hurst::{
     dfa, estimate, increments, profile, rescaled_range, variogram, DfaOptions, HurstEstimate,
     HurstOptions, HurstReport, RsEstimate, RsOptions, SeriesKind, VariogramOptions,
 };
+pub use input::{read_input, FractalSummary, HurstSummary, Input, InputError};
 pub use surface::{surface_hurst, Estimator, Order, SurfaceHurst};

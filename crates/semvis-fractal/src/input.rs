@@ -1,0 +1,347 @@
+//! What the `hurst` and `fractal` commands read, and the flat reports they print.
+//!
+//! Inputs: a text series (`.txt`, `.csv`, `.dat`, `.tsv`: one number per line; blank lines and lines
+//! starting with `#` are skipped), a `.npy` file (a 1D array is a series, a 2D array a surface), or a
+//! micrograph read by [`semvis_image::read_height_field`] with its default options (first page,
+//! databar removed automatically).
+
+use crate::boxcount::{box_dimension, differential_box_counting, BoxDimension, BoxOptions};
+use crate::error::FractalError;
+use crate::fit::LogLogFit;
+use crate::hurst::{estimate, HurstOptions, HurstReport, SeriesKind};
+use crate::surface::{pick, surface_hurst, Estimator, Order, PerLineMean, SurfaceHurst};
+use ndarray::{Array1, Array2};
+use semvis_image::{read_height_field, HeightField, ImageError, ReadOptions};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Why an input cannot be read or measured.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The file cannot be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A line of a text series is not a number.
+    #[error("{}: line {line} is not a number: {text:?}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Line number, from 1.
+        line: usize,
+        /// The line.
+        text: String,
+    },
+    /// The micrograph or 2D array cannot be read.
+    #[error(transparent)]
+    Image(#[from] ImageError),
+    /// The command needs a surface but the file holds a series.
+    #[error("{}: holds a 1D series of {len} values; this command needs an image or a 2D array", path.display())]
+    NotASurface {
+        /// The file.
+        path: PathBuf,
+        /// Length of the series.
+        len: usize,
+    },
+    /// The estimator refused the data.
+    #[error("{}: {source}", path.display())]
+    Fractal {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: FractalError,
+    },
+}
+
+/// A series or a surface read from a file.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// A 1D series (text or 1D `.npy`).
+    Series(Vec<f64>),
+    /// A height field (image or 2D `.npy`).
+    Surface(Box<HeightField>),
+}
+
+fn is_text(path: &Path) -> bool {
+    matches!(
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref(),
+        Some("txt" | "csv" | "dat" | "tsv")
+    )
+}
+
+/// Reads a text series: one number per line, `#` comments and blank lines skipped.
+pub fn read_text_series(path: &Path) -> Result<Vec<f64>, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        match t.parse::<f64>() {
+            Ok(v) => out.push(v),
+            Err(_) => {
+                return Err(InputError::Parse {
+                    path: path.to_path_buf(),
+                    line: i + 1,
+                    text: t.chars().take(60).collect(),
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn read_npy_1d(path: &Path) -> Option<Vec<f64>> {
+    macro_rules! try_type {
+        ($t:ty) => {
+            if let Ok(a) = ndarray_npy::read_npy::<_, Array1<$t>>(path) {
+                return Some(a.iter().map(|&v| v as f64).collect());
+            }
+        };
+    }
+    try_type!(f64);
+    try_type!(f32);
+    try_type!(i64);
+    try_type!(i32);
+    try_type!(i16);
+    try_type!(u16);
+    try_type!(u8);
+    None
+}
+
+/// Reads a series or a surface (see the module docs).
+pub fn read_input(path: &Path) -> Result<Input, InputError> {
+    if is_text(path) {
+        return read_text_series(path).map(Input::Series);
+    }
+    let is_npy = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    if is_npy {
+        if let Some(v) = read_npy_1d(path) {
+            return Ok(Input::Series(v));
+        }
+    }
+    let hf = read_height_field(path, &ReadOptions::default())?;
+    Ok(Input::Surface(Box::new(hf)))
+}
+
+/// The three estimates' fits.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Fits {
+    /// R/S: `ln n` against `ln R/S(n)`.
+    pub rs: LogLogFit,
+    /// DFA-1: `ln s` against `ln F(s)`.
+    pub dfa: LogLogFit,
+    /// Variogram: `ln k` against `ln V(k)`.
+    pub variogram: LogLogFit,
+}
+
+/// R^2 of the three fits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct R2 {
+    /// R/S fit.
+    pub rs: f64,
+    /// DFA fit.
+    pub dfa: f64,
+    /// Variogram fit.
+    pub variogram: f64,
+}
+
+/// The report of `semvis hurst`: one flat object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HurstSummary {
+    /// How the data were read.
+    pub kind: SeriesKind,
+    /// `series` or `surface`.
+    pub input: &'static str,
+    /// Values in the analysed series (`rows * cols` for a surface).
+    pub len: usize,
+    /// Rows of the surface (`None` for a series).
+    pub rows: Option<usize>,
+    /// Columns of the surface.
+    pub cols: Option<usize>,
+    /// Lines joined (surfaces only).
+    pub order: Option<Order>,
+    /// Calibrated R/S Hurst exponent (mean of the directions for `Order::Both`).
+    pub hurst_rs: f64,
+    /// Raw R/S slope.
+    pub hurst_rs_raw: f64,
+    /// Anis-Lloyd-Peters corrected R/S.
+    pub hurst_rs_anis_lloyd: f64,
+    /// DFA-1 Hurst exponent.
+    pub hurst_dfa: f64,
+    /// Variogram Hurst exponent (of the path; of the profile for a noise).
+    pub hurst_variogram: f64,
+    /// Estimator behind `hurst` and `d3`.
+    pub estimator: Estimator,
+    /// H by that estimator.
+    pub hurst: f64,
+    /// `3 - hurst`, the article's surface dimension.
+    pub d3: f64,
+    /// R^2 of the fits (of the rows' series for `Order::Both`; the columns' are in `surface`).
+    pub r2: R2,
+    /// The log-log fits (as for `r2`).
+    pub fit: Fits,
+    /// Per-line mean of H (surfaces; rows, or columns with `Order::Columns`).
+    pub per_line_mean: Option<PerLineMean>,
+    /// Why there is no per-line mean.
+    pub per_line_error: Option<String>,
+    /// Every detail of the surface method (surfaces only).
+    pub surface: Option<SurfaceHurst>,
+}
+
+fn from_report(r: &HurstReport) -> (Fits, R2) {
+    (
+        Fits {
+            rs: r.rs.fit.clone(),
+            dfa: r.dfa.fit.clone(),
+            variogram: r.variogram.fit.clone(),
+        },
+        R2 {
+            rs: r.rs.fit.r2,
+            dfa: r.dfa.fit.r2,
+            variogram: r.variogram.fit.r2,
+        },
+    )
+}
+
+/// `semvis hurst` on a series.
+pub fn summarise_series(
+    x: &[f64],
+    kind: SeriesKind,
+    estimator: Estimator,
+    opt: &HurstOptions,
+) -> Result<HurstSummary, FractalError> {
+    let r = estimate(x, kind, opt)?;
+    let (fit, r2) = from_report(&r);
+    let hurst = pick(&r, estimator);
+    Ok(HurstSummary {
+        kind,
+        input: "series",
+        len: x.len(),
+        rows: None,
+        cols: None,
+        order: None,
+        hurst_rs: r.rs.hurst,
+        hurst_rs_raw: r.rs.hurst_raw,
+        hurst_rs_anis_lloyd: r.rs.hurst_anis_lloyd,
+        hurst_dfa: r.dfa.hurst,
+        hurst_variogram: r.variogram.hurst,
+        estimator,
+        hurst,
+        d3: 3.0 - hurst,
+        r2,
+        fit,
+        per_line_mean: None,
+        per_line_error: None,
+        surface: None,
+    })
+}
+
+/// `semvis hurst` on a surface (the article's method, see [`crate::surface`]).
+pub fn summarise_surface(
+    z: &Array2<f32>,
+    kind: SeriesKind,
+    order: Order,
+    estimator: Estimator,
+    opt: &HurstOptions,
+) -> Result<HurstSummary, FractalError> {
+    let s = surface_hurst(z, kind, order, estimator, opt)?;
+    let dirs: Vec<&crate::surface::DirectionHurst> =
+        [&s.rows, &s.columns].into_iter().flatten().collect();
+    let first = dirs[0];
+    let mean = |f: &dyn Fn(&HurstReport) -> f64| {
+        dirs.iter().map(|d| f(&d.concatenated)).sum::<f64>() / dirs.len() as f64
+    };
+    let (fit, r2) = from_report(&first.concatenated);
+    Ok(HurstSummary {
+        kind,
+        input: "surface",
+        len: z.len(),
+        rows: Some(z.nrows()),
+        cols: Some(z.ncols()),
+        order: Some(order),
+        hurst_rs: mean(&|r| r.rs.hurst),
+        hurst_rs_raw: mean(&|r| r.rs.hurst_raw),
+        hurst_rs_anis_lloyd: mean(&|r| r.rs.hurst_anis_lloyd),
+        hurst_dfa: mean(&|r| r.dfa.hurst),
+        hurst_variogram: mean(&|r| r.variogram.hurst),
+        estimator,
+        hurst: s.hurst,
+        d3: s.d3,
+        r2,
+        fit,
+        per_line_mean: first.per_line.clone(),
+        per_line_error: first.per_line_error.clone(),
+        surface: Some(s),
+    })
+}
+
+/// The report of `semvis fractal`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FractalSummary {
+    /// Rows of the image.
+    pub rows: usize,
+    /// Columns of the image.
+    pub cols: usize,
+    /// Box-counting dimension of the binarised image (the article's x3).
+    pub d2_box: f64,
+    /// Threshold used, grey levels.
+    pub threshold: f64,
+    /// Whether dark pixels were the foreground.
+    pub invert: bool,
+    /// Whether only the outline was counted.
+    pub outline: bool,
+    /// Share of pixels counted.
+    pub foreground_fraction: f64,
+    /// Box sizes, pixels.
+    pub box_sizes: Vec<usize>,
+    /// Boxes holding foreground at each size.
+    pub box_counts: Vec<usize>,
+    /// R^2 of the box-counting fit.
+    pub r2: f64,
+    /// The box-counting fit (`ln s` against `ln N`).
+    pub fit: LogLogFit,
+    /// Differential box counting dimension of the grey surface (`None` if the image is too small
+    /// or constant for it).
+    pub d_dbc: Option<f64>,
+    /// Its fit.
+    pub fit_dbc: Option<LogLogFit>,
+}
+
+/// `semvis fractal` on a grey image.
+pub fn summarise_fractal(
+    z: &Array2<f32>,
+    opt: &BoxOptions,
+) -> Result<FractalSummary, FractalError> {
+    let b: BoxDimension = box_dimension(z, opt)?;
+    let dbc = differential_box_counting(z, None).ok();
+    Ok(FractalSummary {
+        rows: z.nrows(),
+        cols: z.ncols(),
+        d2_box: b.dimension,
+        threshold: b.threshold.expect("set by box_dimension"),
+        invert: opt.invert,
+        outline: opt.outline,
+        foreground_fraction: b.foreground_fraction,
+        box_sizes: b.sizes,
+        box_counts: b.counts,
+        r2: b.fit.r2,
+        fit: b.fit,
+        d_dbc: dbc.as_ref().map(|d| d.dimension),
+        fit_dbc: dbc.map(|d| d.fit),
+    })
+}

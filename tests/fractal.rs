@@ -1,0 +1,195 @@
+//! End-to-end tests of `semvis hurst` and `semvis fractal`.
+
+use semvis::fractal::ndarray;
+use semvis::image::export::to_npy_bytes;
+use semvis::image::synth::{fbm_surface, fractional_gaussian_noise};
+use semvis::image::HeightField;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn semvis() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_semvis"))
+}
+
+fn run_json(args: &[&str], file: &Path) -> serde_json::Value {
+    let out = semvis()
+        .args(args)
+        .arg(file)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn run_fail(args: &[&str], file: &Path) -> String {
+    let out: Output = semvis().args(args).arg(file).output().unwrap();
+    assert!(!out.status.success(), "expected failure for {file:?}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn write_text(dir: &Path, name: &str, x: &[f64]) -> PathBuf {
+    let p = dir.join(name);
+    let text: String = x.iter().map(|v| format!("{v}\n")).collect();
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn write_npy_2d(dir: &Path, name: &str, z: ndarray::Array2<f32>) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, to_npy_bytes(&HeightField::new(z)).unwrap()).unwrap();
+    p
+}
+
+/// A 1D little-endian f64 .npy file (format version 1.0), written by hand.
+fn write_npy_1d(dir: &Path, name: &str, x: &[f64]) -> PathBuf {
+    let mut header = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({},), }}",
+        x.len()
+    );
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    bytes.extend_from_slice(header.as_bytes());
+    for v in x {
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+#[test]
+fn hurst_of_a_text_series_and_a_1d_npy() {
+    let dir = tempfile::tempdir().unwrap();
+    let x = fractional_gaussian_noise(1 << 14, 0.7, 3);
+    for file in [
+        write_text(dir.path(), "fgn.txt", &x),
+        write_npy_1d(dir.path(), "fgn.npy", &x),
+    ] {
+        let j = run_json(&["hurst"], &file);
+        assert_eq!(j["input"], "series");
+        assert_eq!(j["len"], 1 << 14);
+        assert_eq!(j["kind"], "noise");
+        for key in ["hurst_rs", "hurst_dfa", "hurst_variogram"] {
+            let h = j[key].as_f64().unwrap();
+            assert!((h - 0.7).abs() < 0.08, "{key}: {h}");
+        }
+        let h = j["hurst"].as_f64().unwrap();
+        assert_eq!(h, j["hurst_rs"].as_f64().unwrap());
+        assert!((j["d3"].as_f64().unwrap() - (3.0 - h)).abs() < 1e-12);
+        for est in ["rs", "dfa", "variogram"] {
+            let r2 = j["r2"][est].as_f64().unwrap();
+            assert!(r2 > 0.9 && r2 <= 1.0, "{est}: {r2}");
+            let fit = &j["fit"][est];
+            let n = fit["log_scale"].as_array().unwrap().len();
+            assert!(n >= 3 && n == fit["log_value"].as_array().unwrap().len());
+        }
+    }
+}
+
+#[test]
+fn hurst_of_an_fbm_surface_read_as_a_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write_npy_2d(dir.path(), "fbm.npy", fbm_surface(128, 512, 0.3, 9));
+    let j = run_json(&["hurst", "--as", "path"], &file);
+    assert_eq!(j["input"], "surface");
+    assert_eq!(
+        (j["rows"].as_u64(), j["cols"].as_u64()),
+        (Some(128), Some(512))
+    );
+    let h = j["hurst"].as_f64().unwrap();
+    assert!((h - 0.3).abs() < 0.05, "{h}");
+    assert!((j["d3"].as_f64().unwrap() - 2.7).abs() < 0.05);
+    assert!((j["hurst_variogram"].as_f64().unwrap() - 0.3).abs() < 0.05);
+    assert_eq!(j["per_line_mean"]["lines_used"], 128);
+    // Both directions: the columns of a row-cut path are not fBm, but the mean is reported.
+    let b = run_json(&["hurst", "--as", "path", "--order", "both"], &file);
+    let r = b["surface"]["rows"]["concatenated"]["rs"]["hurst"]
+        .as_f64()
+        .unwrap();
+    let c = b["surface"]["columns"]["concatenated"]["rs"]["hurst"]
+        .as_f64()
+        .unwrap();
+    assert!((b["hurst"].as_f64().unwrap() - (r + c) / 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn box_counting_of_a_sierpinski_carpet() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 243;
+    let carpet = ndarray::Array2::from_shape_fn((n, n), |(mut y, mut x)| {
+        for _ in 0..5 {
+            if y % 3 == 1 && x % 3 == 1 {
+                return 0.0f32;
+            }
+            y /= 3;
+            x /= 3;
+        }
+        1.0
+    });
+    let file = write_npy_2d(dir.path(), "carpet.npy", carpet);
+    let j = run_json(&["fractal", "--box-sizes", "3,9,27,81"], &file);
+    let d = j["d2_box"].as_f64().unwrap();
+    assert!((d - 8f64.ln() / 3f64.ln()).abs() < 0.03, "{d}");
+    assert_eq!(j["box_counts"], serde_json::json!([4096, 512, 64, 8]));
+    assert_eq!(j["box_sizes"], serde_json::json!([3, 9, 27, 81]));
+    assert!(j["r2"].as_f64().unwrap() > 0.999);
+    // Default ImageJ sizes read low on the carpet; --invert counts the holes instead.
+    let dj = run_json(&["fractal"], &file)["d2_box"].as_f64().unwrap();
+    assert!(dj < d - 0.02, "{dj}");
+    let inv = run_json(&["fractal", "--invert"], &file);
+    assert!(
+        (inv["foreground_fraction"].as_f64().unwrap() - (1.0 - (8.0f64 / 9.0).powi(5))).abs()
+            < 1e-9
+    );
+}
+
+#[test]
+fn bad_inputs_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let constant = write_text(dir.path(), "flat.txt", &vec![4.0; 5000]);
+    let e = run_fail(&["hurst"], &constant);
+    assert!(e.contains("flat.txt") && e.contains("constant"), "{e}");
+    let short = write_text(
+        dir.path(),
+        "short.txt",
+        &fractional_gaussian_noise(100, 0.5, 1),
+    );
+    let e = run_fail(&["hurst"], &short);
+    assert!(e.contains("short.txt") && e.contains("too short"), "{e}");
+    let bad = dir.path().join("bad.txt");
+    std::fs::write(&bad, "1.0\n2.0\nabc\n").unwrap();
+    let e = run_fail(&["hurst"], &bad);
+    assert!(e.contains("bad.txt") && e.contains("line 3"), "{e}");
+    let e = run_fail(&["fractal"], &short);
+    assert!(e.contains("short.txt") && e.contains("1D series"), "{e}");
+    let flat = write_npy_2d(
+        dir.path(),
+        "flat.npy",
+        ndarray::Array2::from_elem((64, 64), 2.0),
+    );
+    for cmd in ["hurst", "fractal"] {
+        let e = run_fail(&[cmd], &flat);
+        assert!(
+            e.contains("flat.npy") && e.contains("constant"),
+            "{cmd}: {e}"
+        );
+    }
+    let thin = write_npy_2d(
+        dir.path(),
+        "thin.npy",
+        ndarray::Array2::from_shape_fn((400, 1), |(y, _)| (y % 5) as f32),
+    );
+    for cmd in ["hurst", "fractal"] {
+        let e = run_fail(&[cmd], &thin);
+        assert!(e.contains("thin.npy") && e.contains("400"), "{cmd}: {e}");
+    }
+}
