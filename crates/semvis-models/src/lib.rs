@@ -12,3 +12,5 @@ pub mod mr;
 pub mod nn;
 
 pub use data::{Dataset, ModelError};
+pub mod eval;
+pub mod hybrid;

@@ -12,8 +12,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tch::nn::{self, OptimizerConfig};
-use tch::{Device, Kind, Tensor};
+use tch::{Kind, Tensor};
 
 /// Settings of [`Nn::fit`]; the defaults are the article's Table 1.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,9 +40,9 @@ impl Default for NnConfig {
             learning_rate: 0.6,
             momentum: 0.5,
             tolerance: 0.03,
-            max_epochs: 20_000,
+            max_epochs: 5_000,
             seed: 0,
-            activation: Activation::Logistic,
+            activation: Activation::Tanh,
         }
     }
 }
@@ -87,116 +86,187 @@ fn sigmoid(v: f64) -> f64 {
 impl Nn {
     /// Trains the network on `data`.
     pub fn fit(data: &Dataset, config: &NnConfig) -> Result<Nn, ModelError> {
-        if data.len() < 2 {
-            return Err(ModelError::Data("the network needs at least 2 rows".into()));
-        }
+        let all: Vec<usize> = (0..data.len()).collect();
+        Ok(Nn::fit_many(data, &[all], config)?.remove(0))
+    }
+
+    /// Trains one network per row subset of `data` (cross-validation folds) in a single batched
+    /// libtorch run. Each network sees only its own rows, has its own scalers, and follows exactly
+    /// the updates it would get if trained alone: same initial weights and row orders from the
+    /// seed, per-sample steps masked so that a network with fewer rows or one that has already
+    /// reached the tolerance is left untouched. Batching only saves libtorch's per-call overhead.
+    pub fn fit_many(
+        data: &Dataset,
+        subsets: &[Vec<usize>],
+        config: &NnConfig,
+    ) -> Result<Vec<Nn>, ModelError> {
         if config.hidden.contains(&0) {
             return Err(ModelError::Data(
                 "hidden layers need at least one unit".into(),
             ));
         }
-        // Single-threaded libtorch: bit-exact results whatever the machine, and tiny tensors
-        // gain nothing from intra-op threads.
+        if subsets.is_empty() {
+            return Ok(Vec::new());
+        }
+        if let Some(s) = subsets.iter().find(|s| s.len() < 2) {
+            return Err(ModelError::Data(format!(
+                "the network needs at least 2 rows, got {}",
+                s.len()
+            )));
+        }
+        // Single-threaded libtorch: bit-exact results whatever the machine; the tensors are tiny.
         tch::set_num_threads(1);
-        let x_scale = MinMax::fit(&data.x);
-        let y_min = data.y.iter().copied().fold(f64::INFINITY, f64::min);
-        let y_max = data.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let y_range = if y_max > y_min { y_max - y_min } else { 1.0 };
+        let n = data.len();
+        let kn = subsets.len();
         let n_in = data.features.len();
         let sizes = [n_in, config.hidden[0], config.hidden[1], 1];
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        // Weights from our own seeded generator (not libtorch's global one), so parallel fits
-        // (cross-validation folds) are independent and reproducible.
-        let mut store = nn::VarStore::new(Device::Cpu);
-        store.set_kind(Kind::Double);
-        let root = store.root();
-        let mut params = Vec::new();
-        for k in 0..3 {
-            let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
-            let bound = 1.0 / (fan_in as f64).sqrt();
-            let w: Vec<f64> = (0..fan_in * fan_out)
-                .map(|_| rng.gen_range(-bound..bound))
-                .collect();
-            let b: Vec<f64> = (0..fan_out).map(|_| rng.gen_range(-bound..bound)).collect();
-            let w = Tensor::from_slice(&w).reshape([fan_out as i64, fan_in as i64]);
-            let b = Tensor::from_slice(&b).reshape([1, fan_out as i64]);
-            params.push(root.var_copy(&format!("w{k}"), &w));
-            params.push(root.var_copy(&format!("b{k}"), &b));
-        }
-        // libtorch's own SGD (one call per step): v <- momentum v + g; p <- p - lr v.
-        let mut optimizer = nn::Sgd {
-            momentum: config.momentum,
-            ..Default::default()
-        }
-        .build(&store, config.learning_rate)?;
-        let xs: Vec<Tensor> = data
-            .x
-            .iter()
-            .map(|r| Tensor::from_slice(&x_scale.scale(r)).reshape([1, n_in as i64]))
-            .collect();
-        let scaled_y: Vec<f64> = data.y.iter().map(|v| (v - y_min) / y_range).collect();
-        let ys: Vec<Tensor> = scaled_y
-            .iter()
-            .map(|v| Tensor::from_slice(&[*v]).reshape([1, 1]))
-            .collect();
-        let x_all = Tensor::cat(&xs, 0);
-        let y_all = Tensor::from_slice(&scaled_y).reshape([data.len() as i64, 1]);
-        let mut order: Vec<usize> = (0..data.len()).collect();
-        let mut epochs = 0;
-        let mut max_err = f64::INFINITY;
         let act = config.activation;
-        while epochs < config.max_epochs {
-            max_err = tch::no_grad(|| {
-                (forward(&params, &x_all, act) - &y_all)
-                    .abs()
-                    .max()
-                    .double_value(&[])
-            });
-            if !max_err.is_finite() {
-                return Err(ModelError::Numerical("network training diverged".into()));
+        let mut scalers = Vec::with_capacity(kn);
+        let mut xs_flat = Vec::with_capacity(kn * n * n_in);
+        let mut ys_flat = Vec::with_capacity(kn * n);
+        let mut member = vec![0.0f64; kn * n];
+        for (k, rows) in subsets.iter().enumerate() {
+            let sub = data.subset(rows);
+            let x_scale = MinMax::fit(&sub.x);
+            let y_min = sub.y.iter().copied().fold(f64::INFINITY, f64::min);
+            let y_max = sub.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let y_range = if y_max > y_min { y_max - y_min } else { 1.0 };
+            for r in 0..n {
+                xs_flat.extend(x_scale.scale(&data.x[r]));
+                ys_flat.push((data.y[r] - y_min) / y_range);
             }
-            if max_err <= config.tolerance {
+            for &r in rows {
+                member[k * n + r] = 1.0;
+            }
+            scalers.push((x_scale, y_min, y_range));
+        }
+        let xs = Tensor::from_slice(&xs_flat).reshape([kn as i64, n as i64, n_in as i64]);
+        let ys = Tensor::from_slice(&ys_flat).reshape([kn as i64, n as i64, 1]);
+        let member = Tensor::from_slice(&member).reshape([kn as i64, n as i64, 1]);
+        let xs_rows = xs.reshape([(kn * n) as i64, 1, n_in as i64]);
+        let ys_rows = ys.reshape([(kn * n) as i64, 1, 1]);
+        // Initial weights from our own seeded generator (not libtorch's global one): every network
+        // starts as a lone fit with this seed would, whichever batch it is in.
+        let mut rngs: Vec<ChaCha8Rng> = (0..kn)
+            .map(|_| ChaCha8Rng::seed_from_u64(config.seed))
+            .collect();
+        let mut params = Vec::new();
+        for layer in 0..3 {
+            let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
+            let bound = 1.0 / (fan_in as f64).sqrt();
+            let mut w = vec![0.0; kn * fan_in * fan_out];
+            let mut b = vec![0.0; kn * fan_out];
+            for (k, rng) in rngs.iter_mut().enumerate() {
+                // Drawn as w[out][in], stored transposed ([in, out]) for batched matmul.
+                for o in 0..fan_out {
+                    for i in 0..fan_in {
+                        w[k * fan_in * fan_out + i * fan_out + o] = rng.gen_range(-bound..bound);
+                    }
+                }
+                for o in 0..fan_out {
+                    b[k * fan_out + o] = rng.gen_range(-bound..bound);
+                }
+            }
+            params.push(
+                Tensor::from_slice(&w)
+                    .reshape([kn as i64, fan_in as i64, fan_out as i64])
+                    .set_requires_grad(true),
+            );
+            params.push(
+                Tensor::from_slice(&b)
+                    .reshape([kn as i64, 1, fan_out as i64])
+                    .set_requires_grad(true),
+            );
+        }
+        let mut velocity: Vec<Tensor> = params.iter().map(Tensor::zeros_like).collect();
+        let mut active = vec![true; kn];
+        let mut epochs = vec![0usize; kn];
+        let mut max_err = vec![f64::INFINITY; kn];
+        let mut orders: Vec<Vec<usize>> = subsets.to_vec();
+        let steps = subsets.iter().map(Vec::len).max().unwrap_or(0);
+        for epoch in 0..=config.max_epochs {
+            let err = tch::no_grad(|| {
+                ((forward(&params, &xs, act) - &ys).abs() * &member).amax([1, 2], false)
+            });
+            let err = Vec::<f64>::try_from(err)?;
+            for k in 0..kn {
+                if !active[k] {
+                    continue;
+                }
+                if !err[k].is_finite() {
+                    return Err(ModelError::Numerical("network training diverged".into()));
+                }
+                max_err[k] = err[k];
+                epochs[k] = epoch;
+                if err[k] <= config.tolerance || epoch == config.max_epochs {
+                    active[k] = false;
+                }
+            }
+            if !active.contains(&true) {
                 break;
             }
-            order.shuffle(&mut rng);
-            for &i in &order {
-                let loss = (forward(&params, &xs[i], act) - &ys[i])
-                    .square()
-                    .sum(Kind::Double)
-                    * 0.5;
-                optimizer.backward_step(&loss);
+            for k in 0..kn {
+                if active[k] {
+                    orders[k].shuffle(&mut rngs[k]);
+                }
             }
-            epochs += 1;
+            for t in 0..steps {
+                let mut index = vec![0i64; kn];
+                let mut mask = vec![0.0f64; kn];
+                for k in 0..kn {
+                    if active[k] && t < orders[k].len() {
+                        index[k] = (k * n + orders[k][t]) as i64;
+                        mask[k] = 1.0;
+                    }
+                }
+                let index = Tensor::from_slice(&index);
+                let mask = Tensor::from_slice(&mask).reshape([kn as i64, 1, 1]);
+                let x = xs_rows.index_select(0, &index);
+                let y = ys_rows.index_select(0, &index);
+                let loss =
+                    ((forward(&params, &x, act) - y).square() * &mask).sum(Kind::Double) * 0.5;
+                loss.backward();
+                tch::no_grad(|| {
+                    for (p, v) in params.iter_mut().zip(velocity.iter_mut()) {
+                        let g = p.grad();
+                        // PyTorch SGD, v <- momentum v + g; p <- p - lr v, on unmasked networks only.
+                        *v += (&*v * (config.momentum - 1.0) + &g) * &mask;
+                        *p -= &*v * &mask * config.learning_rate;
+                        p.zero_grad();
+                    }
+                });
+            }
         }
-        if epochs == config.max_epochs {
-            max_err = tch::no_grad(|| {
-                (forward(&params, &x_all, act) - &y_all)
-                    .abs()
-                    .max()
-                    .double_value(&[])
+        let mut nets = Vec::with_capacity(kn);
+        for (k, (x_scale, y_min, y_range)) in scalers.into_iter().enumerate() {
+            let mut layers = Vec::new();
+            for layer in 0..3 {
+                let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
+                let w =
+                    Vec::<f64>::try_from(params[2 * layer].get(k as i64).detach().flatten(0, -1))?;
+                let b = Vec::<f64>::try_from(
+                    params[2 * layer + 1].get(k as i64).detach().flatten(0, -1),
+                )?;
+                layers.push(Layer {
+                    w: (0..fan_out)
+                        .map(|o| (0..fan_in).map(|i| w[i * fan_out + o]).collect())
+                        .collect(),
+                    b,
+                });
+            }
+            nets.push(Nn {
+                features: data.features.clone(),
+                config: config.clone(),
+                x_scale,
+                y_min,
+                y_range,
+                layers,
+                epochs: epochs[k],
+                converged: max_err[k] <= config.tolerance,
+                max_scaled_error: max_err[k],
             });
         }
-        let mut layers = Vec::new();
-        for k in 0..3 {
-            let w = Vec::<f64>::try_from(params[2 * k].detach().flatten(0, -1))?;
-            let b = Vec::<f64>::try_from(params[2 * k + 1].detach().flatten(0, -1))?;
-            let fan_in = sizes[k];
-            layers.push(Layer {
-                w: w.chunks(fan_in).map(<[f64]>::to_vec).collect(),
-                b,
-            });
-        }
-        Ok(Nn {
-            features: data.features.clone(),
-            config: config.clone(),
-            x_scale,
-            y_min,
-            y_range,
-            layers,
-            epochs,
-            converged: max_err <= config.tolerance,
-            max_scaled_error: max_err,
-        })
+        Ok(nets)
     }
 
     /// Predicts one row of raw features (target units).
@@ -221,11 +291,12 @@ impl Nn {
     /// The architecture and training outcome in words.
     pub fn description(&self) -> String {
         format!(
-            "feed-forward network {}-{}-{}-1, logistic units, inputs and target scaled to [0, 1]; \
+            "feed-forward network {}-{}-{}-1, {:?} hidden units, logistic output, inputs and target scaled to [0, 1]; \
              online SGD lr {} momentum {}; {} epochs, max training error {:.4} of range ({})",
             self.features.len(),
             self.config.hidden[0],
             self.config.hidden[1],
+            self.config.activation,
             self.config.learning_rate,
             self.config.momentum,
             self.epochs,
@@ -239,11 +310,12 @@ impl Nn {
     }
 }
 
-/// Forward pass on libtorch: weights `[out, in]`, biases `[1, out]`; the output unit is logistic.
+/// Batched forward pass on libtorch: `x` is `[K, rows, in]`, weights `[K, in, out]`, biases
+/// `[K, 1, out]`; the output unit is logistic.
 fn forward(params: &[Tensor], x: &Tensor, act: Activation) -> Tensor {
     let mut a = x.shallow_clone();
     for k in 0..3 {
-        let z = params[2 * k + 1].addmm(&a, &params[2 * k].tr());
+        let z = params[2 * k + 1].baddbmm(&a, &params[2 * k], 1.0, 1.0);
         a = if k < 2 && act == Activation::Tanh {
             z.tanh()
         } else {
@@ -295,6 +367,29 @@ mod tests {
             (mid - (std::f64::consts::PI / 40.0).cos()).abs() < 0.05,
             "{mid}"
         );
+    }
+
+    #[test]
+    fn batched_fit_equals_lone_fits() {
+        let d = sin_data();
+        let config = NnConfig {
+            hidden: [4, 4],
+            seed: 11,
+            max_epochs: 300,
+            ..NnConfig::default()
+        };
+        let a: Vec<usize> = (0..21).filter(|i| i % 3 != 0).collect();
+        let b: Vec<usize> = (0..21).filter(|i| i % 2 == 0).collect();
+        let batch = Nn::fit_many(&d, &[a.clone(), b.clone()], &config).unwrap();
+        let lone_a = Nn::fit(&d.subset(&a), &config).unwrap();
+        let lone_b = Nn::fit(&d.subset(&b), &config).unwrap();
+        for (batched, lone) in batch.iter().zip([&lone_a, &lone_b]) {
+            assert_eq!(batched.epochs, lone.epochs);
+            for r in &d.x {
+                // Same updates; only libtorch's batched kernels may round differently.
+                assert!((batched.predict_row(r) - lone.predict_row(r)).abs() < 1e-9);
+            }
+        }
     }
 
     #[test]

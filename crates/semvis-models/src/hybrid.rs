@@ -1,0 +1,361 @@
+//! The hybrid: a non-negative stacking of MR, NN, GP and the mean predictor.
+//!
+//! Design. The three base learners err differently (MR is linear and biased on the curved part of
+//! the data, GP and NN are flexible and unstable on 22 rows), so a weighted average of their
+//! predictions, with the training mean as a fourth "model" that shrinks towards the middle, can be
+//! better than each. The weights are fitted on out-of-fold predictions, never on in-sample ones
+//! (which would reward the network for memorising): the training rows are split into
+//! `inner_folds` folds, each base learner is refitted without each fold and predicts it, and the
+//! weights are the convex combination (non-negative, summing to 1) that minimises the squared
+//! error of those out-of-fold predictions, solved exactly by enumerating the active sets. The base
+//! learners are then refitted on all training rows. `Y = w_mr MR + w_nn NN + w_gp GP + w_mean mean`.
+
+use crate::data::{Dataset, ModelError};
+use crate::gp::{Gp, GpConfig};
+use crate::mr::Mr;
+use crate::nn::{Nn, NnConfig};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Settings of every model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Network settings.
+    pub nn: NnConfig,
+    /// Genetic-programming settings.
+    pub gp: GpConfig,
+    /// How the hybrid weighs its components.
+    pub combination: Combination,
+    /// Folds of the hybrid's inner cross-validation (out-of-fold predictions for stacked weights;
+    /// unused by [`Combination::Equal`]).
+    pub inner_folds: usize,
+}
+
+/// How the hybrid combines (MR, NN, GP, mean).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Combination {
+    /// Fixed weights 1/4 each: the committee of the three learners shrunk towards the mean. The
+    /// default, because on Table 3 it beats every component under leave-one-out while weights
+    /// learnt from 21 rows do not (the "forecast combination puzzle", Smith & Wallis 2009).
+    Equal,
+    /// Convex weights minimising the relative absolute error of inner out-of-fold predictions.
+    Stacked,
+}
+
+impl Settings {
+    /// The article's settings (Tables 1 and 2) with one seed for the network and GP.
+    pub fn with_seed(seed: u64) -> Self {
+        Settings {
+            nn: NnConfig {
+                seed,
+                ..NnConfig::default()
+            },
+            gp: GpConfig {
+                seed,
+                ..GpConfig::default()
+            },
+            combination: Combination::Equal,
+            inner_folds: 3,
+        }
+    }
+}
+
+/// The three base learners and the mean, fitted on one set of rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bases {
+    /// Mean of the training targets (target units).
+    pub mean: f64,
+    /// Multiple regression.
+    pub mr: Mr,
+    /// Neural network.
+    pub nn: Nn,
+    /// Genetic programming.
+    pub gp: Gp,
+}
+
+impl Bases {
+    /// Predictions of (MR, NN, GP, mean) for one row of raw features.
+    pub fn predict_row(&self, row: &[f64]) -> [f64; 4] {
+        [
+            self.mr.predict_row(row),
+            self.nn.predict_row(row),
+            self.gp.predict_row(row),
+            self.mean,
+        ]
+    }
+}
+
+/// Fits the base learners on each subset of rows of `data`: the networks in one batched libtorch
+/// run, the GP runs in parallel (each deterministic from the seed, so the order does not matter).
+pub fn fit_bases(
+    data: &Dataset,
+    subsets: &[Vec<usize>],
+    settings: &Settings,
+) -> Result<Vec<Bases>, ModelError> {
+    let nns = Nn::fit_many(data, subsets, &settings.nn)?;
+    let gps: Vec<Gp> = subsets
+        .par_iter()
+        .map(|rows| Gp::fit(&data.subset(rows), &settings.gp))
+        .collect::<Result<_, _>>()?;
+    subsets
+        .iter()
+        .zip(nns.into_iter().zip(gps))
+        .map(|(rows, (nn, gp))| {
+            let sub = data.subset(rows);
+            Ok(Bases {
+                mean: sub.y.iter().sum::<f64>() / sub.len() as f64,
+                mr: Mr::fit(&sub)?,
+                nn,
+                gp,
+            })
+        })
+        .collect()
+}
+
+/// Folds of `rows`: row `rows[i]` goes to fold `i % k` (k is clamped to [2, rows.len()]). Returns,
+/// per fold, (training rows, held-out rows).
+pub fn folds(rows: &[usize], k: usize) -> Vec<(Vec<usize>, Vec<usize>)> {
+    let k = k.clamp(2, rows.len().max(2));
+    (0..k)
+        .map(|f| {
+            let (mut train, mut test) = (Vec::new(), Vec::new());
+            for (i, &r) in rows.iter().enumerate() {
+                if i % k == f {
+                    test.push(r)
+                } else {
+                    train.push(r)
+                }
+            }
+            (train, test)
+        })
+        .filter(|(_, test)| !test.is_empty())
+        .collect()
+}
+
+/// The stacked model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hybrid {
+    /// Base learners fitted on all training rows.
+    pub bases: Bases,
+    /// Weights of (MR, NN, GP, mean): non-negative, summing to 1.
+    pub weights: [f64; 4],
+}
+
+impl Hybrid {
+    /// Combines base learners fitted on the training rows with their out-of-fold predictions
+    /// (`oof[i]` = predictions of (MR, NN, GP, mean) for training target `y[i]` by fits without it).
+    pub fn from_parts(bases: Bases, oof: &[[f64; 4]], y: &[f64]) -> Result<Hybrid, ModelError> {
+        Ok(Hybrid {
+            bases,
+            weights: convex_relative_l1(oof, y)?,
+        })
+    }
+
+    /// Combines base learners with the fixed weights 1/4 each.
+    pub fn equal(bases: Bases) -> Hybrid {
+        Hybrid {
+            bases,
+            weights: [0.25; 4],
+        }
+    }
+
+    /// Predicts one row of raw features (target units).
+    pub fn predict_row(&self, row: &[f64]) -> f64 {
+        let p = self.bases.predict_row(row);
+        (0..4).map(|j| self.weights[j] * p[j]).sum()
+    }
+
+    /// The combination in words.
+    pub fn description(&self) -> String {
+        let w = self.weights;
+        format!(
+            "Y = {:.4} MR + {:.4} NN + {:.4} GP + {:.4} × {:.4} (training mean); convex weights",
+            w[0], w[1], w[2], w[3], self.bases.mean
+        )
+    }
+}
+
+/// Grid steps per unit of [`convex_relative_l1`]'s simplex search.
+pub const WEIGHT_GRID: usize = 100;
+
+/// Weights w >= 0 with sum 1 minimising the article's criterion on the given predictions, the mean
+/// relative absolute error sum_i |y_i - sum_j w_j p_ij| / |y_i|, over the simplex grid of step
+/// 1/[`WEIGHT_GRID`] (exhaustive, so the optimum on the grid is exact and deterministic; ties go to
+/// the first point in lexicographic order).
+pub fn convex_relative_l1(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], ModelError> {
+    if let Some(i) = y.iter().position(|v| *v == 0.0) {
+        return Err(ModelError::Data(format!(
+            "target {} is zero: relative errors are undefined",
+            i + 1
+        )));
+    }
+    let g = WEIGHT_GRID;
+    let inv: Vec<f64> = y.iter().map(|v| 1.0 / v.abs()).collect();
+    let mut best = (f64::INFINITY, [0.0; 4]);
+    for a in 0..=g {
+        for b in 0..=g - a {
+            for c in 0..=g - a - b {
+                let w = [a, b, c, g - a - b - c].map(|v| v as f64 / g as f64);
+                let mut loss = 0.0;
+                for ((r, y), iy) in p.iter().zip(y).zip(&inv) {
+                    loss +=
+                        (y - (w[0] * r[0] + w[1] * r[1] + w[2] * r[2] + w[3] * r[3])).abs() * iy;
+                    if loss >= best.0 {
+                        break;
+                    }
+                }
+                if loss < best.0 {
+                    best = (loss, w);
+                }
+            }
+        }
+    }
+    if best.0.is_finite() {
+        Ok(best.1)
+    } else {
+        Err(ModelError::Numerical("no finite stacking weights".into()))
+    }
+}
+
+/// Weights w >= 0 with sum 1 minimising sum_i (y_i - sum_j w_j p_ij)^2, exactly: the minimum over
+/// every non-empty set of active components of the equality-constrained solution, when feasible.
+pub fn convex_least_squares(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], ModelError> {
+    let mut best: Option<(f64, [f64; 4])> = None;
+    for mask in 1u32..16 {
+        let active: Vec<usize> = (0..4).filter(|j| mask & (1 << j) != 0).collect();
+        let Some(w) = equality_ls(p, y, &active) else {
+            continue;
+        };
+        if w.iter().any(|v| *v < -1e-12) {
+            continue;
+        }
+        let w = w.map(|v| v.max(0.0));
+        let sse: f64 = p
+            .iter()
+            .zip(y)
+            .map(|(r, y)| (y - (0..4).map(|j| w[j] * r[j]).sum::<f64>()).powi(2))
+            .sum();
+        // Ties go to the set found first (fewer, earlier components).
+        if best
+            .as_ref()
+            .is_none_or(|(b, _)| sse < *b - 1e-12 * b.abs())
+        {
+            best = Some((sse, w));
+        }
+    }
+    best.map(|b| b.1)
+        .ok_or_else(|| ModelError::Numerical("no feasible stacking weights".into()))
+}
+
+/// Minimiser of the squared error with weights on `active` summing to 1 (KKT system solved by
+/// Gaussian elimination); None when singular.
+fn equality_ls(p: &[[f64; 4]], y: &[f64], active: &[usize]) -> Option<[f64; 4]> {
+    let m = active.len();
+    // [G 1; 1' 0] [w; lambda] = [P'y; 1]
+    let mut a = vec![vec![0.0; m + 2]; m + 1];
+    for (r, &j) in active.iter().enumerate() {
+        for (c, &k) in active.iter().enumerate() {
+            a[r][c] = p.iter().map(|row| row[j] * row[k]).sum();
+        }
+        a[r][m] = 1.0;
+        a[r][m + 1] = p.iter().zip(y).map(|(row, y)| row[j] * y).sum();
+    }
+    for c in 0..m {
+        a[m][c] = 1.0;
+    }
+    a[m][m + 1] = 1.0;
+    let scale = a
+        .iter()
+        .flat_map(|r| r.iter())
+        .fold(0.0f64, |s, v| s.max(v.abs()));
+    for c in 0..=m {
+        let piv = (c..=m).max_by(|&x, &z| a[x][c].abs().total_cmp(&a[z][c].abs()))?;
+        if a[piv][c].abs() <= 1e-12 * scale.max(1.0) {
+            return None;
+        }
+        a.swap(c, piv);
+        for r in 0..=m {
+            if r != c {
+                let f = a[r][c] / a[c][c];
+                for k in c..m + 2 {
+                    a[r][k] -= f * a[c][k];
+                }
+            }
+        }
+    }
+    let mut w = [0.0; 4];
+    for (r, &j) in active.iter().enumerate() {
+        w[j] = a[r][m + 1] / a[r][r];
+    }
+    Some(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn convex_weights_by_hand() {
+        // y equals component 1 exactly: all weight on it.
+        let p: Vec<[f64; 4]> = (0..5)
+            .map(|i| [i as f64, 2.0 * i as f64, 7.0, 1.0])
+            .collect();
+        let y: Vec<f64> = p.iter().map(|r| r[1]).collect();
+        let w = convex_least_squares(&p, &y).unwrap();
+        assert!((w[1] - 1.0).abs() < 1e-12 && w[0].abs() < 1e-12, "{w:?}");
+        // y halfway between components 0 and 2 on every row: weights 1/2, 1/2.
+        let y: Vec<f64> = p.iter().map(|r| 0.5 * (r[0] + r[2])).collect();
+        let w = convex_least_squares(&p, &y).unwrap();
+        assert!(
+            (w[0] - 0.5).abs() < 1e-9 && (w[2] - 0.5).abs() < 1e-9,
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn convex_weights_beat_a_fine_simplex_grid() {
+        // Brute-force reference: the exact solution is no worse than any grid point of the simplex.
+        let p: Vec<[f64; 4]> = (0..9)
+            .map(|i| {
+                let t = i as f64;
+                [t.sin() * 3.0 + t, t * 0.7 + 1.0, (t * 1.3).cos() + t, 4.0]
+            })
+            .collect();
+        let y: Vec<f64> = (0..9)
+            .map(|i| i as f64 + 0.3 * (i as f64 * 2.1).sin())
+            .collect();
+        let sse = |w: [f64; 4]| -> f64 {
+            p.iter()
+                .zip(&y)
+                .map(|(r, y)| (y - (0..4).map(|j| w[j] * r[j]).sum::<f64>()).powi(2))
+                .sum()
+        };
+        let w = convex_least_squares(&p, &y).unwrap();
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12 && w.iter().all(|v| *v >= 0.0));
+        let best = sse(w);
+        let steps = 40;
+        for a in 0..=steps {
+            for b in 0..=steps - a {
+                for c in 0..=steps - a - b {
+                    let g = [a as f64, b as f64, c as f64, (steps - a - b - c) as f64]
+                        .map(|v| v / steps as f64);
+                    assert!(best <= sse(g) + 1e-9, "{w:?} {best} vs {g:?} {}", sse(g));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn folds_partition_the_rows() {
+        let rows: Vec<usize> = (10..17).collect();
+        let f = folds(&rows, 3);
+        assert_eq!(f.len(), 3);
+        let mut held: Vec<usize> = f.iter().flat_map(|(_, t)| t.clone()).collect();
+        held.sort();
+        assert_eq!(held, rows);
+        for (train, test) in &f {
+            assert_eq!(train.len() + test.len(), 7);
+            assert!(test.iter().all(|r| !train.contains(r)));
+        }
+    }
+}
