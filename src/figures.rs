@@ -1,0 +1,504 @@
+//! PNG figures drawn with plotters' bitmap backend (no external programs): the height field as a
+//! shaded 3D surface (like the article's Fig. 2), a visibility network drawn over the image (Fig. 4),
+//! log-log fits of the Hurst estimators, and measured against predicted values per model (Fig. 9).
+//!
+//! Text (titles, axis labels) needs a system sans-serif font found through fontconfig. Where none is
+//! installed, each figure is drawn again without any text rather than failing.
+
+use ndarray::Array2;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use semvis_fractal::LogLogFit;
+use semvis_visibility::graph::Csr;
+use semvis_visibility::nodes::Node;
+use std::path::{Path, PathBuf};
+
+/// A figure could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// Plotters failed (the message says why).
+    #[error("{path}: cannot draw the figure: {message}")]
+    Draw {
+        /// The PNG being written.
+        path: PathBuf,
+        /// Plotters' message.
+        message: String,
+    },
+    /// The data cannot be plotted (empty, not finite, lengths differ).
+    #[error("{path}: nothing to plot: {message}")]
+    Data {
+        /// The PNG being written.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+type DrawResult = Result<(), String>;
+
+/// Draws with text first, then without if text failed (no font); writes the PNG.
+fn with_fallback(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl Fn(&Area, bool) -> DrawResult,
+) -> Result<(), FigureError> {
+    let attempt = |text: bool| -> DrawResult {
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        draw(&root, text)?;
+        root.present().map_err(|e| e.to_string())
+    };
+    attempt(true)
+        .or_else(|_| attempt(false))
+        .map_err(|message| FigureError::Draw {
+            path: path.to_path_buf(),
+            message,
+        })
+}
+
+fn s<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// A perceptual-ish colour ramp (dark blue -> teal -> yellow) for t in [0, 1].
+fn ramp(t: f64) -> (f64, f64, f64) {
+    let stops = [
+        (0.0, (0.23, 0.11, 0.45)),
+        (0.35, (0.13, 0.45, 0.56)),
+        (0.7, (0.28, 0.74, 0.43)),
+        (1.0, (0.99, 0.91, 0.15)),
+    ];
+    let t = t.clamp(0.0, 1.0);
+    for w in stops.windows(2) {
+        let ((t0, c0), (t1, c1)) = (w[0], w[1]);
+        if t <= t1 {
+            let u = (t - t0) / (t1 - t0);
+            return (
+                c0.0 + u * (c1.0 - c0.0),
+                c0.1 + u * (c1.1 - c0.1),
+                c0.2 + u * (c1.2 - c0.2),
+            );
+        }
+    }
+    stops[3].1
+}
+
+fn min_max(z: &Array2<f32>) -> (f64, f64) {
+    z.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v as f64), b.max(v as f64))
+        })
+}
+
+/// The height field `z[[row, col]]` as a shaded 3D surface seen from above at 45° azimuth and
+/// 35° elevation: quads drawn back to front (painter's algorithm), coloured by height and shaded
+/// by a Lambertian light. Fields larger than 96 pixels a side are block-averaged first. The
+/// vertical scale is 0.35 of the field's width for the full height range.
+pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), FigureError> {
+    let data_err = |m: &str| FigureError::Data {
+        path: path.to_path_buf(),
+        message: m.to_string(),
+    };
+    if z.nrows() < 2 || z.ncols() < 2 || z.iter().any(|v| !v.is_finite()) {
+        return Err(data_err("the field needs 2x2 finite heights"));
+    }
+    let (g, _) = semvis_image::ops::resample_block_mean(z, 96);
+    let (rows, cols) = g.dim();
+    let (lo, hi) = min_max(&g);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let side = (rows.max(cols) - 1) as f64;
+    // World coordinates: x along columns, y along rows, both in [-1, 1] of the longer side.
+    let world = |r: usize, c: usize| -> [f64; 3] {
+        [
+            2.0 * c as f64 / side - (cols - 1) as f64 / side,
+            2.0 * r as f64 / side - (rows - 1) as f64 / side,
+            0.7 * (g[[r, c]] as f64 - lo) / span,
+        ]
+    };
+    let (az, el) = (45f64.to_radians(), 35f64.to_radians());
+    let project = |p: [f64; 3]| -> (f64, f64, f64) {
+        let x = p[0] * az.cos() - p[1] * az.sin();
+        let y = p[0] * az.sin() + p[1] * az.cos();
+        let up = p[2] * el.cos() - y * el.sin();
+        let depth = -y * el.cos() - p[2] * el.sin();
+        (x, up, depth)
+    };
+    let mut quads = Vec::with_capacity((rows - 1) * (cols - 1));
+    let light = {
+        let l = [-0.5f64, -0.8, 1.2];
+        let n = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+        [l[0] / n, l[1] / n, l[2] / n]
+    };
+    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for r in 0..rows - 1 {
+        for c in 0..cols - 1 {
+            let w = [
+                world(r, c),
+                world(r, c + 1),
+                world(r + 1, c + 1),
+                world(r + 1, c),
+            ];
+            let a = [w[2][0] - w[0][0], w[2][1] - w[0][1], w[2][2] - w[0][2]];
+            let b = [w[3][0] - w[1][0], w[3][1] - w[1][1], w[3][2] - w[1][2]];
+            let mut n = [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ];
+            if n[2] < 0.0 {
+                n = [-n[0], -n[1], -n[2]];
+            }
+            let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-12);
+            let lambert = ((n[0] * light[0] + n[1] * light[1] + n[2] * light[2]) / nn).max(0.0);
+            let shade = 0.5 + 0.5 * lambert;
+            let h = (w.iter().map(|p| p[2]).sum::<f64>() / 4.0) / 0.7;
+            let (cr, cg, cb) = ramp(h);
+            let pts: Vec<(f64, f64, f64)> = w.iter().map(|&p| project(p)).collect();
+            for p in &pts {
+                umin = umin.min(p.0);
+                umax = umax.max(p.0);
+                vmin = vmin.min(p.1);
+                vmax = vmax.max(p.1);
+            }
+            let depth = pts.iter().map(|p| p.2).sum::<f64>() / 4.0;
+            let colour = RGBColor(
+                (255.0 * cr * shade) as u8,
+                (255.0 * cg * shade) as u8,
+                (255.0 * cb * shade) as u8,
+            );
+            quads.push((depth, pts, colour));
+        }
+    }
+    // Far quads first.
+    quads.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let size = (800u32, 640u32);
+    with_fallback(path, size, |root, text| {
+        let top = if text { 50.0 } else { 20.0 };
+        let (w, h) = (size.0 as f64 - 40.0, size.1 as f64 - top - 20.0);
+        let k = (w / (umax - umin)).min(h / (vmax - vmin));
+        let ox = 20.0 + (w - k * (umax - umin)) / 2.0;
+        let oy = top + (h - k * (vmax - vmin)) / 2.0;
+        let to_px = |p: &(f64, f64, f64)| -> (i32, i32) {
+            (
+                (ox + k * (p.0 - umin)).round() as i32,
+                (oy + k * (vmax - p.1)).round() as i32,
+            )
+        };
+        for (_, pts, colour) in &quads {
+            let poly: Vec<(i32, i32)> = pts.iter().map(to_px).collect();
+            root.draw(&Polygon::new(poly.clone(), colour.filled()))
+                .map_err(s)?;
+            // The outline in the same colour closes hairline gaps between neighbours.
+            let mut ring = poly;
+            ring.push(ring[0]);
+            root.draw(&PathElement::new(ring, *colour)).map_err(s)?;
+        }
+        if text {
+            root.draw(&Text::new(
+                title.to_string(),
+                (20, 15),
+                ("sans-serif", 22).into_font(),
+            ))
+            .map_err(s)?;
+        }
+        Ok(())
+    })
+}
+
+/// The field `z` as a grey image with the visibility network `graph` over `nodes` (ids = positions
+/// in `nodes`, `(row, col)` grid points of `z`) drawn on it: edges as translucent red lines, nodes
+/// as dots.
+pub fn network_overlay(
+    z: &Array2<f32>,
+    nodes: &[Node],
+    graph: &Csr,
+    path: &Path,
+    title: &str,
+) -> Result<(), FigureError> {
+    let (rows, cols) = z.dim();
+    if rows < 2 || cols < 2 || graph.node_count() != nodes.len() {
+        return Err(FigureError::Data {
+            path: path.to_path_buf(),
+            message: format!(
+                "a {cols}x{rows} field with {} nodes and a graph of {}",
+                nodes.len(),
+                graph.node_count()
+            ),
+        });
+    }
+    let k = (640.0 / rows.max(cols) as f64).max(1.0);
+    let (lo, hi) = min_max(z);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let img_w = (cols as f64 * k).ceil() as u32;
+    let img_h = (rows as f64 * k).ceil() as u32;
+    let top = 40u32;
+    let size = (img_w + 20, img_h + top + 10);
+    with_fallback(path, size, |root, text| {
+        let (ox, oy) = (10.0, if text { top as f64 } else { 10.0 });
+        for r in 0..rows {
+            for c in 0..cols {
+                let g = (255.0 * (z[[r, c]] as f64 - lo) / span) as u8;
+                let x0 = (ox + c as f64 * k) as i32;
+                let y0 = (oy + r as f64 * k) as i32;
+                let x1 = (ox + (c + 1) as f64 * k) as i32;
+                let y1 = (oy + (r + 1) as f64 * k) as i32;
+                root.draw(&Rectangle::new(
+                    [(x0, y0), (x1.max(x0 + 1), y1.max(y0 + 1))],
+                    RGBColor(g, g, g).filled(),
+                ))
+                .map_err(s)?;
+            }
+        }
+        let at = |n: Node| -> (i32, i32) {
+            (
+                (ox + (n.1 as f64 + 0.5) * k) as i32,
+                (oy + (n.0 as f64 + 0.5) * k) as i32,
+            )
+        };
+        let edge_style = RGBAColor(230, 40, 20, 0.35).stroke_width(1);
+        for (u, v) in graph.edges() {
+            root.draw(&PathElement::new(
+                vec![at(nodes[u as usize]), at(nodes[v as usize])],
+                edge_style,
+            ))
+            .map_err(s)?;
+        }
+        for &n in nodes {
+            root.draw(&Circle::new(at(n), 3, RGBColor(255, 200, 0).filled()))
+                .map_err(s)?;
+        }
+        if text {
+            root.draw(&Text::new(
+                title.to_string(),
+                (10, 10),
+                ("sans-serif", 20).into_font(),
+            ))
+            .map_err(s)?;
+        }
+        Ok(())
+    })
+}
+
+const PALETTE: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+    (lo - pad, hi + pad)
+}
+
+/// Log-log fits (points and fitted lines), one colour per named fit, e.g. R/S and DFA of the
+/// Hurst exponent (slopes are the estimates).
+pub fn loglog_fits(
+    fits: &[(&str, &LogLogFit)],
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+) -> Result<(), FigureError> {
+    let all_x: Vec<f64> = fits.iter().flat_map(|f| f.1.log_scale.clone()).collect();
+    let all_y: Vec<f64> = fits.iter().flat_map(|f| f.1.log_value.clone()).collect();
+    if all_x.is_empty() || all_x.iter().chain(&all_y).any(|v| !v.is_finite()) {
+        return Err(FigureError::Data {
+            path: path.to_path_buf(),
+            message: "no finite fit points".into(),
+        });
+    }
+    let fold = |v: &[f64]| {
+        v.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let (x0, x1) = padded(fold(&all_x).0, fold(&all_x).1);
+    let (y0, y1) = padded(fold(&all_y).0, fold(&all_y).1);
+    with_fallback(path, (800, 600), |root, text| {
+        let mut b = ChartBuilder::on(root);
+        b.margin(15);
+        if text {
+            b.caption(title, ("sans-serif", 22))
+                .x_label_area_size(45)
+                .y_label_area_size(60);
+        }
+        let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
+        if text {
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .draw()
+                .map_err(s)?;
+        }
+        for (i, (name, fit)) in fits.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = fit
+                .log_scale
+                .iter()
+                .copied()
+                .zip(fit.log_value.iter().copied())
+                .collect();
+            let series = chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 5, colour.filled())))
+                .map_err(s)?;
+            if text {
+                series
+                    .label(format!("{name}: slope {:.3}, R² {:.3}", fit.slope, fit.r2))
+                    .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
+            }
+            let (a, b2) = fold(&fit.log_scale);
+            chart
+                .draw_series(LineSeries::new(
+                    [a, b2].map(|x| (x, fit.intercept + fit.slope * x)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(s)?;
+        }
+        if text {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(s)?;
+        }
+        Ok(())
+    })
+}
+
+/// Measured against predicted values, one panel per model (like the article's Fig. 9): a point per
+/// specimen and the line predicted = measured.
+pub fn measured_vs_predicted(
+    measured: &[f64],
+    models: &[(&str, &[f64])],
+    path: &Path,
+    title: &str,
+) -> Result<(), FigureError> {
+    let bad = |m: String| FigureError::Data {
+        path: path.to_path_buf(),
+        message: m,
+    };
+    if measured.is_empty() || models.is_empty() {
+        return Err(bad("no values or no models".into()));
+    }
+    for (name, p) in models {
+        if p.len() != measured.len() {
+            return Err(bad(format!(
+                "model {name} has {} predictions for {} measured values",
+                p.len(),
+                measured.len()
+            )));
+        }
+    }
+    let all: Vec<f64> = measured
+        .iter()
+        .chain(models.iter().flat_map(|m| m.1.iter()))
+        .copied()
+        .collect();
+    if all.iter().any(|v| !v.is_finite()) {
+        return Err(bad("a value is not finite".into()));
+    }
+    let (lo, hi) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let (lo, hi) = padded(lo, hi);
+    let ncols = models.len().min(2);
+    let nrows = models.len().div_ceil(ncols);
+    let size = (460 * ncols as u32, 420 * nrows as u32 + 40);
+    with_fallback(path, size, |root, text| {
+        let body = if text {
+            root.titled(title, ("sans-serif", 24)).map_err(s)?
+        } else {
+            root.clone()
+        };
+        let panels = body.split_evenly((nrows, ncols));
+        for (i, (name, pred)) in models.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            let mut b = ChartBuilder::on(&panels[i]);
+            b.margin(12);
+            if text {
+                b.caption(*name, ("sans-serif", 20))
+                    .x_label_area_size(40)
+                    .y_label_area_size(50);
+            }
+            let mut chart = b.build_cartesian_2d(lo..hi, lo..hi).map_err(s)?;
+            if text {
+                chart
+                    .configure_mesh()
+                    .x_desc("measured")
+                    .y_desc("predicted")
+                    .draw()
+                    .map_err(s)?;
+            }
+            chart
+                .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
+                .map_err(s)?;
+            chart
+                .draw_series(
+                    measured
+                        .iter()
+                        .zip(pred.iter())
+                        .map(|(&m, &p)| Circle::new((m, p), 5, colour.filled())),
+                )
+                .map_err(s)?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn png_size(path: &Path) -> (u32, u32) {
+        let b = std::fs::read(path).unwrap();
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+        (
+            u32::from_be_bytes(b[16..20].try_into().unwrap()),
+            u32::from_be_bytes(b[20..24].try_into().unwrap()),
+        )
+    }
+
+    #[test]
+    fn figures_are_pngs_of_the_stated_size_and_bad_data_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let z = Array2::from_shape_fn((20, 30), |(r, c)| ((r * 7 + c * 3) % 11) as f32);
+        let p = dir.path().join("s.png");
+        surface_3d(&z, &p, "t").unwrap();
+        assert_eq!(png_size(&p), (800, 640));
+        let nodes = vec![(0u32, 0u32), (5, 5), (10, 20)];
+        let g = Csr::from_edges(3, &[(0, 1), (1, 2)]);
+        let p = dir.path().join("n.png");
+        network_overlay(&z, &nodes, &g, &p, "t").unwrap();
+        assert!(png_size(&p).0 > 600);
+        let fit = LogLogFit::new(vec![1.0, 2.0, 3.0], vec![0.5, 1.1, 1.4]).unwrap();
+        let p = dir.path().join("h.png");
+        loglog_fits(&[("R/S", &fit)], &p, "t", "x", "y").unwrap();
+        assert_eq!(png_size(&p), (800, 600));
+        let p = dir.path().join("m.png");
+        let m = [1.0, 2.0, 3.0];
+        measured_vs_predicted(
+            &m,
+            &[("mr", &[1.1, 2.0, 2.9]), ("nn", &[1.0, 2.2, 3.0])],
+            &p,
+            "t",
+        )
+        .unwrap();
+        assert_eq!(png_size(&p), (920, 460));
+        assert!(matches!(
+            measured_vs_predicted(&m, &[("mr", &[1.0])], &p, "t"),
+            Err(FigureError::Data { .. })
+        ));
+        let flat = Array2::from_elem((1, 5), 1.0f32);
+        assert!(surface_3d(&flat, &p, "t").is_err());
+        assert!(network_overlay(&z, &nodes[..2], &g, &p, "t").is_err());
+    }
+}
