@@ -31,6 +31,14 @@ pub enum VisibilityError {
         /// Flat (row-major) index of the first offending value.
         index: usize,
     },
+    /// An input file (series or node list) could not be read.
+    #[error("{}: {reason}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The field is too large for u32 node ids or exact integer spans.
     #[error("field of {rows}x{cols} is too large (at most 2^31 nodes and 2^24 pixels per side)")]
     TooLarge {

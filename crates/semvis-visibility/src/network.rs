@@ -49,10 +49,15 @@ use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 /// Levels of the max-pyramid: blocks up to `2^MAX_LEVEL` pixels wide.
 const MAX_LEVEL: u32 = 7;
 
+/// The smallest pyramid level tried: below it a direct test is as cheap as a block test.
+const MIN_LEVEL: u32 = 3;
+
+/// Direct steps before the pyramid is tried: most pairs over rough terrain are blocked by then.
+const WARMUP: i64 = 6;
+
 /// One orientation of the field with its max-pyramid.
 #[derive(Debug, Clone)]
 struct View {
-    rows: usize,
     cols: usize,
     z: Vec<f32>,
     /// `levels[k - 1]` is level `k`.
@@ -99,85 +104,108 @@ impl View {
             }
             levels.push(Level { brows, bcols, max });
         }
-        View {
-            rows,
-            cols,
-            z,
-            levels,
+        View { cols, z, levels }
+    }
+
+    /// The walk state at column step `i`. The quotient comes from a float estimate corrected to
+    /// the exact integer (integer division is the slowest instruction on this path).
+    #[inline(always)]
+    fn walk_at(&self, s: &Seg, i: i64) -> Walk {
+        let num = i * s.e;
+        let mut q = (num as f64 / s.d as f64) as i64;
+        let mut f = num - q * s.d;
+        while f < 0 {
+            q -= 1;
+            f += s.d;
+        }
+        while f >= s.d {
+            q += 1;
+            f -= s.d;
+        }
+        Walk {
+            i,
+            q,
+            f,
+            p: (s.ra + s.sy * q) * self.cols as i64 + s.ca + s.sx * i,
         }
     }
 
+    /// Tests strip `w.i` (between column steps `i` and `i + 1`): the row line crossed strictly inside
+    /// it, if any, and the column line at step `i + 1` if it lies before `b`. Returns whether one of
+    /// them blocks; otherwise advances `w` to step `i + 1`.
     #[inline(always)]
-    fn at(&self, r: i64, c: i64) -> f64 {
-        debug_assert!(r >= 0 && c >= 0 && (r as usize) < self.rows && (c as usize) < self.cols);
-        self.z[r as usize * self.cols + c as usize] as f64
-    }
-
-    /// Whether strip `i` (between column steps `i` and `i + 1`) holds a blocking crossing.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn strip_blocks<C: Cmp>(&self, s: &Seg, i: i64) -> bool {
+    fn strip_blocks<C: Cmp>(&self, s: &Seg, w: &mut Walk) -> bool {
         let (d, e) = (s.d, s.e);
-        let q0 = i * e / d;
-        let num1 = (i + 1) * e;
-        let q1 = num1 / d;
-        let f1 = num1 - q1 * d;
-        if q1 > q0 && f1 != 0 {
-            // A row line crossed strictly inside the strip, at x-offset i + g / e, t = j / e.
-            let j = q1;
-            let g = j * d - i * e;
-            let r = s.ra + s.sy * j;
-            let x0 = s.ca + s.sx * i;
-            if C::ge(
-                self.at(r, x0),
-                (e - g) as f64,
-                self.at(r, x0 + s.sx),
-                g as f64,
-                s.za,
-                (e - j) as f64,
-                s.zb,
-                j as f64,
-            ) {
-                return true;
+        let z = &self.z[..];
+        let at = |p: i64| z[p as usize] as f64;
+        let mut f1 = w.f + e;
+        let mut q1 = w.q;
+        let mut pc = w.p + s.sx; // (row of q1, x(i + 1))
+        if f1 >= d {
+            f1 -= d;
+            q1 += 1;
+            pc += s.row_step;
+            if f1 != 0 {
+                // Row line ra + sy q1 crossed at x-offset i + (d - f) / e, t = q1 / e; the
+                // interpolation weights times e are f1 (at x(i)) and d - f (at x(i + 1)).
+                let pr = w.p + s.row_step;
+                if C::ge(
+                    at(pr),
+                    f1 as f64,
+                    at(pr + s.sx),
+                    (d - w.f) as f64,
+                    s.za,
+                    (e - q1) as f64,
+                    s.zb,
+                    q1 as f64,
+                ) {
+                    return true;
+                }
             }
         }
-        if i + 1 < d {
-            let x = s.ca + s.sx * (i + 1);
-            let r0 = s.ra + s.sy * q1;
+        let i1 = w.i + 1;
+        if i1 < d {
+            // Column line x(i + 1) crossed at y-offset q1 + f1 / d, t = i1 / d.
             let (h1, w1) = if f1 == 0 {
                 (0.0, 0.0)
             } else {
-                (self.at(r0 + s.sy, x), f1 as f64)
+                (at(pc + s.row_step), f1 as f64)
             };
             if C::ge(
-                self.at(r0, x),
+                at(pc),
                 (d - f1) as f64,
                 h1,
                 w1,
                 s.za,
-                (d - i - 1) as f64,
+                (d - i1) as f64,
                 s.zb,
-                (i + 1) as f64,
+                i1 as f64,
             ) {
                 return true;
             }
         }
+        *w = Walk {
+            i: i1,
+            q: q1,
+            f: f1,
+            p: pc,
+        };
         false
     }
 
-    /// Whether the run of column steps `i..i_end` (level `k`, `x(i)` aligned to `2^k`) can be
+    /// Whether the run of column steps `w.i..i_end` (level `k`, `x(i)` aligned to `2^k`) can be
     /// skipped: the segment's lowest point over it is strictly above the blocks' maximum.
     #[inline(always)]
-    fn run_clears<C: Cmp>(&self, s: &Seg, i: i64, i_end: i64, k: u32) -> bool {
+    fn run_clears<C: Cmp>(&self, s: &Seg, w: &Walk, i_end: i64, k: u32) -> bool {
         let lvl = &self.levels[k as usize - 1];
-        let x = s.ca + s.sx * i;
+        let x = s.ca + s.sx * w.i;
         let bc = if s.sx > 0 { x >> k } else { (x >> k) - 1 } as usize;
-        let q_lo = i * s.e / s.d;
-        let q_hi = (i_end * s.e + s.d - 1) / s.d;
+        // An upper bound of ceil(i_end e / d) (a larger row range only makes the test stricter).
+        let q_hi = (((i_end * s.e) as f64 / s.d as f64) as i64 + 1).min(s.e);
         let (r_lo, r_hi) = if s.sy > 0 {
-            (s.ra + q_lo, s.ra + q_hi)
+            (s.ra + w.q, s.ra + q_hi)
         } else {
-            (s.ra - q_hi, s.ra - q_lo)
+            (s.ra - q_hi, s.ra - w.q)
         };
         let last = lvl.brows - 1;
         let b_lo = ((r_lo >> k) as usize).min(last);
@@ -190,7 +218,7 @@ impl View {
         if b_hi > b_lo {
             m = m.max(lvl.max[b_hi * lvl.bcols + bc]);
         }
-        let im = if s.zb >= s.za { i } else { i_end };
+        let im = if s.zb >= s.za { w.i } else { i_end };
         !C::ge(
             m as f64,
             s.d as f64,
@@ -207,36 +235,65 @@ impl View {
     #[inline]
     fn sees<C: Cmp>(&self, s: &Seg) -> bool {
         let d = s.d;
-        // Random terrain mostly blocks right next to either end: test both end strips first.
-        if self.strip_blocks::<C>(s, 0) || self.strip_blocks::<C>(s, d - 1) {
+        // Rough terrain mostly blocks right next to the ends: test the strip at the lower end `a`,
+        // then the one at `b`, then the rest from `a`.
+        let mut w = Walk {
+            i: 0,
+            q: 0,
+            f: 0,
+            p: s.ra * self.cols as i64 + s.ca,
+        };
+        if self.strip_blocks::<C>(s, &mut w) {
+            return false;
+        }
+        // Step d - 1: (d - 1) e = (e - 1) d + (d - e) for e > 0.
+        let (q, f) = if s.e > 0 { (s.e - 1, d - s.e) } else { (0, 0) };
+        let mut wb = Walk {
+            i: d - 1,
+            q,
+            f,
+            p: (s.ra + s.sy * q) * self.cols as i64 + s.ca + s.sx * (d - 1),
+        };
+        if self.strip_blocks::<C>(s, &mut wb) {
             return false;
         }
         let top = self.levels.len() as u32;
-        let mut i = 1;
-        let mut k: u32 = 0;
-        while i < d - 1 {
-            if k > 0 {
-                let x = s.ca + s.sx * i;
-                k = k.min(x.trailing_zeros());
+        // Pyramid budget: the largest level worth trying. A failed try lowers it, a skip or every
+        // aligned position of the next level raises it, so rough terrain costs few failed tries.
+        let mut level = top;
+        while w.i < d - 1 {
+            let x = s.ca + s.sx * w.i;
+            if level < top && x & ((2 << level) - 1) == 0 {
+                level += 1;
             }
-            if k > 0 {
-                let i_end = (i + (1 << k)).min(d);
-                if self.run_clears::<C>(s, i, i_end, k) {
-                    i = i_end;
-                    k = (k + 1).min(top);
-                } else {
-                    k -= 1;
+            let k = level.min(x.trailing_zeros());
+            if k >= MIN_LEVEL && w.i >= WARMUP {
+                let i_end = (w.i + (1 << k)).min(d);
+                if self.run_clears::<C>(s, &w, i_end, k) {
+                    if i_end >= d - 1 {
+                        return true; // the last strip was tested first
+                    }
+                    w = self.walk_at(s, i_end);
+                    level = (k + 1).min(top);
+                    continue;
                 }
-                continue;
+                level = k - 1;
             }
-            if self.strip_blocks::<C>(s, i) {
+            if self.strip_blocks::<C>(s, &mut w) {
                 return false;
             }
-            i += 1;
-            k = top.min(2);
         }
         true
     }
+}
+
+/// Position of a walk along a segment: column step `i`, the row offset `q + f / d` of the segment
+/// there, and the flat index `p` of the grid node at row `ra + sy q`, column `x(i)`.
+struct Walk {
+    i: i64,
+    q: i64,
+    f: i64,
+    p: i64,
 }
 
 /// A segment in view coordinates: from `(ra, ca)` to `ra + sy e`, `ca + sx d`, with end heights.
@@ -247,6 +304,8 @@ struct Seg {
     e: i64,
     sx: i64,
     sy: i64,
+    /// `sy` times the row length of the view.
+    row_step: i64,
     za: f64,
     zb: f64,
 }
@@ -322,9 +381,15 @@ impl Terrain {
 
     #[inline]
     fn los<C: Cmp>(&self, a: Node, b: Node, criterion: Criterion) -> bool {
+        let (mut za, mut zb) = (self.height(a) as f64, self.height(b) as f64);
+        // Walk from the lower end, where the segment is lowest and blocking most likely (the
+        // definition is symmetric in a and b, and every comparison exact, so the answer is the same).
+        let (a, b) = if za <= zb { (a, b) } else { (b, a) };
+        if za > zb {
+            std::mem::swap(&mut za, &mut zb);
+        }
         let (ra, ca, rb, cb) = (a.0 as i64, a.1 as i64, b.0 as i64, b.1 as i64);
         let (dx, dy) = (cb - ca, rb - ra);
-        let (mut za, mut zb) = (self.height(a) as f64, self.height(b) as f64);
         if criterion == Criterion::Horizontal {
             za = za.min(zb);
             zb = za;
@@ -340,6 +405,7 @@ impl Terrain {
                     e: dy.abs(),
                     sx: sgn(dx),
                     sy: sgn(dy),
+                    row_step: sgn(dy) * self.cols as i64,
                     za,
                     zb,
                 },
@@ -354,6 +420,7 @@ impl Terrain {
                     e: dx.abs(),
                     sx: sgn(dy),
                     sy: sgn(dx),
+                    row_step: sgn(dx) * self.rows as i64,
                     za,
                     zb,
                 },

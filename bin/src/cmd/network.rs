@@ -1,0 +1,154 @@
+//! `semvis network`: the visibility network of a height field (exact 3D, or IVG_8 / IVG_4).
+
+use anyhow::{bail, Context, Result};
+use semvis::image::{read_height_field, ReadOptions};
+use semvis::visibility::graph::{Counts, Csr};
+use semvis::visibility::ivg::{image_visibility_counts, image_visibility_graph, Neighbourhood};
+use semvis::visibility::network::Terrain;
+use semvis::visibility::nodes::{Node, NodeSpec};
+use semvis::visibility::{export, input, Criterion, Kind};
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
+    pub image: PathBuf,
+    /// Node set: all, lattice:RxC, random:N or extrema (strict local extrema: maxima, then minima).
+    #[arg(long, default_value = "all")]
+    pub nodes: String,
+    /// Node list instead of --nodes: an (N, 2) integer .npy array of (row, col); ids follow its order.
+    #[arg(long, value_name = "F")]
+    pub nodes_npy: Option<PathBuf>,
+    /// Seed of random:N node sets (ChaCha8).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Block-average the field so that the longer side has N pixels before building the network.
+    #[arg(long, value_name = "N")]
+    pub resample: Option<usize>,
+    /// Horizontal criterion (every crossing strictly below both ends) instead of natural.
+    #[arg(long)]
+    pub horizontal: bool,
+    /// Network: 3d (exact 3D visibility), ivg8 or ivg4 (image visibility graphs, all pixels).
+    #[arg(long, default_value = "3d")]
+    pub kind: Kind,
+    /// Write the edge list ("u v" per line, each edge once) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub edges: Option<PathBuf>,
+    /// Write GraphML with node attributes x (column), y (row), z (height) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub graphml: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let options = ReadOptions {
+        resample: args.resample,
+        ..ReadOptions::default()
+    };
+    let field = read_height_field(&args.image, &options)?;
+    let z = &field.heights;
+    let (rows, cols) = z.dim();
+    let criterion = if args.horizontal {
+        Criterion::Horizontal
+    } else {
+        Criterion::Natural
+    };
+    let spec: NodeSpec = args.nodes.parse()?;
+    let nodes: Vec<Node> = match (&args.nodes_npy, args.kind) {
+        (Some(p), Kind::ThreeD) => input::read_nodes_npy(p)?,
+        (None, Kind::ThreeD) => spec.build(z, args.seed)?,
+        (Some(_), _) => bail!("--nodes-npy applies to --kind 3d only (IVGs use every pixel)"),
+        (None, _) if spec != NodeSpec::All => {
+            bail!(
+                "--kind {} uses every pixel; --nodes must be all",
+                args.kind.name()
+            )
+        }
+        (None, _) => semvis::visibility::nodes::all(rows, cols)?,
+    };
+    let want_graph = args.edges.is_some() || args.graphml.is_some();
+    let start = Instant::now();
+    let (counts, graph): (Counts, Option<Csr>) = match (args.kind, want_graph) {
+        (Kind::ThreeD, true) => {
+            let g = Terrain::new(z)?.network(&nodes, criterion)?;
+            (g.counts(), Some(g))
+        }
+        (Kind::ThreeD, false) => (Terrain::new(z)?.counts(&nodes, criterion)?, None),
+        (k, want) => {
+            let nb = if k == Kind::Ivg8 {
+                Neighbourhood::Eight
+            } else {
+                Neighbourhood::Four
+            };
+            if want {
+                let g = image_visibility_graph(z, nb, criterion)?;
+                (g.counts(), Some(g))
+            } else {
+                (image_visibility_counts(z, nb, criterion)?, None)
+            }
+        }
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(g) = &graph {
+        if let Some(path) = &args.edges {
+            let mut buf = Vec::new();
+            export::write_edge_list(g, &mut buf)?;
+            semvis::output::write_atomic(path, &buf)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let Some(path) = &args.graphml {
+            let heights: Vec<f32> = nodes
+                .iter()
+                .map(|&(r, c)| z[[r as usize, c as usize]])
+                .collect();
+            let mut buf = Vec::new();
+            export::write_graphml(g, &nodes, &heights, &mut buf)?;
+            semvis::output::write_atomic(path, &buf)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    let n = counts.node_count();
+    if args.json {
+        let out = json!({
+            "file": args.image.display().to_string(),
+            "width": cols,
+            "height": rows,
+            "kind": args.kind.name(),
+            "criterion": criterion.name(),
+            "node_set": if args.nodes_npy.is_some() { "npy".to_string() } else { args.nodes.clone() },
+            "nodes": n,
+            "edges": counts.edges,
+            "density": counts.density(),
+            "mean_degree": counts.mean_degree(),
+            "max_degree": counts.max_degree(),
+            "seconds": seconds,
+            "edges_file": args.edges.as_ref().map(|p| p.display().to_string()),
+            "graphml_file": args.graphml.as_ref().map(|p| p.display().to_string()),
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: {}x{} field, {} network ({}), {} nodes, {} edges",
+            args.image.display(),
+            cols,
+            rows,
+            args.kind.name(),
+            criterion.name(),
+            n,
+            counts.edges
+        );
+        if let (Some(d), Some(k)) = (counts.density(), counts.mean_degree()) {
+            println!(
+                "density {d:.6}, mean degree {k:.3}, max degree {}",
+                counts.max_degree()
+            );
+        }
+        println!("built in {seconds:.3} s");
+    }
+    Ok(ExitCode::SUCCESS)
+}

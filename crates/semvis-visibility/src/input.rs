@@ -1,0 +1,142 @@
+//! Reading the inputs of the CLI that are not height fields: 1D series and node lists.
+
+use crate::nodes::Node;
+use crate::VisibilityError;
+use ndarray::{Array1, Array2};
+use ndarray_npy::read_npy;
+use std::path::Path;
+
+fn file_error(path: &Path, reason: impl Into<String>) -> VisibilityError {
+    VisibilityError::File {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    }
+}
+
+/// Reads a series: a `.npy` file holding a 1D array (float or integer; an (n, 1) or (1, n) array is
+/// accepted too), or text with one number per line (blank lines and lines starting with `#` are
+/// skipped). Values must be finite.
+pub fn read_series(path: &Path) -> Result<Vec<f64>, VisibilityError> {
+    let is_npy = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    let values = if is_npy {
+        read_npy_values(path)?
+    } else {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| file_error(path, format!("cannot read as text: {e}")))?;
+        let mut v = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let t = line.trim();
+            if t.is_empty() || t.starts_with('#') {
+                continue;
+            }
+            let x: f64 = t
+                .parse()
+                .map_err(|_| file_error(path, format!("line {}: {t:?} is not a number", i + 1)))?;
+            v.push(x);
+        }
+        v
+    };
+    if values.is_empty() {
+        return Err(file_error(path, "the series is empty"));
+    }
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(file_error(path, format!("value {i} is not finite")));
+    }
+    Ok(values)
+}
+
+fn read_npy_values(path: &Path) -> Result<Vec<f64>, VisibilityError> {
+    macro_rules! try_types {
+        ($($t:ty),*) => {$(
+            if let Ok(a) = read_npy::<_, Array1<$t>>(path) {
+                return Ok(a.iter().map(|&x| x as f64).collect());
+            }
+            if let Ok(a) = read_npy::<_, Array2<$t>>(path) {
+                if a.nrows() == 1 || a.ncols() == 1 {
+                    return Ok(a.iter().map(|&x| x as f64).collect());
+                }
+                return Err(file_error(path, format!("a series must be 1D, not {}x{}", a.nrows(), a.ncols())));
+            }
+        )*};
+    }
+    try_types!(f64, f32, i64, i32, i16, u16, u8, i8, u32);
+    // Report the reader's own message for the most common type.
+    match read_npy::<_, Array1<f64>>(path) {
+        Err(e) => Err(file_error(
+            path,
+            format!("not a readable 1D .npy array: {e}"),
+        )),
+        Ok(_) => unreachable!("handled above"),
+    }
+}
+
+/// Reads a node list from a `.npy` file holding an (N, 2) integer array of `(row, col)`.
+pub fn read_nodes_npy(path: &Path) -> Result<Vec<Node>, VisibilityError> {
+    macro_rules! try_types {
+        ($($t:ty),*) => {$(
+            if let Ok(a) = read_npy::<_, Array2<$t>>(path) {
+                if a.ncols() != 2 {
+                    return Err(file_error(path, format!("a node list must be (N, 2) (row, col), not ({}, {})", a.nrows(), a.ncols())));
+                }
+                let mut out = Vec::with_capacity(a.nrows());
+                for (i, row) in a.rows().into_iter().enumerate() {
+                    let (r, c) = (row[0] as i128, row[1] as i128);
+                    if r < 0 || c < 0 || r > u32::MAX as i128 || c > u32::MAX as i128 {
+                        return Err(file_error(path, format!("node {i} = ({r}, {c}) is not a grid point")));
+                    }
+                    out.push((r as u32, c as u32));
+                }
+                return Ok(out);
+            }
+        )*};
+    }
+    try_types!(i64, i32, u32, u64, i16, u16, u8, i8);
+    match read_npy::<_, Array2<i64>>(path) {
+        Err(e) => Err(file_error(
+            path,
+            format!("not an (N, 2) integer .npy array: {e}"),
+        )),
+        Ok(_) => unreachable!("handled above"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray_npy::write_npy;
+
+    #[test]
+    fn reads_text_and_npy_series_and_node_lists() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = dir.path().join("s.txt");
+        std::fs::write(&t, "# header\n1\n2.5\n\n-3e1\n").unwrap();
+        assert_eq!(read_series(&t).unwrap(), vec![1.0, 2.5, -30.0]);
+        std::fs::write(&t, "1\nabc\n").unwrap();
+        let err = read_series(&t).unwrap_err().to_string();
+        assert!(err.contains("s.txt") && err.contains("line 2"), "{err}");
+        let n = dir.path().join("s.npy");
+        write_npy(&n, &Array1::from(vec![1.0f32, 2.0])).unwrap();
+        assert_eq!(read_series(&n).unwrap(), vec![1.0, 2.0]);
+        let nodes = dir.path().join("n.npy");
+        write_npy(
+            &nodes,
+            &Array2::from_shape_vec((2, 2), vec![0i64, 1, 5, 3]).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(read_nodes_npy(&nodes).unwrap(), vec![(0, 1), (5, 3)]);
+        write_npy(
+            &nodes,
+            &Array2::from_shape_vec((1, 2), vec![-1i32, 1]).unwrap(),
+        )
+        .unwrap();
+        assert!(read_nodes_npy(&nodes).is_err());
+        write_npy(&nodes, &Array2::<i64>::zeros((2, 3))).unwrap();
+        assert!(read_nodes_npy(&nodes)
+            .unwrap_err()
+            .to_string()
+            .contains("(N, 2)"));
+        assert!(read_series(&dir.path().join("missing.txt")).is_err());
+    }
+}
