@@ -91,6 +91,14 @@ pub(crate) fn decode(
             if page != 1 {
                 return Err(page_err(path, page, 1));
             }
+            // The png crate accepts a file cut inside its end chunk; a cut file is still cut.
+            const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
+            if f == image::ImageFormat::Png && !bytes.windows(12).rev().any(|w| w == IEND) {
+                return Err(ImageError::Truncated {
+                    path: path.to_path_buf(),
+                    detail: "the PNG does not end with its IEND chunk".into(),
+                });
+            }
             decode_with_image_crate(path, bytes, f, max_pixels)
         }
         Ok(f) => Err(ImageError::Unsupported {
@@ -161,6 +169,15 @@ fn decode_tiff(
     let photometric = info.uint(p, tiffmeta::TAG_PHOTOMETRIC).unwrap_or(1);
     let bits = info.uint(p, tiffmeta::TAG_BITS).unwrap_or(1);
     let samples = info.uint(p, tiffmeta::TAG_SAMPLES).unwrap_or(1);
+    // Bounds the decoder's buffer (pixels x samples x bytes) before it allocates anything.
+    if !(1..=4).contains(&samples) || !(1..=64).contains(&bits) {
+        return Err(ImageError::Unsupported {
+            path: path.to_path_buf(),
+            detail: format!(
+                "{samples} samples of {bits} bits per pixel (1 to 4 samples of up to 64 bits are read)"
+            ),
+        });
+    }
 
     // The tiff crate does not decode palette images; it does decode their indices if the page is
     // relabelled as grey. So patch PhotometricInterpretation 3 -> 1 in a copy, decode, then look

@@ -545,3 +545,65 @@ fn databar_detection_holds_across_seeds_hurst_and_styles() {
         }
     }
 }
+
+#[test]
+fn every_truncation_and_many_byte_flips_give_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = MicrographSpec {
+        rows: 12,
+        cols: 16,
+        databar_rows: 4,
+        ..Default::default()
+    };
+    for format in [FileFormat::Tiff, FileFormat::Png] {
+        let (bytes, _) = encode_micrograph(&spec, format).unwrap();
+        let p = dir.path().join("mangled.img");
+        // Every proper prefix is an error (the TIFF directory and the PNG end chunk come last).
+        for len in 0..bytes.len() {
+            std::fs::write(&p, &bytes[..len]).unwrap();
+            let e = read_height_field(&p, &ReadOptions::default())
+                .map(|_| format!("{format:?} prefix of {len} of {} bytes read", bytes.len()))
+                .expect_err("a truncated file must not read");
+            assert!(e.to_string().contains("mangled.img"), "{e}");
+        }
+        // Deterministic byte flips: whatever happens, no panic and no non-finite height.
+        let mut state = 0x9e3779b97f4a7c15u64;
+        for _ in 0..400 {
+            let mut m = bytes.clone();
+            for _ in 0..3 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                let at = (state % m.len() as u64) as usize;
+                m[at] ^= (state >> 32) as u8 | 1;
+            }
+            std::fs::write(&p, &m).unwrap();
+            if let Ok(f) = read_height_field(&p, &ReadOptions::default()) {
+                assert!(f.heights.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}
+
+#[test]
+fn jeol_sidecar_calibrates_and_crops_the_databar() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = image::GrayImage::from_fn(64, 56, |x, y| {
+        image::Luma([if y < 48 { (x * 3 + y) as u8 } else { 0 }])
+    });
+    let p = dir.path().join("jeol.bmp");
+    img.save(&p).unwrap();
+    // Latin-1 text, as JEOL writes it (0xB5 = micro sign in a comment line).
+    let mut txt =
+        b"$CM_FORMAT JEOL/SEM\r\n$CM_INSTRUMENT JSM-7600F\r\n$CM_COMMENT 5\xb5m\r\n".to_vec();
+    txt.extend_from_slice(
+        b"$CM_FULL_SIZE 64 48\r\n$$SM_MICRON_BAR 32\r\n$$SM_MICRON_MARKER 2um\r\n",
+    );
+    std::fs::write(dir.path().join("jeol.txt"), txt).unwrap();
+    let f = read_height_field(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(f.provenance.calibration_source, CalibrationSource::Jeol);
+    assert!((f.pixel_size_m.unwrap() - 2e-6 / 32.0).abs() < 1e-18);
+    assert_eq!((f.width(), f.height()), (64, 48));
+    assert_eq!(f.provenance.crop.method, CropMethod::Metadata);
+    assert_eq!(f.provenance.instrument.as_deref(), Some("JEOL JSM-7600F"));
+}
