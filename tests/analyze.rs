@@ -1,0 +1,428 @@
+//! End-to-end tests of `semvis analyze` (and `semvis synth`) through the binary.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_semvis");
+
+fn semvis(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("run semvis")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Writes the synthetic set (8-bit Zeiss-bar TIFF, 16-bit FEI-bar TIFF, palette TIFF, 8- and 16-bit
+/// PNG) of `cols x rows` into `dir`; returns the file names.
+fn synth(dir: &Path, cols: usize, rows: usize) -> Vec<String> {
+    let out = semvis(&[
+        "synth",
+        s(dir),
+        "--cols",
+        &cols.to_string(),
+        "--rows",
+        &rows.to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            Path::new(l)
+                .file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .to_string()
+        })
+        .collect()
+}
+
+/// features.csv as (file -> column -> cell).
+fn features(out: &Path) -> (Vec<String>, BTreeMap<String, BTreeMap<String, String>>) {
+    let text = std::fs::read_to_string(out.join("features.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let mut rows = BTreeMap::new();
+    let mut order = Vec::new();
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "ragged row {l}");
+        order.push(cells[0].to_string());
+        rows.insert(
+            cells[0].to_string(),
+            header
+                .iter()
+                .cloned()
+                .zip(cells.iter().map(|c| c.to_string()))
+                .collect(),
+        );
+    }
+    (order, rows)
+}
+
+fn num(row: &BTreeMap<String, String>, col: &str) -> f64 {
+    row[col]
+        .parse()
+        .unwrap_or_else(|_| panic!("{col} = {:?}", row[col]))
+}
+
+fn analyze(inputs: &[&Path], out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["analyze"];
+    args.extend(inputs.iter().map(|p| s(p)));
+    args.extend(["--out", s(out), "--nodes", "random:150", "--quiet"]);
+    args.extend(extra);
+    semvis(&args)
+}
+
+fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            (
+                p.file_name().unwrap().to_str().unwrap().to_string(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The folder of the end-to-end test: five good micrographs of four kinds, a truncated
+/// TIFF, a text file, a text file named .tif, and a subfolder with one more micrograph.
+fn mixed_folder(root: &Path) -> (PathBuf, Vec<String>) {
+    let dir = root.join("in");
+    let mut good = synth(&dir, 64, 48);
+    let tif = std::fs::read(dir.join(&good[0])).unwrap();
+    std::fs::write(dir.join("corrupt.tif"), &tif[..300]).unwrap();
+    std::fs::write(dir.join("notes.txt"), "specimen S1, polished\n").unwrap();
+    std::fs::write(dir.join("text_named.tif"), "not an image\n").unwrap();
+    let sub = dir.join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    std::fs::copy(dir.join(&good[2]), sub.join("again.png")).unwrap();
+    good.push("sub/again.png".into());
+    good.sort();
+    (dir, good)
+}
+
+#[test]
+fn folder_with_good_and_bad_files_then_a_second_run_does_no_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (dir, good) = mixed_folder(tmp.path());
+    let out = tmp.path().join("out");
+    let run = analyze(&[&dir], &out, &["--recursive", "--jobs", "2"]);
+    assert_eq!(
+        run.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let (order, rows) = features(&out);
+    assert_eq!(order, good, "one row per good image, sorted by file");
+    for (name, row) in &rows {
+        // The databar rows are gone: every scanned area is 64 x 48.
+        assert_eq!(
+            (num(row, "width"), num(row, "height")),
+            (64.0, 48.0),
+            "{name}"
+        );
+        assert_eq!(num(row, "nodes"), 150.0);
+        let (n, m) = (num(row, "nodes"), num(row, "edges"));
+        assert!((num(row, "density") - 2.0 * m / (n * (n - 1.0))).abs() < 1e-12);
+        assert!((num(row, "d3") - (3.0 - num(row, "hurst_rs"))).abs() < 1e-12);
+        // The census of n nodes sums to C(n, 3); type 300 counts triangles.
+        let census: f64 = ["triads_003", "triads_102", "triads_201", "triads_300"]
+            .iter()
+            .map(|c| num(row, c))
+            .sum();
+        assert_eq!(census, n * (n - 1.0) * (n - 2.0) / 6.0);
+        assert_eq!(
+            num(row, "extreme_number"),
+            num(row, "extrema_maxima") + num(row, "extrema_minima")
+        );
+        let d2 = num(row, "d2_box");
+        assert!((1.0..=2.0).contains(&d2), "{name}: d2_box {d2}");
+    }
+    // TIFF resolution tags give 10 nm on the two plain TIFFs, nothing on the PNGs.
+    assert_eq!(
+        num(&rows["fbm_h030_64x48_8bit_zeissbar.tif"], "pixel_size_m"),
+        1e-8
+    );
+    assert_eq!(rows["fbm_h050_64x48_8bit.png"]["pixel_size_m"], "");
+    // A copy of an image under another name has the same content-derived numbers except the
+    // seeded node sample: width, height, extrema and fractal columns agree.
+    let (a, b) = (&rows["fbm_h050_64x48_8bit.png"], &rows["sub/again.png"]);
+    for c in ["extreme_number", "hurst_rs", "hurst_dfa", "d2_box"] {
+        assert_eq!(a[c], b[c], "{c}");
+    }
+    let errors = std::fs::read_to_string(out.join("errors.csv")).unwrap();
+    let lines: Vec<&str> = errors.lines().collect();
+    assert_eq!(lines[0], "file,stage,message");
+    assert_eq!(lines.len(), 4, "{errors}");
+    assert!(lines[1].starts_with("corrupt.tif,read,"), "{errors}");
+    assert!(
+        lines[1].contains("corrupt.tif:"),
+        "the message names the file: {errors}"
+    );
+    assert!(lines[2].starts_with("notes.txt,skipped,"), "{errors}");
+    assert!(lines[3].starts_with("text_named.tif,skipped,"), "{errors}");
+
+    // Per-image JSON: parameters, their hash, calibration, crop, timings, version.
+    let json: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("fbm_h070_64x48_16bit_feibar.tif.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["status"], "ok");
+    assert_eq!(json["semvis_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(json["parameters"]["nodes"], "random:150");
+    assert_eq!(json["parameters"]["resample"], 256);
+    assert_eq!(json["parameter_hash"].as_str().unwrap().len(), 64);
+    let r = &json["result"];
+    assert_eq!(r["image"]["crop_removed_bottom_rows"], 8);
+    assert_eq!(r["image"]["original_height"], 56);
+    assert_eq!(r["image"]["calibration_source"], "tiff-resolution");
+    assert!(r["timings"]["total_s"].as_f64().unwrap() >= 0.0);
+    assert_eq!(
+        r["network"]["triad_census"]["300"].as_u64().unwrap(),
+        r["network"]["triangles"].as_u64().unwrap()
+    );
+    let sub_json = out.join("sub__again.png.json");
+    assert!(sub_json.exists());
+    let failed: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("corrupt.tif.json")).unwrap()).unwrap();
+    assert_eq!(failed["status"], "failed");
+    assert_eq!(failed["error"]["stage"], "read");
+
+    // Second run: nothing recomputed, every file byte-identical (JSONs not rewritten).
+    let before = files_in(&out);
+    let again = analyze(&[&dir], &out, &["--recursive", "--jobs", "2"]);
+    assert_eq!(again.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&again.stderr);
+    assert!(msg.contains(" 0 analysed, 6 up to date, 1 failed"), "{msg}");
+    assert_eq!(files_in(&out), before);
+
+    // --force recomputes all, with the same features.
+    let forced = analyze(&[&dir], &out, &["--recursive", "--force"]);
+    assert!(String::from_utf8_lossy(&forced.stderr).contains(" 6 analysed, 0 up to date, 1 failed"));
+    assert_eq!(
+        std::fs::read(out.join("features.csv")).unwrap(),
+        before["features.csv"]
+    );
+
+    // Results do not depend on --jobs.
+    let out1 = tmp.path().join("out1");
+    analyze(&[&dir], &out1, &["--recursive", "--jobs", "1"]);
+    assert_eq!(
+        std::fs::read(out1.join("features.csv")).unwrap(),
+        before["features.csv"]
+    );
+    assert_eq!(
+        std::fs::read(out1.join("errors.csv")).unwrap(),
+        before["errors.csv"]
+    );
+
+    // Without --recursive the subfolder is skipped with a note.
+    let flat = tmp.path().join("flat");
+    let run = semvis(&[
+        "analyze",
+        s(&dir),
+        "--out",
+        s(&flat),
+        "--nodes",
+        "random:150",
+    ]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("a folder, skipped (use --recursive)"));
+    assert!(!features(&flat).1.contains_key("sub/again.png"));
+    assert_eq!(features(&flat).1.len(), 5);
+}
+
+#[test]
+fn a_killed_batch_resumes_to_the_uninterrupted_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("in");
+    let mut names = synth(&dir, 96, 72);
+    names.extend(synth(&dir, 80, 64));
+    let total = names.len();
+    let extra = ["--nodes", "random:2000", "--resample", "0", "--quiet"];
+
+    let reference = tmp.path().join("ref");
+    let mut args = vec!["analyze", s(&dir), "--out", s(&reference), "--jobs", "2"];
+    args.extend(extra);
+    assert!(semvis(&args).status.success());
+
+    let out = tmp.path().join("out");
+    let mut args = vec!["analyze", s(&dir), "--out", s(&out), "--jobs", "1"];
+    args.extend(extra);
+    let mut child = Command::new(BIN)
+        .args(&args)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let jsons = |d: &Path| -> usize {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.filter(|e| {
+                    let n = e.as_ref().unwrap().file_name();
+                    let n = n.to_str().unwrap();
+                    n.ends_with(".json") && !n.starts_with('.')
+                })
+                .count()
+            })
+            .unwrap_or(0)
+    };
+    while jsons(&out) == 0 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before any result appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the batch was interrupted");
+    let done = jsons(&out);
+    assert!(done < total, "killed mid-batch: {done} of {total} written");
+    assert!(!out.join("features.csv").exists());
+    // Every JSON written is complete.
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "json")
+            && !p.file_name().unwrap().to_str().unwrap().starts_with('.')
+        {
+            let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+            assert_eq!(v["status"], "ok");
+        }
+    }
+
+    let mut args = vec!["analyze", s(&dir), "--out", s(&out), "--jobs", "1"];
+    args.extend(["--nodes", "random:2000", "--resample", "0"]);
+    let rerun = semvis(&args);
+    assert!(rerun.status.success());
+    let msg = String::from_utf8_lossy(&rerun.stderr);
+    assert!(
+        msg.contains(&format!(
+            " {} analysed, {done} up to date, 0 failed",
+            total - done
+        )),
+        "{msg}"
+    );
+    assert_eq!(
+        std::fs::read(out.join("features.csv")).unwrap(),
+        std::fs::read(reference.join("features.csv")).unwrap()
+    );
+    assert_eq!(features(&out).0.len(), total);
+}
+
+#[test]
+fn figures_and_edge_lists_are_written_and_listed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("in");
+    let names = synth(&dir, 64, 48);
+    let one = dir.join(&names[3]);
+    let out = tmp.path().join("out");
+    let run = analyze(
+        &[&one],
+        &out,
+        &["--figures", "--edges", "--figure-lattice", "5"],
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join(format!("{}.json", names[3]))).unwrap())
+            .unwrap();
+    let figs: Vec<String> = json["result"]["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(figs.len(), 3);
+    for f in &figs {
+        let b = std::fs::read(out.join(f)).unwrap();
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
+    }
+    // The edge list holds exactly the network's edges, each once, ids below the node count.
+    let edges = std::fs::read_to_string(out.join(format!("{}.edges", names[3]))).unwrap();
+    let pairs: Vec<(u32, u32)> = edges
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let (a, b) = l.split_once(' ').unwrap();
+            (a.parse().unwrap(), b.parse().unwrap())
+        })
+        .collect();
+    let r = &json["result"]["network"];
+    assert_eq!(pairs.len() as u64, r["edges"].as_u64().unwrap());
+    let set: std::collections::BTreeSet<_> =
+        pairs.iter().map(|&(a, b)| (a.min(b), a.max(b))).collect();
+    assert_eq!(set.len(), pairs.len());
+    assert!(pairs.iter().all(|&(a, b)| a != b && a.max(b) < 150));
+}
+
+#[test]
+fn usage_errors_exit_1() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    assert_eq!(semvis(&["analyze"]).status.code(), Some(1));
+    assert_eq!(
+        semvis(&["analyze", "--no-such-flag", "x"]).status.code(),
+        Some(1)
+    );
+    let missing = semvis(&["analyze", s(&tmp.path().join("nope")), "--out", s(&out)]);
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nope"));
+    let bad = semvis(&[
+        "analyze",
+        s(tmp.path()),
+        "--out",
+        s(&out),
+        "--nodes",
+        "grid:3",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--nodes"));
+    let help = semvis(&["analyze", "--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(text.contains("Exit status: 0 all micrographs succeeded, 2 some failed, 1 usage error"));
+}
+
+#[test]
+fn the_shipped_and_real_micrographs_analyse() {
+    // data/micrographs ships four synthetic files; the real SEM TIFFs are read where present.
+    let tmp = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/micrographs");
+    let out = tmp.path().join("shipped");
+    let run = analyze(&[&data], &out, &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(features(&out).1.len(), 4);
+    let sem = Path::new("/work/shared/data/sem");
+    if !sem.exists() {
+        eprintln!("skipping the real SEM files: {} is absent", sem.display());
+        return;
+    }
+    let out = tmp.path().join("sem");
+    let run = analyze(&[sem], &out, &[]);
+    // The three FEI files are blank (all zeros in the scanned area): a clear fractal-stage error.
+    assert_eq!(run.status.code(), Some(2));
+    let (_, rows) = features(&out);
+    let zeiss = &rows["test_tiff_Zeiss_SEM_512pix.tif"];
+    assert!((num(zeiss, "pixel_size_m") - 5.965e-6 / 512.0).abs() < 1e-12);
+    let errors = std::fs::read_to_string(out.join("errors.csv")).unwrap();
+    for l in errors.lines().filter(|l| l.starts_with("FEI")) {
+        assert!(l.contains(",fractal,") && l.contains("constant"), "{l}");
+    }
+}
