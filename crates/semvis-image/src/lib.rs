@@ -251,7 +251,7 @@ pub fn height_field_from_bytes(
     let scanned = cal.scanned_rows.map(|r| {
         let why = match cal.source {
             CalibrationSource::Jeol => format!("JEOL $CM_FULL_SIZE height = {r}"),
-            _ => format!("metadata scanned rows (FEI [Image] ResolutionY) = {r}"),
+            _ => format!("FEI [Image] ResolutionY = {r}"),
         };
         (r, why)
     });

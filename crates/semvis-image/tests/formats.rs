@@ -607,3 +607,56 @@ fn jeol_sidecar_calibrates_and_crops_the_databar() {
     assert_eq!(f.provenance.crop.method, CropMethod::Metadata);
     assert_eq!(f.provenance.instrument.as_deref(), Some("JEOL JSM-7600F"));
 }
+
+/// A big-endian ("MM") 8-bit palette TIFF built byte by byte: the palette relabelling must patch
+/// the PhotometricInterpretation value in the file's own byte order.
+#[test]
+fn big_endian_palette_tiff_reads() {
+    let (w, h) = (3u32, 2u32);
+    let idx = [0u8, 1, 2, 2, 1, 0];
+    // ColorMap: entry i is grey 50 * (i + 1) (times 257), other entries black.
+    let mut map = vec![0u16; 768];
+    for c in 0..3 {
+        for i in 0..3 {
+            map[c * 256 + i] = 50 * (i as u16 + 1) * 257;
+        }
+    }
+    let n_entries = 8u16;
+    let ifd_at = 8u32;
+    let after_ifd = ifd_at + 2 + 12 * n_entries as u32 + 4;
+    let map_at = after_ifd;
+    let data_at = map_at + 768 * 2;
+    let mut b = b"MM\0*".to_vec();
+    b.extend_from_slice(&ifd_at.to_be_bytes());
+    b.extend_from_slice(&n_entries.to_be_bytes());
+    let mut entry = |tag: u16, typ: u16, count: u32, value: u32| {
+        b.extend_from_slice(&tag.to_be_bytes());
+        b.extend_from_slice(&typ.to_be_bytes());
+        b.extend_from_slice(&count.to_be_bytes());
+        if typ == 3 && count == 1 {
+            b.extend_from_slice(&(value as u16).to_be_bytes());
+            b.extend_from_slice(&[0, 0]);
+        } else {
+            b.extend_from_slice(&value.to_be_bytes());
+        }
+    };
+    entry(256, 3, 1, w);
+    entry(257, 3, 1, h);
+    entry(258, 3, 1, 8);
+    entry(259, 3, 1, 1);
+    entry(262, 3, 1, 3);
+    entry(273, 4, 1, data_at);
+    entry(279, 4, 1, w * h);
+    entry(320, 3, 768, map_at);
+    b.extend_from_slice(&0u32.to_be_bytes());
+    for v in &map {
+        b.extend_from_slice(&v.to_be_bytes());
+    }
+    b.extend_from_slice(&idx);
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "be.tif", &b);
+    let f = read(&p).unwrap();
+    assert_eq!(f.provenance.format, "TIFF 8-bit palette");
+    let want: Vec<f32> = idx.iter().map(|&i| 50.0 * (i as f32 + 1.0)).collect();
+    assert_eq!(f.heights.iter().copied().collect::<Vec<_>>(), want);
+}
