@@ -1,0 +1,316 @@
+"""The peers' side of the benchmarks: one workload per call, run as a whole process by run.py.
+
+Usage: python peer.py TASK ARGS...   (prints one JSON object; `compute_s` is the in-process time of
+the work itself, excluding imports and input reading, which are in the whole-process time).
+
+Tasks (each reads the same input file semvis reads):
+  ts2vg SERIES.npy natural|horizontal counts|edges
+  igraph_triangles EDGES.txt N     igraph_census EDGES.txt N     nx_census EDGES.txt N
+  nolds_rs SERIES.npy              nolds_dfa SERIES.npy
+  gplearn TABLE.csv SEED           sk_mr TABLE.csv               sk_nn TABLE.csv SEED
+  numpy_vis FIELD.npy              (the definition of the 3D network, all pairs, in NumPy)
+  gdal_vis FIELD.npy               (GDAL's viewshed from every cell; run under the python with osgeo)
+"""
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def out(**kw):
+    print(json.dumps(kw))
+
+
+def ts2vg_task(path, crit, mode):
+    import ts2vg
+
+    y = np.load(path)
+    cls = ts2vg.NaturalVG if crit == "natural" else ts2vg.HorizontalVG
+    t = time.perf_counter()
+    if mode == "counts":
+        g = cls()
+        g.build(y, only_degrees=True)
+        edges = int(np.asarray(g.degrees).sum()) // 2
+    else:
+        g = cls()
+        g.build(y)
+        edges = len(g.edges)
+    out(nodes=len(y), edges=edges, compute_s=time.perf_counter() - t)
+
+
+def read_igraph(path, n):
+    import igraph as ig
+
+    g = ig.Graph.Read_Edgelist(path, directed=False)
+    if g.vcount() < n:
+        g.add_vertices(n - g.vcount())
+    g.simplify()
+    return g
+
+
+def igraph_triangles(path, n):
+    g = read_igraph(path, int(n))
+    t = time.perf_counter()
+    trans = g.transitivity_undirected()
+    deg = np.asarray(g.degree(), dtype=np.float64)
+    triples = float((deg * (deg - 1) / 2).sum())
+    # transitivity = 3 T / (connected triples), so T follows (exact to rounding at these sizes)
+    tri = int(round(trans * triples / 3)) if triples > 0 else 0
+    out(nodes=g.vcount(), edges=g.ecount(), triangles=tri, compute_s=time.perf_counter() - t)
+
+
+CENSUS = ["003", "012", "102", "021D", "021U", "021C", "111D", "111U",
+          "030T", "030C", "201", "120D", "120U", "120C", "210", "300"]
+
+
+def igraph_census(path, n):
+    import warnings
+
+    g = read_igraph(path, int(n))
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        # igraph warns that an undirected graph is read as every edge a mutual dyad: what we want
+        warnings.simplefilter("ignore")
+        c = g.triad_census()
+    dt = time.perf_counter() - t
+    census = {k: str(int(v)) for k, v in zip(CENSUS, list(c))}
+    out(nodes=g.vcount(), edges=g.ecount(), triad_census=census, compute_s=dt)
+
+
+def nx_census(path, n):
+    import networkx as nx
+
+    g = nx.read_edgelist(path, nodetype=int)
+    g.add_nodes_from(range(int(n)))
+    d = g.to_directed()  # every edge a mutual dyad, as in semvis' undirected census
+    t = time.perf_counter()
+    c = nx.triadic_census(d)
+    dt = time.perf_counter() - t
+    out(nodes=d.number_of_nodes(), edges=g.number_of_edges(),
+        triad_census={k: str(int(c[k])) for k in CENSUS}, compute_s=dt)
+
+
+def rs_windows(n):
+    # semvis' R/S windows: powers of two from 16 to min(N/4, 2^15)
+    hi = min(n // 4, 1 << 15)
+    return [1 << k for k in range(4, 40) if (1 << k) <= hi]
+
+
+def dfa_scales(n):
+    # semvis' DFA scales: round(2^(k/2)) from 16 to N/4
+    s = sorted({int(round(2 ** (k / 2))) for k in range(128)})
+    return [v for v in s if 16 <= v <= n // 4]
+
+
+def nolds_rs(path):
+    import nolds
+
+    x = np.load(path)
+    t = time.perf_counter()
+    h = nolds.hurst_rs(x, nvals=rs_windows(len(x)), fit="poly", corrected=True)
+    out(len=len(x), hurst=float(h), compute_s=time.perf_counter() - t)
+
+
+def nolds_dfa(path):
+    import nolds
+
+    x = np.load(path)
+    t = time.perf_counter()
+    h = nolds.dfa(x, nvals=dfa_scales(len(x)), overlap=False, order=1, fit_trend="poly",
+                  fit_exp="poly")
+    out(len=len(x), hurst=float(h), compute_s=time.perf_counter() - t)
+
+
+def read_table(path):
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    cols = list(rows[0].keys())
+    feats = [next(c for c in cols if c.startswith(f"x{j}_")) for j in range(1, 7)]
+    target = next(c for c in cols if c.startswith("y_"))
+    x = np.array([[float(r[c]) for c in feats] for r in rows])
+    y = np.array([float(r[target]) for r in rows])
+    return x, y
+
+
+def r2_mse(y, p):
+    res = float(((y - p) ** 2).sum())
+    tot = float(((y - y.mean()) ** 2).sum())
+    return 1 - res / tot, res / len(y)
+
+
+def gplearn_task(path, seed):
+    from gplearn.genetic import SymbolicRegressor
+
+    x, y = read_table(path)
+    t = time.perf_counter()
+    # The article's Table 2: population 500, 100 generations, crossover 0.6, reproduction 0.4
+    # (no mutation), tournament 7, initial depth 2..6, + - * /; no parsimony pressure (Koza).
+    m = SymbolicRegressor(population_size=500, generations=100, tournament_size=7,
+                          init_depth=(2, 6), init_method="half and half",
+                          function_set=("add", "sub", "mul", "div"), metric="mse",
+                          p_crossover=0.6, p_subtree_mutation=0.0, p_hoist_mutation=0.0,
+                          p_point_mutation=0.0, parsimony_coefficient=0.0,
+                          random_state=int(seed), n_jobs=1)
+    m.fit(x, y)
+    p = m.predict(x)
+    dt = time.perf_counter() - t
+    r2, mse = r2_mse(y, p)
+    out(r2=r2, mse=mse, formula=str(m._program), compute_s=dt)
+
+
+def sk_mr(path):
+    from sklearn.linear_model import LinearRegression
+
+    x, y = read_table(path)
+    t = time.perf_counter()
+    m = LinearRegression().fit(x, y)
+    p = m.predict(x)
+    dt = time.perf_counter() - t
+    r2, mse = r2_mse(y, p)
+    out(r2=r2, mse=mse, intercept=float(m.intercept_), coefficients=[float(c) for c in m.coef_],
+        compute_s=dt)
+
+
+def sk_nn(path, seed):
+    from sklearn.neural_network import MLPRegressor
+
+    x, y = read_table(path)
+    t = time.perf_counter()
+    # The article's Table 1 network: 2 hidden layers, SGD lr 0.6, momentum 0.5, per-sample updates,
+    # inputs and target scaled to [0, 1]; up to 5000 epochs (semvis' cap).
+    xmin, xr = x.min(0), np.ptp(x, 0)
+    ymin, yr = y.min(), np.ptp(y)
+    xs = (x - xmin) / np.where(xr > 0, xr, 1)
+    ys = (y - ymin) / yr
+    import warnings
+
+    # sklearn's output unit is linear (semvis' is logistic); with lr 0.6 its SGD can diverge, and
+    # then the run is repeated (and timed on) with lr 0.1, which is reported as `lr`.
+    for lr in (0.6, 0.1):
+        m = MLPRegressor(hidden_layer_sizes=(8, 8), activation="tanh", solver="sgd",
+                         learning_rate_init=lr, momentum=0.5, nesterovs_momentum=False,
+                         batch_size=1, max_iter=5000, tol=1e-6, n_iter_no_change=50, alpha=0.0,
+                         random_state=int(seed))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                m.fit(xs, ys)
+            break
+        except ValueError:
+            continue
+    p = m.predict(xs) * yr + ymin
+    dt = time.perf_counter() - t
+    r2, mse = r2_mse(y, p)
+    out(r2=r2, mse=mse, epochs=int(m.n_iter_), lr=lr, compute_s=dt)
+
+
+def numpy_visibility(z):
+    """Edge count of the natural 3D visibility network over all cells of z (integer heights), by
+    the definition: for each displacement (dy, dx) in a half plane, all pairs with it at once;
+    each grid-line crossing compares interpolated terrain and segment heights multiplied through by
+    the denominator, in int64, so ties are exact. A crossing at a grid node appears as a column and
+    a row crossing with the same test, which changes nothing."""
+    z = np.asarray(z)
+    if not np.all(z == np.round(z)):
+        raise SystemExit("numpy_vis needs integer heights")
+    z = z.astype(np.int64)
+    R, C = z.shape
+    edges = 0
+    for dy in range(-(R - 1), R):
+        for dx in range(0, C):
+            if dx == 0 and dy <= 0:
+                continue
+            r0, r1 = max(0, -dy), R - max(0, dy)  # rows of a
+            c0, c1 = 0, C - dx  # columns of a
+            if r1 <= r0 or c1 <= c0:
+                continue
+            za = z[r0:r1, c0:c1]
+            zb = z[r0 + dy:r1 + dy, c0 + dx:c1 + dx]
+            ok = np.ones(za.shape, dtype=bool)
+            ady = abs(dy)
+            sy = 1 if dy > 0 else -1
+            # column crossings x = ca + k, 0 < k < dx: y offset dy k / dx = f + rem / dx
+            for k in range(1, dx):
+                f, rem = divmod(dy * k, dx)
+                seg = za * (dx - k) + zb * k
+                lo = z[r0 + f:r1 + f, c0 + k:c1 + k]
+                if rem == 0:
+                    ter = lo * dx
+                else:
+                    hi = z[r0 + f + 1:r1 + f + 1, c0 + k:c1 + k]
+                    ter = lo * (dx - rem) + hi * rem
+                ok &= ter < seg
+            # row crossings y = ra + sy j, 0 < j < |dy|: x offset dx j / |dy| = f + rem / |dy|
+            for j in range(1, ady):
+                f, rem = divmod(dx * j, ady)
+                seg = za * (ady - j) + zb * j
+                rr = sy * j
+                lo = z[r0 + rr:r1 + rr, c0 + f:c1 + f]
+                if rem == 0:
+                    ter = lo * ady
+                else:
+                    hi = z[r0 + rr:r1 + rr, c0 + f + 1:c1 + f + 1]
+                    ter = lo * (ady - rem) + hi * rem
+                ok &= ter < seg
+            edges += int(ok.sum())
+    return edges
+
+
+def numpy_vis(path):
+    z = np.load(path)
+    t = time.perf_counter()
+    e = numpy_visibility(z)
+    out(rows=z.shape[0], cols=z.shape[1], nodes=int(z.size), edges=e,
+        compute_s=time.perf_counter() - t)
+
+
+def gdal_vis(path):
+    """GDAL's viewshed from every cell (observer and target at the surface, no curvature): the
+    count of pairs both of whose viewsheds see the other (symmetric pairs) and of ordered pairs."""
+    from osgeo import gdal
+
+    gdal.UseExceptions()
+    z = np.load(path).astype(np.float32)
+    R, C = z.shape
+    t = time.perf_counter()
+    drv = gdal.GetDriverByName("MEM")
+    src = drv.Create("", C, R, 1, gdal.GDT_Float32)
+    src.SetGeoTransform((0.0, 1.0, 0.0, float(R), 0.0, -1.0))
+    band = src.GetRasterBand(1)
+    band.WriteArray(z)
+    vis = np.zeros((R * C, R * C), dtype=bool) if R * C <= 4096 else None
+    ordered = 0
+    mutual_rows = []
+    for r in range(R):
+        for c in range(C):
+            ds = gdal.ViewshedGenerate(band, "MEM", "", [], c + 0.5, R - r - 0.5, 0.0, 0.0,
+                                       1.0, 0.0, 0.0, -1.0, 0.0, gdal.GVM_Edge, 0.0)
+            v = ds.GetRasterBand(1).ReadAsArray() > 0.5
+            v[r, c] = False
+            ordered += int(v.sum())
+            if vis is not None:
+                vis[r * C + c] = v.ravel()
+            ds = None
+    dt = time.perf_counter() - t
+    res = dict(rows=R, cols=C, nodes=R * C, ordered_pairs=ordered, edges=ordered // 2,
+               compute_s=dt, gdal=gdal.__version__)
+    if vis is not None:
+        res["mutual_edges"] = int(np.triu(vis & vis.T, 1).sum())
+        res["either_edges"] = int(np.triu(vis | vis.T, 1).sum())
+    out(**res)
+
+
+def main():
+    task, args = sys.argv[1], sys.argv[2:]
+    fns = {"ts2vg": ts2vg_task, "igraph_triangles": igraph_triangles,
+           "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
+           "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
+           "numpy_vis": numpy_vis, "gdal_vis": gdal_vis}
+    fns[task](*args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,811 @@
+#!/usr/bin/env python3
+"""Side-by-side benchmarks of semvis against the tools a researcher would use instead (issue 9).
+
+Run through `make bench-peers` (which makes the virtual environment and builds semvis), or directly
+with the venv's python: `benches/peers/.venv/bin/python benches/peers/run.py [--quick]`.
+
+Every pair runs semvis and the peer on the same input file, alternating A B A B, each run a whole
+process timed with time.perf_counter around subprocess.run; each side also reports the in-process
+compute time of the work itself. The answers are compared (edge counts, census, estimates) and
+RESULTS.md and results.json are written beside this file.
+"""
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+WORK = HERE / "work"
+SEMVIS = ROOT / "target" / "release" / "semvis"
+LIB = ROOT / "target" / "release" / "examples" / "peers"
+LIB_MODELS = ROOT / "target" / "release" / "examples" / "peers_models"
+PEER = HERE / "peer.py"
+PY = sys.executable
+SEM_DIR = ROOT.parent / "shared" / "data" / "sem"
+SEED = 20180609
+SLOW_S = 60.0  # a side whose first run takes longer than this runs only once
+
+
+# ---------------------------------------------------------------- running and timing
+
+
+def run(cmd, timeout=None):
+    """Runs cmd as a whole process: (wall seconds, parsed JSON of stdout or None, error text)."""
+    t = time.perf_counter()
+    try:
+        p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return time.perf_counter() - t, None, f"timeout after {timeout} s"
+    wall = time.perf_counter() - t
+    if p.returncode != 0:
+        return wall, None, (p.stderr or p.stdout).strip()[-600:]
+    try:
+        return wall, json.loads(p.stdout), None
+    except json.JSONDecodeError:
+        return wall, None, "no JSON on stdout: " + p.stdout[-300:]
+
+
+def med(xs):
+    xs = [x for x in xs if x is not None]
+    return statistics.median(xs) if xs else None
+
+
+class Side:
+    """One contender of a pair: a label, a command and how to read its answer."""
+
+    def __init__(self, label, cmd, answer, timeout=None, compute_key="compute_s", max_runs=None):
+        self.label, self.cmd, self.answer = label, cmd, answer
+        self.timeout, self.compute_key, self.max_runs = timeout, compute_key, max_runs
+        self.walls, self.computes, self.result, self.error = [], [], None, None
+
+    def once(self):
+        if self.error:  # a side that failed or timed out is not rerun
+            return
+        if self.max_runs is not None and len(self.walls) >= self.max_runs:
+            return
+        if self.walls and self.walls[0] > SLOW_S:  # minutes-long runs: once (noted in the report)
+            return
+        wall, out, err = run(self.cmd, self.timeout)
+        if err:
+            self.error = err
+            return
+        self.walls.append(wall)
+        self.computes.append(out.get(self.compute_key))
+        self.result = out
+
+    def summary(self):
+        return {
+            "label": self.label,
+            "cmd": " ".join(str(c).replace(str(ROOT) + "/", "") for c in self.cmd),
+            "runs": len(self.walls),
+            "wall_s": self.walls,
+            "median_wall_s": med(self.walls),
+            "median_compute_s": med(self.computes),
+            "answer": None if self.result is None else self.answer(self.result),
+            "error": self.error,
+        }
+
+
+def alternate(sides, reps):
+    """A B A B ...: every side once per round, `reps` rounds."""
+    for _ in range(reps):
+        for s in sides:
+            s.once()
+    return [s.summary() for s in sides]
+
+
+ROWS = []
+
+
+def record(group, case, semvis, peer, goal=None, check=None, note=""):
+    """One row: semvis (a summary) against a peer (a summary or None); goal = (min ratio, text)."""
+    row = {"group": group, "case": case, "semvis": semvis, "peer": peer, "note": note}
+    sw = semvis["median_wall_s"]
+    pw = peer["median_wall_s"] if peer else None
+    row["ratio"] = pw / sw if (sw and pw) else None
+    if peer and pw is None and sw and (peer.get("error") or "").startswith("timeout after"):
+        # the peer did not finish: its time is at least the timeout
+        t_out = float(peer["error"].split()[2])
+        row["ratio_lower_bound"] = t_out / sw
+        if peer.get("estimate_s"):
+            row["ratio_estimate"] = peer["estimate_s"] / sw
+    row["ratio_compute"] = (
+        peer["median_compute_s"] / semvis["median_compute_s"]
+        if peer and peer["median_compute_s"] and semvis["median_compute_s"] else None)
+    if goal is not None:
+        kind, value, text = goal
+        row["goal"] = text
+        if kind == "ratio":
+            row["met"] = None if row["ratio"] is None else row["ratio"] >= value
+            if row.get("ratio_lower_bound", 0) >= value:
+                row["met"] = True
+        else:  # "max_s": absolute time limit for semvis
+            row["met"] = None if sw is None else sw <= value
+            if sw is None and (semvis.get("error") or "").startswith("timeout after"):
+                row["met"] = False  # did not finish within a timeout longer than the limit
+    if check is not None:
+        row["check_ok"], row["check"] = check
+    ROWS.append(row)
+    print(f"  {group} | {case} | semvis {fmt_s(sw)} | {peer['label'] if peer else '-'} "
+          f"{fmt_s(pw)} | ratio {ratio_txt(row['ratio'], row)}"
+          f"{' | goal ' + row['goal'] + (' met' if row.get('met') else ' NOT met') if goal else ''}"
+          f"{' | check ' + {True: 'ok', False: 'FAILED', None: 'n/a'}[row.get('check_ok')] + ': ' + row['check'] if check else ''}",
+          flush=True)
+    return row
+
+
+def ratio_txt(r, row=None):
+    if r is None and row and row.get("ratio_lower_bound"):
+        est = f", est. {row['ratio_estimate']:.0f}x" if row.get("ratio_estimate") else ""
+        return f">= {row['ratio_lower_bound']:.0f}x (peer timed out{est})"
+    return "-" if r is None else f"{r:.1f}x"
+
+
+def fmt_s(s):
+    if s is None:
+        return "-"
+    return f"{s:.3g} s" if s >= 0.001 else f"{s * 1e3:.3g} ms"
+
+
+def cli_has(cmd):
+    return SEMVIS.exists() and subprocess.run([SEMVIS, cmd, "--help"], capture_output=True).returncode == 0
+
+
+# ---------------------------------------------------------------- inputs (seeded, made once)
+
+
+def save_once(path, make):
+    if not path.exists():
+        tmp = path.with_suffix(".tmp" + path.suffix)
+        make(tmp)
+        tmp.rename(path)
+    return path
+
+
+def series(kind, n):
+    def make(p):
+        rng = np.random.default_rng([SEED, n, {"uniform": 1, "walk": 2, "gauss": 3}[kind]])
+        if kind == "uniform":
+            y = rng.random(n)
+        elif kind == "walk":
+            y = np.cumsum(rng.standard_normal(n))
+        else:
+            y = rng.standard_normal(n)
+        np.save(p, y.astype(np.float64))
+    return save_once(WORK / f"series_{kind}_{n}.npy", make)
+
+
+def write_edges(p, u, v):
+    # no comment line: igraph's Read_Edgelist reads integers only
+    with open(p, "w") as f:
+        np.savetxt(f, np.column_stack([u, v]), fmt="%d")
+
+
+def gnp_dense(n, prob):
+    """G(n, p) by one Bernoulli draw per pair (rows of the upper triangle)."""
+    def make(p):
+        rng = np.random.default_rng([SEED, n, int(prob * 1e6)])
+        us, vs = [], []
+        for i in range(n - 1):
+            js = np.flatnonzero(rng.random(n - i - 1) < prob) + i + 1
+            us.append(np.full(len(js), i, dtype=np.int64))
+            vs.append(js)
+        write_edges(p, np.concatenate(us), np.concatenate(vs))
+    return save_once(WORK / f"gnp_{n}_{prob:g}.txt", make)
+
+
+def gnp_sparse(n, prob):
+    """G(n, p) for small p: the edge count m ~ Binomial(C(n,2), p), then m distinct uniform pairs
+    (the same distribution as a draw per pair)."""
+    def make(p):
+        rng = np.random.default_rng([SEED, n, 7])
+        m = rng.binomial(n * (n - 1) // 2, prob)
+        keys = np.empty(0, dtype=np.int64)
+        while len(keys) < m:
+            a = rng.integers(0, n, 2 * (m - len(keys)) + 16)
+            b = rng.integers(0, n, len(a))
+            ok = a != b
+            lo, hi = np.minimum(a[ok], b[ok]), np.maximum(a[ok], b[ok])
+            keys = np.unique(np.concatenate([keys, lo * n + hi]))
+        keys = rng.permutation(keys)[:m]
+        keys.sort()
+        write_edges(p, keys // n, keys % n)
+    return save_once(WORK / f"gnp_{n}_{prob:g}.txt", make)
+
+
+def iid_field(s):
+    def make(p):
+        rng = np.random.default_rng([SEED, s, 11])
+        np.save(p, rng.integers(0, 256, (s, s)).astype(np.float32))
+    return save_once(WORK / f"iid_{s}x{s}.npy", make)
+
+
+def synthetic_micrograph(rows, cols):
+    """An 8-bit fBm-like surface (spectral synthesis, H = 0.7), for when no real micrograph is
+    at hand (a fresh clone without ../shared)."""
+    def make(p):
+        rng = np.random.default_rng([SEED, rows, cols, 13])
+        fy = np.fft.fftfreq(rows)[:, None]
+        fx = np.fft.rfftfreq(cols)[None, :]
+        f = np.hypot(fx, fy)
+        f[0, 0] = 1.0
+        amp = f ** (-(0.7 + 1.0))
+        amp[0, 0] = 0.0
+        spec = amp * (rng.standard_normal(f.shape) + 1j * rng.standard_normal(f.shape))
+        z = np.fft.irfft2(spec, s=(rows, cols))
+        z = (z - z.min()) / np.ptp(z) * 255
+        np.save(p, np.round(z).astype(np.float32))
+    return save_once(WORK / f"synth_{rows}x{cols}.npy", make)
+
+
+def micrographs(quick):
+    """(label, path, resample) for the 1280x960 micrograph and the 1024x691 Zeiss image."""
+    zeiss1k = SEM_DIR / "test_tiff_Zeiss_SEM_1k.tif"
+    multi = SEM_DIR / "ZEISS_SEM_multipage.tif"
+    if quick:
+        return {"big": ("synthetic fBm 320x240", synthetic_micrograph(240, 320), None),
+                "zeiss": ("synthetic fBm 256x173", synthetic_micrograph(173, 256), None)}
+    big = (("ZEISS_SEM_multipage.tif page 1, 2048x1536 block-mean resampled to 1280x960", multi, 1280)
+           if multi.exists() else ("synthetic fBm 1280x960 (no ../shared)", synthetic_micrograph(960, 1280), None))
+    zs = (("test_tiff_Zeiss_SEM_1k.tif, databar cropped: 1024x691", zeiss1k, None)
+          if zeiss1k.exists() else ("synthetic fBm 1024x691 (no ../shared)", synthetic_micrograph(691, 1024), None))
+    return {"big": big, "zeiss": zs}
+
+
+# ---------------------------------------------------------------- the pairs
+
+
+def lib(*args):
+    return [LIB, *args]
+
+
+def peer(task, *args, py=None):
+    return [py or PY, PEER, task, *args]
+
+
+def bench_vg1d(cfg):
+    print("1D visibility graphs vs ts2vg", flush=True)
+    cli = cli_has("vg1d")
+    goals = {("natural", "uniform"): 3, ("natural", "walk"): 10,
+             ("horizontal", "uniform"): 5, ("horizontal", "walk"): 50}
+    for n in cfg["vg_sizes"]:
+        for kind in ("uniform", "walk"):
+            f = series(kind, n)
+            for crit in ("natural", "horizontal"):
+                for mode in ("counts", "edges"):
+                    sides = [Side("semvis lib", lib("vg1d", f, crit, mode), lambda o: o["edges"],
+                                  max_runs=1 if (cli and mode == "counts") else None),
+                             Side("ts2vg", peer("ts2vg", f, crit, mode), lambda o: o["edges"])]
+                    if cli and mode == "counts":
+                        flag = ["--horizontal"] if crit == "horizontal" else []
+                        sides.insert(1, Side("semvis CLI", [SEMVIS, "vg1d", f, *flag, "--json"],
+                                             lambda o: o["edges"], compute_key="-"))
+                    res = alternate(sides, cfg["reps"])
+                    s, p = res[1] if cli and mode == "counts" else res[0], res[-1]
+                    a, b = res[0]["answer"], p["answer"]
+                    agree = [r["answer"] for r in res[:-1]]
+                    ok = a is not None and b is not None and len(set(agree)) == 1 and (
+                        a == b or (crit == "natural" and abs(a - b) <= 1e-4 * a))
+                    chk = (ok, f"edges semvis {a} ts2vg {b}" + (
+                        "" if a == b else " (ts2vg compares slopes in floating point with a 1e-14 "
+                        "tolerance; semvis decides exactly)"))
+                    g = goals[(crit, kind)]
+                    goal = ("ratio", g, f">= {g}x") if n == max(cfg["vg_sizes"]) else None
+                    record("vg1d", f"{crit[0].upper()}VG {kind} n={n} {mode}", s, p, goal, chk,
+                           note="" if s["label"] != "semvis lib" or not cli else "")
+                    if cli and mode == "counts":
+                        record("vg1d", f"{crit[0].upper()}VG {kind} n={n} {mode} (library)",
+                               res[0], p, goal, chk)
+
+
+def census_of(o):
+    return {k: int(v) for k, v in o["triad_census"].items()}
+
+
+def bench_triads(cfg):
+    print("triad census vs igraph and networkx", flush=True)
+    nx_dead = False
+    ig_times = {}  # dense n -> igraph census whole-process seconds, for extrapolating timeouts
+    for (n, prob) in cfg["graphs"]:
+        f = gnp_dense(n, prob) if prob >= 0.01 else gnp_sparse(n, prob)
+        case = f"G({n}, {prob:g})"
+        cli = Side("semvis CLI", [SEMVIS, "triads", "--edges", f, "--nodes", n, "--json"],
+                   lambda o: (o["triangles"], census_of(o)), compute_key="-")
+        lb = Side("semvis lib", lib("triads", f, n), lambda o: (o["triangles"], census_of(o)),
+                  max_runs=1)
+        it = Side("igraph transitivity", peer("igraph_triangles", f, n), lambda o: o["triangles"])
+        ic = Side("igraph triad_census", peer("igraph_census", f, n), lambda o: census_of(o),
+                  timeout=cfg["igraph_census_timeout"])
+        sides = [cli, lb, it, ic]
+        nxs = None
+        if not nx_dead and n <= cfg["nx_max_n"]:
+            nxs = Side("networkx triadic_census", peer("nx_census", f, n), lambda o: census_of(o),
+                       timeout=cfg["nx_timeout"])
+            sides.append(nxs)
+        res = alternate(sides, cfg["reps"])
+        sc, sl, rt, rc = res[0], res[1], res[2], res[3]
+        if prob >= 0.01 and rc["median_wall_s"]:
+            ig_times[n] = rc["median_wall_s"]
+        elif prob >= 0.01 and len(ig_times) >= 2:
+            (n1, t1), (n2, t2) = sorted(ig_times.items())[-2:]
+            k = math.log(t2 / t1) / math.log(n2 / n1)
+            rc["estimate_s"] = t2 * (n / n2) ** k
+            rc["estimate_note"] = f"extrapolated t ~ n^{k:.2f} from n = {n1}, {n2}: {rc['estimate_s']:.0f} s"
+        tri, cen = sc["answer"] if sc["answer"] else (None, None)
+        lib_ok = sl["answer"] == sc["answer"]
+        big = n == cfg["goal_n"]
+        record("triads", f"{case}: census vs igraph triangle count", sc, rt,
+               ("ratio", 10, ">= 10x") if big else None,
+               (lib_ok and rt["answer"] == tri, f"triangles semvis {tri} igraph {rt['answer']}"))
+        record("triads", f"{case}: census vs igraph census", sc, rc,
+               ("ratio", 1000, ">= 1000x") if big else None,
+               (rc["answer"] == cen if not rc["error"] else None,
+                "census equal" if rc["answer"] == cen else
+                f"census semvis {cen} igraph {rc['answer']} {rc['error'] or ''}"),
+               note=(rc["error"] or "") + (f"; {rc['estimate_note']}" if rc.get("estimate_note") else ""))
+        if nxs is not None:
+            rn = res[4]
+            if rn["error"]:
+                nx_dead = True
+            record("triads", f"{case}: census vs networkx census", sc, rn,
+                   None, (rn["answer"] == cen if not rn["error"] else None,
+                          "census equal" if rn["answer"] == cen else f"networkx: {rn['error']}"),
+                   note=rn["error"] or "")
+        record("triads", f"{case}: census (library) vs igraph triangle count", sl, rt,
+               ("ratio", 10, ">= 10x") if big else None,
+               (lib_ok, "library and CLI agree" if lib_ok else "library and CLI DIFFER"))
+        record("triads", f"{case}: census (library, in-process {fmt_s(sl['median_compute_s'])}) "
+               "vs igraph census", sl, rc, ("ratio", 1000, ">= 1000x") if big else None,
+               (lib_ok, "library and CLI agree" if lib_ok else "library and CLI DIFFER"),
+               note=(rc["error"] or "") + (f"; {rc['estimate_note']}" if rc.get("estimate_note") else ""))
+
+
+def same(a, b):
+    return a is not None and b is not None and abs(a - b) <= 1e-9
+
+
+def bench_hurst(cfg):
+    print("Hurst R/S and DFA vs nolds", flush=True)
+    cli = cli_has("hurst")
+    for n in cfg["hurst_sizes"]:
+        f = series("gauss", n)
+        for est, task, goal in (("rs", "nolds_rs", 5), ("dfa", "nolds_dfa", 100)):
+            sides = [Side("semvis lib", lib("hurst", f, est), lambda o: o["hurst"]),
+                     Side(f"nolds {task[6:]}", peer(task, f), lambda o: o["hurst"])]
+            if cli:
+                sides.insert(1, Side("semvis CLI (R/S + DFA + variogram)",
+                                     [SEMVIS, "hurst", f, "--estimator", est, "--json"],
+                                     lambda o, e=est: o[f"hurst_{e}"], compute_key="-"))
+            res = alternate(sides, cfg["reps"])
+            s, p = res[0], res[-1]
+            a, b = s["answer"], p["answer"]
+            ok = a is not None and b is not None and abs(a - b) <= 0.02
+            g = ("ratio", goal, f">= {goal}x") if n == max(cfg["hurst_sizes"]) else None
+            chk = (ok, f"H semvis {a:.4f} nolds {b:.4f} (tolerance 0.02; white noise, H = 0.5)"
+                   if ok or (a is not None and b is not None) else f"failed: {s['error'] or p['error']}")
+            record("hurst", f"{est.upper()} n={n}", s, p, g, chk)
+            if cli:
+                record("hurst", f"{est.upper()} n={n} (CLI: all three estimators)", res[1], p, None,
+                       (same(res[1]["answer"], a), "CLI equals library (to 1e-9)" if
+                        same(res[1]["answer"], a) else f"CLI {res[1]['answer']} library {a}"))
+
+
+def bench_models(cfg):
+    print("models vs gplearn and scikit-learn", flush=True)
+    table = ROOT / "data" / "table3.csv"
+    # GP: both stochastic; the check is that both fit Table 3 well (training R^2 >= 0.7)
+    sides = [Side("semvis lib GP", [LIB_MODELS, table, "gp", 1], lambda o: o["r2"]),
+             Side("gplearn SymbolicRegressor", peer("gplearn", table, 1), lambda o: o["r2"])]
+    res = alternate(sides, cfg["gp_reps"])
+    a, b = res[0]["answer"], res[1]["answer"]
+    record("models", "GP, Table 2 settings, Table 3 (22 rows)", res[0], res[1], ("ratio", 10, ">= 10x"),
+           (a is not None and b is not None and a >= b - 0.05,
+            f"training R^2 semvis {a:.3f} gplearn {b:.3f} (stochastic searches: semvis must fit at "
+            "least as well, within 0.05)" if a is not None and b is not None else
+            f"failed: {res[0]['error'] or res[1]['error']}"))
+    sides = [Side("semvis lib MR", [LIB_MODELS, table, "mr", 1],
+                  lambda o: [o["intercept"], *o["coefficients"]]),
+             Side("sklearn LinearRegression", peer("sk_mr", table),
+                  lambda o: [o["intercept"], *o["coefficients"]])]
+    res = alternate(sides, cfg["reps"])
+    a, b = res[0]["answer"], res[1]["answer"]
+    ok = a is not None and b is not None and all(
+        abs(x - y) <= 1e-6 * max(1.0, abs(y)) for x, y in zip(a, b))
+    record("models", "MR (OLS, 6 features)", res[0], res[1], None,
+           (ok, "coefficients equal to 1e-6 relative" if ok else f"semvis {a} sklearn {b}"))
+    sides = [Side("semvis lib NN", [LIB_MODELS, table, "nn", 1], lambda o: o["r2"]),
+             Side("sklearn MLPRegressor", peer("sk_nn", table, 1), lambda o: o["r2"])]
+    res = alternate(sides, cfg["reps"])
+    a, b = res[0]["answer"], res[1]["answer"]
+    lr = (res[1]["answer"] is not None) and sides[1].result.get("lr")
+    record("models", "NN (2 hidden layers of 8, SGD lr 0.6 momentum 0.5, online)", res[0], res[1],
+           None, (a is not None and b is not None and a >= 0.7 and b >= 0.7,
+                  f"training R^2 semvis {a:.3f} sklearn {b:.3f} (both >= 0.7)"
+                  + (f"; sklearn diverged at lr 0.6 (linear output unit) and ran with lr {lr}"
+                     if lr and lr != 0.6 else "") if a is not None and b is not None else
+                  f"failed: {res[0]['error'] or res[1]['error']}"))
+
+
+def bench_startup(cfg):
+    print("process start-up", flush=True)
+    sides = [Side("semvis --version", [SEMVIS, "--version"], lambda o: None),
+             Side("python -c pass (venv)", [PY, "-c", "pass"], lambda o: None)]
+    for sd in sides:  # neither prints JSON: time them by hand
+        for _ in range(max(3, cfg["reps"])):
+            t = time.perf_counter()
+            subprocess.run([str(c) for c in sd.cmd], capture_output=True)
+            sd.walls.append(time.perf_counter() - t)
+    res = [sd.summary() for sd in sides]
+    record("startup", "empty process (semvis links libtorch: it loads at every start)", res[0], res[1],
+           None, None)
+
+
+def gdal_python():
+    """A python that imports osgeo.gdal: Debian's python3-gdal, installed with apt-get when it is
+    missing and apt-get can run non-interactively as root. Returns (python or None, note)."""
+    for py in ("/usr/bin/python3", shutil.which("python3") or ""):
+        if py and subprocess.run([py, "-c", "from osgeo import gdal"], capture_output=True).returncode == 0:
+            return py, ""
+    if shutil.which("apt-get") and hasattr(os, "geteuid") and os.geteuid() == 0:
+        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        try:
+            subprocess.run(["apt-get", "install", "-y", "-q", "gdal-bin", "python3-gdal"], env=env,
+                           capture_output=True, timeout=900)
+        except subprocess.TimeoutExpired:
+            pass
+        if subprocess.run(["/usr/bin/python3", "-c", "from osgeo import gdal"],
+                          capture_output=True).returncode == 0:
+            return "/usr/bin/python3", "installed by this run with apt-get"
+    return None, "GDAL not installable here"
+
+
+def bench_terrain(cfg, gdal_py):
+    print("all-pairs terrain visibility vs GDAL viewshed and NumPy", flush=True)
+    cli = cli_has("network")
+    for s in cfg["fields"]:
+        f = iid_field(s)
+        sides = [Side("semvis lib", lib("network", f, "all", 0), lambda o: o["edges"],
+                      max_runs=1 if cli else None)]
+        if cli:
+            sides.append(Side("semvis CLI", [SEMVIS, "network", f, "--nodes", "all", "--json"],
+                              lambda o: o["edges"], compute_key="-"))
+        g = None
+        if gdal_py:
+            g = Side("GDAL viewshed from every cell", peer("gdal_vis", f, py=gdal_py),
+                     lambda o: o, timeout=cfg["gdal_timeout"])
+            sides.append(g)
+        npy = None
+        if s <= cfg["numpy_max"]:
+            npy = Side("NumPy definition", peer("numpy_vis", f), lambda o: o["edges"],
+                       timeout=cfg["numpy_timeout"])
+            sides.append(npy)
+        res = alternate(sides, cfg["reps"])
+        main = res[1] if cli else res[0]
+        e = res[0]["answer"]
+        cli_ok = (not cli) or res[1]["answer"] == e
+        if g is not None:
+            gs = res[2 if cli else 1]
+            go = gs["answer"] or {}
+            gs["answer"] = go.get("edges")
+            txt = (f"semvis {e} edges; GDAL ordered pairs / 2 = {go.get('edges')}"
+                   + (f", mutual {go['mutual_edges']}, either {go['either_edges']}" if "mutual_edges" in go else "")
+                   + " (GDAL's viewshed uses its own line-of-sight model, not this definition: "
+                     "not expected equal)")
+            record("terrain", f"all cells of {s}x{s} i.i.d.", main, gs,
+                   ("ratio", 10, ">= 10x"), (None, txt), note=gs["error"] or "")
+        if npy is not None:
+            ns = res[-1]
+            ok = ns["answer"] == e and cli_ok
+            record("terrain", f"all cells of {s}x{s} i.i.d. vs NumPy", main, ns, None,
+                   (ok if not ns["error"] else None,
+                    f"edges semvis {e} NumPy {ns['answer']}" + (f" {ns['error']}" if ns["error"] else "")))
+        if cli:
+            gs = res[2] if g is not None else None
+            record("terrain", f"all cells of {s}x{s} i.i.d. (library, in-process "
+                   f"{fmt_s(res[0]['median_compute_s'])})", res[0], gs,
+                   ("ratio", 10, ">= 10x") if gs else None,
+                   (cli_ok, "library equals CLI" if cli_ok else "library and CLI DIFFER"))
+
+
+def bench_network(cfg):
+    print("3D network on micrographs (absolute goals)", flush=True)
+    cli = cli_has("network")
+    m = micrographs(cfg["quick"])
+    cases = [("big", f"random:{cfg['random_nodes']}", ("max_s", 0.3, "<= 0.3 s")),
+             ("zeiss", "extrema", ("max_s", 20, "<= 20 s")),
+             ("big", "extrema", ("max_s", 60, "<= 60 s"))]
+    for key, spec, goal in cases:
+        label, path, resample = m[key]
+        args = [path, spec, 1] + ([resample] if resample else [])
+        sides = [Side("semvis lib", lib("network", *args), lambda o: (o["nodes"], o["edges"]),
+                      timeout=cfg["network_timeout"])]
+        if cli and spec == "extrema":  # minutes each: the CLI alone
+            sides = []
+        if cli:
+            cmd = [SEMVIS, "network", path, "--nodes", spec, "--seed", 1, "--json"]
+            if resample:
+                cmd[3:3] = ["--resample", resample]
+            sides.append(Side("semvis CLI", cmd, lambda o: (o["nodes"], o["edges"]), compute_key="-",
+                              timeout=cfg["network_timeout"]))
+        # the slow cases run once: each is minutes of a 2-core machine
+        first = alternate(sides, 1)
+        slow = any((x["median_wall_s"] or 1e9) > 30 for x in first)
+        res = first if slow else None
+        lib_s = next((r for r in first if r["label"] == "semvis lib"), None)
+        if not slow and cfg["reps"] > 1:
+            for _ in range(cfg["reps"] - 1):
+                for sd in sides:
+                    sd.once()
+            res = [sd.summary() for sd in sides]
+        res = res or first
+        s = res[-1]
+        nodes_edges = res[0]["answer"]
+        agree = len({str(r["answer"]) for r in res}) == 1
+        record("network", f"{spec} over {label}", s, None, goal,
+               (agree and nodes_edges is not None,
+                f"nodes, edges = {nodes_edges}" + ("" if agree else " (library and CLI DIFFER)")
+                + (f" {s['error']}" if s["error"] else "")),
+               note=("library in-process " + fmt_s(lib_s["median_compute_s"]) if lib_s else "")
+               + ("; 1 run (over 30 s)" if slow else ""))
+
+
+# ---------------------------------------------------------------- scaling
+
+
+def fit_exponent(ns, ts):
+    pts = [(math.log(n), math.log(t)) for n, t in zip(ns, ts) if t and t > 0]
+    if len(pts) < 3:
+        return None
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def plot(path, title, xlabel, ns, ts, k, ref_label):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
+    ax.loglog(ns, ts, "o-", label="semvis (in-process, 2 threads)")
+    if k is not None:
+        c = ts[-1] / ns[-1] ** k
+        xs = np.geomspace(ns[0], ns[-1], 50)
+        ax.loglog(xs, c * xs ** k, "--", label=f"fit: t ∝ n^{k:.2f}")
+        if ref_label:
+            kr, lab = ref_label
+            cr = ts[-1] / ns[-1] ** kr
+            ax.loglog(xs, cr * xs ** kr, ":", color="grey", label=lab)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("time (s)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp)
+    tmp.rename(path)
+    plt.close(fig)
+
+
+def bench_scaling(cfg, out_docs):
+    print("scaling", flush=True)
+    scaling = {}
+    label, path, resample = micrographs(cfg["quick"])["big"]
+    ns, ts, es = [], [], []
+    for n in cfg["scale_network"]:
+        args = [path, f"random:{n}", 1] + ([resample] if resample else [])
+        _, o, err = run(lib("network", *args), cfg["network_timeout"])
+        if err:
+            print(f"  network n={n}: {err}")
+            break
+        ns.append(n)
+        ts.append(o["compute_s"])
+        es.append(o["edges"])
+        print(f"  network random:{n}: {fmt_s(o['compute_s'])} ({o['edges']} edges)", flush=True)
+    k = fit_exponent(ns, ts)
+    scaling["network"] = {"over": label, "nodes": ns, "compute_s": ts, "edges": es, "exponent": k}
+    plot(out_docs / "scaling_network.png", f"3D visibility network, random nodes over\n{label}",
+         "nodes n", ns, ts, k, (2.0, "n^2 (all pairs)"))
+    ns, ts = [], []
+    for n in cfg["scale_triads"]:
+        f = gnp_dense(n, 0.2)
+        _, o, err = run(lib("triads", f, n))
+        if err:
+            print(f"  triads n={n}: {err}")
+            break
+        ns.append(n)
+        ts.append(o["census_s"])
+        print(f"  triads G({n}, 0.2): {fmt_s(o['census_s'])}", flush=True)
+    k = fit_exponent(ns, ts)
+    scaling["triads"] = {"graph": "G(n, 0.2)", "nodes": ns, "census_s": ts, "exponent": k}
+    plot(out_docs / "scaling_triads.png", "Triad census of G(n, 0.2) (undirected, via triangles)",
+         "nodes n", ns, ts, k, (3.0, "n^3 (m x mean degree)"))
+    return scaling
+
+
+# ---------------------------------------------------------------- report
+
+
+def versions(gdal_py):
+    v = {"python": platform.python_version()}
+    for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib"):
+        try:
+            from importlib.metadata import version as mv
+            name = {"sklearn": "scikit-learn", "igraph": "igraph"}.get(mod, mod)
+            v[mod] = mv(name)
+        except Exception as e:  # noqa: BLE001  (record what is missing rather than fail)
+            v[mod] = f"missing ({e})"
+    if gdal_py:
+        p = subprocess.run([gdal_py, "-c", "from osgeo import gdal; print(gdal.__version__)"],
+                           capture_output=True, text=True)
+        v["gdal (python3-gdal)"] = p.stdout.strip()
+    for tool, args in (("semvis", [SEMVIS, "--version"]), ("rustc", ["rustc", "--version"])):
+        try:
+            v[tool] = subprocess.run(args, capture_output=True, text=True).stdout.strip()
+        except OSError:
+            v[tool] = "missing"
+    try:
+        v["semvis git"] = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
+                                         capture_output=True, text=True).stdout.strip()
+    except OSError:
+        pass
+    return v
+
+
+def machine():
+    model = ""
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+            if line.startswith("Model name"):
+                model = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return {"nproc": os.cpu_count(), "cpu": model, "os": platform.platform(),
+            "memory_gib": round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)}
+
+
+def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
+    def cell(summary):
+        if not summary:
+            return "-"
+        c = summary["median_compute_s"]
+        return fmt_s(summary["median_wall_s"]) + (f" ({fmt_s(c)})" if c else "")
+
+    lines = ["# semvis against its peers", "",
+             f"Written by `make bench-peers`{' --quick (a smoke test: small sizes, 1 repetition)' if cfg['quick'] else ''}"
+             f" on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} in {total_s / 60:.1f} min. "
+             f"Machine: {mach['nproc']} cores ({mach['cpu']}), {mach['memory_gib']} GiB, {mach['os']}.", "",
+             "Times are medians of whole-process wall times (subprocess + time.perf_counter, "
+             f"{cfg['reps']} runs each, semvis and the peer alternating A B A B); in brackets the "
+             "median in-process compute time each side reports (input reading excluded). "
+             "Ratio = peer / semvis, whole process. semvis runs on 2 threads (rayon); peers as "
+             "shipped. \"semvis lib\" is the library through `examples/peers.rs`; \"semvis CLI\" the "
+             "`semvis` command.", ""]
+    lines += ["| group | case | semvis | time (compute) | peer | time (compute) | ratio | goal | met | answers |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in ROWS:
+        s, p = r["semvis"], r["peer"]
+        met = {True: "yes", False: "**no**", None: "-"}[r.get("met")] if "goal" in r else ""
+        chk = r.get("check", "")
+        ok = r.get("check_ok")
+        chk = ("equal: " if ok else ("**differ**: " if ok is False else "")) + chk
+        if r["note"] and (not p or r["note"] not in chk):
+            chk += f" [{r['note']}]"
+        lines.append(f"| {r['group']} | {r['case']} | {s['label']} | {cell(s)} | "
+                     f"{p['label'] if p else '-'} | {cell(p)} | "
+                     f"{ratio_txt(r['ratio'], r)} | {r.get('goal', '')} | {met} | {chk} |")
+    lines += ["", "## Scaling", ""]
+    sn, st = scaling.get("network"), scaling.get("triads")
+    if sn:
+        lines.append(f"- 3D network, random nodes over {sn['over']}: n = {sn['nodes']}, compute "
+                     f"{[round(t, 4) for t in sn['compute_s']]} s; fitted exponent "
+                     f"{sn['exponent']:.2f} (t ∝ n^k; all pairs is k = 2). Plot: docs/scaling_network.png")
+    if st:
+        lines.append(f"- Triad census of G(n, 0.2): n = {st['nodes']}, census "
+                     f"{[round(t, 5) for t in st['census_s']]} s; fitted exponent {st['exponent']:.2f} "
+                     "(triangle listing is O(m * d) = O(n^3) at fixed p). Plot: docs/scaling_triads.png")
+    lines += ["", "## Inputs", "",
+              f"Generated once by run.py into benches/peers/work/ with NumPy's default_rng seeded {SEED}: "
+              "uniform noise and Gaussian random walks (.npy, float64); Gaussian white noise for Hurst "
+              "(H = 0.5); G(n, p) edge lists (text, \"u v\" per line; dense by one draw per pair, sparse "
+              "by a binomial edge count and distinct uniform pairs); i.i.d. integer fields 0..255 "
+              "(.npy, float32); micrographs as named in the rows. Table 3 is data/table3.csv.", "",
+              "## Definitions and choices", "",
+              "- Triad census: undirected graphs, every edge a mutual dyad (igraph's triad_census on "
+              "an undirected graph and networkx's triadic_census on G.to_directed() count the same); "
+              "igraph's triangle count is transitivity_undirected() x connected triples / 3.",
+              "- Hurst: nolds gets semvis' own scales (R/S windows 16..min(N/4, 2^15) in powers of 2; "
+              "DFA scales round(2^(k/2)) in 16..N/4, non-overlapping), poly fits; semvis R/S is its "
+              "calibrated estimate, nolds' the Anis-Lloyd-Peters corrected one.",
+              "- GP: gplearn with the article's Table 2 (population 500, 100 generations, crossover "
+              "0.6, reproduction 0.4, no mutation, tournament 7, init depth 2..6, + - * /, no "
+              "parsimony), n_jobs=1; both fits stochastic, so the check is fit quality.",
+              "- Terrain: GDAL's viewshed from every cell (observer and target height 0, no curvature, "
+              "MEM driver) is the work a GIS user would do; it does not implement this network's "
+              "definition, so its counts are shown, not required equal. The NumPy reference implements "
+              "the definition exactly (int64, multiplied through by the denominators) and must equal.",
+              f"- GDAL: {gdal_note or 'Debian python3-gdal ' + vers.get('gdal (python3-gdal)', '')}.",
+              "", "## Versions", ""]
+    lines += [f"- {k}: {v}" for k, v in vers.items()]
+    lines.append("")
+    (HERE / "RESULTS.md").write_text("\n".join(lines))
+    (HERE / "results.json").write_text(json.dumps(
+        {"quick": cfg["quick"], "machine": mach, "versions": vers, "rows": ROWS, "scaling": scaling,
+         "config": {k: v for k, v in cfg.items()}, "total_s": total_s}, indent=1, default=str))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
+    ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,scaling",
+                    help="comma-separated groups to run")
+    a = ap.parse_args()
+    q = a.quick
+    cfg = {
+        "quick": q,
+        "reps": a.reps or (1 if q else 3),
+        "gp_reps": a.reps or (1 if q else 3),
+        "vg_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
+        "graphs": [(200, 0.2), (500, 0.2), (100_000, 1e-4)] if q else
+                  [(500, 0.2), (2000, 0.2), (6000, 0.2), (1_000_000, 1e-5)],
+        "goal_n": 500 if q else 6000,
+        "nx_max_n": 2000, "nx_timeout": 60,
+        "igraph_census_timeout": 60 if q else 240,
+        "hurst_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
+        "fields": [16, 32] if q else [64, 128, 256],
+        "numpy_max": 32 if q else 64, "numpy_timeout": 120,
+        "gdal_timeout": 600,
+        "random_nodes": 600 if q else 6000,
+        "network_timeout": 100 if q else 200,
+        "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [200, 500, 1000, 2000, 5000, 10000, 20000],
+        "scale_triads": [30, 60, 120, 300, 600, 1200] if q else [60, 120, 300, 600, 1500, 3000, 6000],
+    }
+    WORK.mkdir(parents=True, exist_ok=True)
+    docs = ROOT / "docs"
+    docs.mkdir(exist_ok=True)
+    for exe in (SEMVIS, LIB, LIB_MODELS):
+        if not exe.exists():
+            sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and examples/peers*.rs)")
+    groups = a.only.split(",")
+    t0 = time.perf_counter()
+    gdal_py, gdal_note = (gdal_python() if "terrain" in groups else (None, "not run"))
+    print(f"GDAL: {gdal_py or gdal_note}", flush=True)
+    scaling = {}
+    for g in groups:
+        if g == "startup":
+            bench_startup(cfg)
+        elif g == "vg1d":
+            bench_vg1d(cfg)
+        elif g == "triads":
+            bench_triads(cfg)
+        elif g == "hurst":
+            bench_hurst(cfg)
+        elif g == "models":
+            bench_models(cfg)
+        elif g == "terrain":
+            bench_terrain(cfg, gdal_py)
+        elif g == "network":
+            bench_network(cfg)
+        elif g == "scaling":
+            scaling = bench_scaling(cfg, docs)
+        else:
+            sys.exit(f"unknown group {g!r}")
+    total = time.perf_counter() - t0
+    write_report(cfg, machine(), versions(gdal_py), scaling, gdal_note, total)
+    print(f"wrote {HERE / 'RESULTS.md'} and results.json in {total / 60:.1f} min", flush=True)
+
+
+if __name__ == "__main__":
+    main()
