@@ -1,17 +1,47 @@
-//! Criterion benchmarks of the fractal stage. Run with `cargo bench --bench fractal`.
+//! Criterion benchmarks of the fractal stage on a 2048 x 1536 surface (the size of a Zeiss SEM
+//! frame). Run with `cargo bench --bench fractal`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use semvis::fractal::{
+    box_dimension, differential_box_counting, surface_hurst, BoxOptions, Estimator, HurstOptions,
+    Order, SeriesKind,
+};
+use semvis::image::synth::{fbm_surface, fractional_gaussian_noise};
 
-fn density_of_counts(c: &mut Criterion) {
-    // Wiring check until this stage has its own benchmarks.
-    c.bench_function("fractal: density of 1e3 graphs", |b| {
+fn fractal_2048x1536(c: &mut Criterion) {
+    let z = fbm_surface(1536, 2048, 0.6, 1);
+    let mut g = c.benchmark_group("fractal 2048x1536");
+    g.sample_size(10);
+    g.bench_function("hurst, rows joined + per-row mean, as path", |b| {
         b.iter(|| {
-            (2..1002u64)
-                .filter_map(|n| semvis::measures::density(black_box(n), n))
-                .sum::<f64>()
+            surface_hurst(
+                black_box(&z),
+                SeriesKind::Path,
+                Order::Rows,
+                Estimator::Rs,
+                &HurstOptions::default(),
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("box counting, Otsu, ImageJ sizes", |b| {
+        b.iter(|| box_dimension(black_box(&z), &BoxOptions::default()).unwrap())
+    });
+    g.bench_function("differential box counting", |b| {
+        b.iter(|| differential_box_counting(black_box(&z), None).unwrap())
+    });
+    g.bench_function("synth: fBm surface (Davies-Harte, 2^22 embedding)", |b| {
+        b.iter(|| fbm_surface(1536, 2048, black_box(0.6), 1))
+    });
+    g.finish();
+    let x = fractional_gaussian_noise(1 << 16, 0.7, 2);
+    c.bench_function("hurst: R/S + DFA + variogram of 2^16 fGn", |b| {
+        b.iter(|| {
+            semvis::fractal::estimate(black_box(&x), SeriesKind::Noise, &HurstOptions::default())
+                .unwrap()
         })
     });
 }
 
-criterion_group!(benches, density_of_counts);
+criterion_group!(benches, fractal_2048x1536);
 criterion_main!(benches);

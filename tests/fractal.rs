@@ -193,3 +193,55 @@ fn bad_inputs_give_clear_errors() {
         assert!(e.contains("thin.npy") && e.contains("400"), "{cmd}: {e}");
     }
 }
+
+fn sem(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sem")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is absent", p.display());
+        None
+    }
+}
+
+#[test]
+fn real_sem_micrographs() {
+    for name in [
+        "test_tiff_Zeiss_SEM_512pix.tif",
+        "test_tiff_Zeiss_SEM_1k.tif",
+    ] {
+        let Some(file) = sem(name) else { return };
+        let j = run_json(&["hurst"], &file);
+        let h = j["hurst"].as_f64().unwrap();
+        assert!(h > 0.0 && h < 1.5, "{name}: {h}");
+        assert_eq!(j["d3"].as_f64().unwrap(), 3.0 - h);
+        for est in ["rs", "dfa", "variogram"] {
+            let r2 = j["r2"][est].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&r2), "{name} {est}: {r2}");
+        }
+        // The databar is cut off before the analysis: fewer rows than stored.
+        assert!(j["rows"].as_u64().unwrap() < j["cols"].as_u64().unwrap());
+        let f = run_json(&["fractal"], &file);
+        let d = f["d2_box"].as_f64().unwrap();
+        assert!(
+            d > 1.0 && d < 2.0 && f["r2"].as_f64().unwrap() > 0.9,
+            "{name}: {d}"
+        );
+        let o = run_json(&["fractal", "--outline"], &file);
+        assert!(
+            o["d2_box"].as_f64().unwrap() < d,
+            "the outline is thinner than the foreground"
+        );
+    }
+    // The FEI sample files carry metadata but all-zero pixels: a clear error, not NaN.
+    let Some(file) = sem("FEI-Helios-Ebeam-8bits.tif") else {
+        return;
+    };
+    let e = run_fail(&["hurst"], &file);
+    assert!(
+        e.contains("FEI-Helios-Ebeam-8bits.tif") && e.contains("constant"),
+        "{e}"
+    );
+}

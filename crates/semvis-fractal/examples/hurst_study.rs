@@ -1,6 +1,6 @@
 //! The error study quoted in the crate docs: each estimator on exact fGn of 2^16 points (Davies-Harte)
-//! for 10 seeds at H in {0.2, 0.4, 0.5, 0.6, 0.8, 0.9}; prints the mean estimate, the mean error
-//! (estimate - truth) and the largest absolute error.
+//! for 10 seeds at H in {0.2, 0.4, 0.5, 0.6, 0.8, 0.9}; prints the bias (mean estimate - truth),
+//! the mean absolute error and the largest absolute error.
 //!
 //! Run: `cargo run -p semvis-fractal --release --example hurst_study`
 
@@ -8,7 +8,8 @@ use semvis_fractal::{estimate, HurstOptions, SeriesKind};
 use semvis_image::synth::fractional_gaussian_noise;
 
 fn main() {
-    println!("H    | R/S calibrated        | R/S Anis-Lloyd-Peters | R/S raw               | DFA-1                 | variogram (of the sum)");
+    println!("Each cell: bias (mean estimate - H), mean absolute error, largest absolute error.");
+    println!("H   | R/S calibrated       | R/S Anis-Lloyd-Peters | R/S raw              | DFA-1                | variogram (of the profile)");
     for h in [0.2, 0.4, 0.5, 0.6, 0.8, 0.9] {
         let reports: Vec<_> = (0..10u64)
             .map(|seed| {
@@ -20,10 +21,11 @@ fn main() {
             let v: Vec<f64> = reports.iter().map(f).collect();
             let mean = v.iter().sum::<f64>() / v.len() as f64;
             let worst = v.iter().map(|e| (e - h).abs()).fold(0.0, f64::max);
-            format!("{mean:.4} ({:+.4}, {worst:.4})", mean - h)
+            let mae = v.iter().map(|e| (e - h).abs()).sum::<f64>() / v.len() as f64;
+            format!("{:+.4} {mae:.4} {worst:.4}", mean - h)
         };
         println!(
-            "{h:.1}  | {} | {} | {} | {} | {}",
+            "{h:.1} | {} | {}  | {} | {} | {}",
             col(&|r| r.rs.hurst),
             col(&|r| r.rs.hurst_anis_lloyd),
             col(&|r| r.rs.hurst_raw),

@@ -301,7 +301,9 @@ fn dbc_count(z: &Array2<f32>, s: usize, lo: f64, range: f64, m: usize) -> f64 {
             }
             total
         })
-        .sum()
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum() // in row order, so the result does not depend on the threads
 }
 
 /// Differential box counting (Sarkar-Chaudhuri) of a grey surface, cell sizes `sizes` in pixels

@@ -30,12 +30,14 @@
 //! Peters' factor `(n - 1/2)/n` (the gamma ratio is computed exactly by recursion at every `n`, not
 //! with the `n > 340` approximation); and the calibrated value that [`rescaled_range`] returns as
 //! `hurst`. The calibration: `E[R/S](n)` of exact Davies-Harte fGn was tabulated by simulation
-//! (`examples/calibrate_rs.rs`, 64 series of 2^17 points for each of 21 values of H from 0.01 to
-//! 0.99) for `n = 2^3 .. 2^15`; for the window sizes actually used, the slope that each tabulated H
+//! (`examples/calibrate_rs.rs`, 256 series of 2^17 points for each of 21 values of H from 0.01
+//! to 0.99) for `n = 2^3 .. 2^15`; for the window sizes actually used, the slope that each tabulated H
 //! would give is computed, and the measured raw slope is mapped back to H by linear interpolation in
 //! that monotone relation (linear extrapolation outside it, flagged by `calibrated_in_range`).
-//! The Anis-Lloyd-Peters value alone reads about 0.83 at H = 0.9 (see the crate docs for the
-//! measured errors).
+//! The table holds `ln E[R/S]`; the estimator takes `ln` of the mean over the few largest windows
+//! of one series, slightly lower on average (Jensen), which leaves the small positive bias of the
+//! crate docs' table (under 0.01). The Anis-Lloyd-Peters value alone reads about 0.84 at H = 0.9
+//! (see the crate docs for the measured errors).
 
 use crate::error::FractalError;
 use crate::fit::{ols_slope, LogLogFit};
@@ -375,18 +377,25 @@ fn detrended_ms(y: &[f64]) -> f64 {
     ((syy - sty * sty / stt) / s).max(0.0)
 }
 
+/// Block length of the parallel sums (values).
+const SUM_BLOCK: usize = 4096;
+
+/// Sum of partial results in their order. Parallel reductions (`par_iter().sum()`) associate
+/// differently from run to run, so every parallel floating-point sum here collects its parts in
+/// order first and adds them sequentially: results are bit-for-bit reproducible.
+fn ordered_sum(parts: Vec<f64>) -> f64 {
+    parts.iter().sum()
+}
+
 /// Fluctuation function `F(s)` of DFA-1 on the profile `y` (forward and backward segments).
 pub fn dfa_fluctuation(y: &[f64], s: usize) -> f64 {
     let n = y.len();
     let k = n / s;
-    let fwd = y.par_chunks_exact(s).map(detrended_ms).sum::<f64>();
+    let fwd = ordered_sum(y.par_chunks_exact(s).map(detrended_ms).collect());
     let back = if n % s == 0 {
         fwd
     } else {
-        y[n % s..]
-            .par_chunks_exact(s)
-            .map(detrended_ms)
-            .sum::<f64>()
+        ordered_sum(y[n % s..].par_chunks_exact(s).map(detrended_ms).collect())
     };
     ((fwd + back) / (2 * k) as f64).sqrt()
 }
@@ -422,12 +431,16 @@ pub fn dfa(x: &[f64], opt: &DfaOptions) -> Result<HurstEstimate, FractalError> {
 /// Variogram `V(k) = mean (B[t+k] - B[t])^2` of a path at lag `k` (samples).
 pub fn variogram_at(path: &[f64], k: usize) -> f64 {
     let m = path.len() - k;
-    path[k..]
-        .par_iter()
-        .zip(&path[..m])
-        .map(|(a, b)| (a - b) * (a - b))
-        .sum::<f64>()
-        / m as f64
+    // Fixed blocks summed in order: the same bits whatever the number of threads.
+    let blocks: Vec<f64> = (0..m.div_ceil(SUM_BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            (b * SUM_BLOCK..((b + 1) * SUM_BLOCK).min(m))
+                .map(|t| (path[t + k] - path[t]).powi(2))
+                .sum::<f64>()
+        })
+        .collect();
+    ordered_sum(blocks) / m as f64
 }
 
 /// Hurst exponent of a path from its variogram: half the slope of `ln V(k)` on `ln k` (see the

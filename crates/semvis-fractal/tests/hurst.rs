@@ -342,3 +342,31 @@ fn bad_series_and_surfaces_give_clear_errors() {
     assert!(rows.per_line_error.unwrap().contains("too short"));
     assert!(s.hurst.is_finite());
 }
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let z = fbm_surface(96, 700, 0.6, 12);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let s = surface_hurst(
+                    &z,
+                    SeriesKind::Noise,
+                    Order::Both,
+                    Estimator::Rs,
+                    &HurstOptions::default(),
+                )
+                .unwrap();
+                let b = semvis_fractal::box_dimension(&z, &Default::default()).unwrap();
+                let d = semvis_fractal::differential_box_counting(&z, None).unwrap();
+                (s, b, d)
+            })
+    };
+    let one = run(1);
+    for threads in [2, 3, 7] {
+        assert!(run(threads) == one, "{threads} threads differ from 1");
+    }
+}
