@@ -118,6 +118,8 @@ pub struct Trained {
     pub residuals: Vec<f64>,
     /// Measured training targets.
     pub measured: Vec<f64>,
+    /// Training feature rows (raw units).
+    pub x: Vec<Vec<f64>>,
     /// Specimen identifiers of the training rows, when known.
     pub ids: Option<Vec<String>>,
     /// In-sample predictions per model, in [`MODEL_NAMES`] order.
@@ -230,6 +232,7 @@ pub fn train(
         fold_of_row,
         residuals,
         measured: data.y.clone(),
+        x: data.x.clone(),
         ids: data.ids.clone(),
         in_sample,
         cross_validated,
@@ -300,6 +303,11 @@ impl Trained {
                 "a model predicted a non-finite value for this row".into(),
             ))
         }
+    }
+
+    /// The training feature rows.
+    pub fn hybrid_rows(&self) -> &[Vec<f64>] {
+        &self.x
     }
 
     /// Metrics of model `m` (index in [`MODEL_NAMES`]) in-sample and cross-validated.

@@ -8,7 +8,9 @@
 //! parent. These are the article's Table 2 settings. Fitness is the mean squared error after linear
 //! scaling (Keijzer 2003): the model is `Y = a + b × tree`, with `a`, `b` the least-squares fit of
 //! the tree's outputs to the target, which is the form of the article's equation (3)
-//! (`Y = 0.129654 × (...)`). Fitness is evaluated in parallel with rayon; every random choice comes
+//! (`Y = 0.129654 × (...)`). Predictions are clamped to the training range of the target: a program
+//! that divides by a nearly-zero difference (x2 - x1 and the like) can otherwise send a held-out row
+//! to 1e5 and more, which no carbide content is. Fitness is evaluated in parallel with rayon; every random choice comes
 //! from one ChaCha8 generator in a fixed order, so the result depends only on the seed, not on the
 //! number of threads. The best program of the whole run is returned.
 
@@ -207,6 +209,10 @@ pub struct Gp {
     pub offset: f64,
     /// Linear-scaling factor `b`.
     pub scale: f64,
+    /// Smallest training target: predictions are clamped to [y_min, y_max] (target units).
+    pub y_min: f64,
+    /// Largest training target (target units).
+    pub y_max: f64,
     /// Training mean squared error of the result (target units squared).
     pub mse: f64,
     /// Generation (0 = initial) in which the result appeared.
@@ -230,11 +236,16 @@ impl Gp {
                 "invalid genetic-programming settings".into(),
             ));
         }
+        let y_min = data.y.iter().copied().fold(f64::INFINITY, f64::min);
+        let y_max = data.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let mut pop: Vec<Tree> = ramped_half_and_half(&mut rng, config, p);
         let mut best: Option<(f64, usize, Tree, f64, f64)> = None;
         for generation in 0..=config.generations {
-            let scored: Vec<(f64, f64, f64)> = pop.par_iter().map(|t| fitness(t, data)).collect();
+            let scored: Vec<(f64, f64, f64)> = pop
+                .par_iter()
+                .map(|t| fitness(t, data, y_min, y_max))
+                .collect();
             for (k, (f, a, b)) in scored.iter().enumerate() {
                 let better = match &best {
                     None => f.is_finite(),
@@ -277,6 +288,8 @@ impl Gp {
             tree,
             offset,
             scale,
+            y_min,
+            y_max,
             mse,
             found_in_generation,
         })
@@ -284,23 +297,32 @@ impl Gp {
 
     /// Predicts one row of raw features (target units).
     pub fn predict_row(&self, row: &[f64]) -> f64 {
-        self.offset + self.scale * self.tree.eval(row)
+        let v = self.offset + self.scale * self.tree.eval(row);
+        // NaN (0 × inf) falls to the lower bound rather than escaping.
+        if v >= self.y_min {
+            v.min(self.y_max)
+        } else {
+            self.y_min
+        }
     }
 
-    /// The formula, written like the article's equation (3).
+    /// The formula, written like the article's equation (3), with the clamp to the training range.
     pub fn formula(&self) -> String {
+        let sign = if self.scale < 0.0 { '-' } else { '+' };
         format!(
-            "Y = {} + {} × ({})",
+            "Y = {} {sign} {} × ({}), clamped to [{}, {}]",
             self.offset,
-            self.scale,
-            self.tree.infix()
+            self.scale.abs(),
+            self.tree.infix(),
+            self.y_min,
+            self.y_max
         )
     }
 }
 
-/// Mean squared error after linear scaling, with the scaling's (a, b); infinite when a program
-/// gives a non-finite output on some row.
-fn fitness(tree: &Tree, data: &Dataset) -> (f64, f64, f64) {
+/// Mean squared error after linear scaling and clamping to the training range of the target, with
+/// the scaling's (a, b); infinite when a program gives a non-finite output on some row.
+fn fitness(tree: &Tree, data: &Dataset, y_min: f64, y_max: f64) -> (f64, f64, f64) {
     let out: Vec<f64> = data.x.iter().map(|r| tree.eval(r)).collect();
     if out.iter().any(|v| !v.is_finite() || v.abs() > 1e150) {
         return (f64::INFINITY, 0.0, 0.0);
@@ -324,7 +346,7 @@ fn fitness(tree: &Tree, data: &Dataset) -> (f64, f64, f64) {
     let mse = out
         .iter()
         .zip(&data.y)
-        .map(|(o, y)| (y - a - b * o).powi(2))
+        .map(|(o, y)| (y - (a + b * o).clamp(y_min, y_max)).powi(2))
         .sum::<f64>()
         / n;
     if mse.is_finite() {

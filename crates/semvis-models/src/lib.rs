@@ -14,3 +14,4 @@ pub mod nn;
 pub use data::{Dataset, ModelError};
 pub mod eval;
 pub mod hybrid;
+pub mod report;

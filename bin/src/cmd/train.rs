@@ -1,0 +1,116 @@
+//! `semvis train`: fit MR, NN, GP and the hybrid on a table, cross-validate them, save the models.
+
+use anyhow::{bail, Context, Result};
+use semvis::models::eval::{train, Cv, MODEL_NAMES};
+use semvis::models::hybrid::Settings;
+use semvis::models::report::train_json;
+use semvis::models::Dataset;
+use semvis::stats::Table;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// CSV file with a header row, one specimen per row (e.g. data/table3.csv).
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// Target column (e.g. y_carbide_content, carbide content in %).
+    #[arg(long)]
+    pub target: String,
+    /// Feature columns, comma-separated, in raw units (e.g. x1_temperature_c,x2_speed_mm_s,...).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub features: Vec<String>,
+    /// Models to report: any of mr,nn,gp,hybrid (the mean baseline is always reported). All four
+    /// are fitted, since the hybrid combines the other three.
+    #[arg(long, value_delimiter = ',', default_value = "mr,nn,gp,hybrid")]
+    pub models: Vec<String>,
+    /// Cross-validation: `loo` (leave-one-out) or `k=N` folds; every fold refits every model.
+    #[arg(long, default_value = "loo")]
+    pub cv: String,
+    /// Seed of the network's initial weights and of genetic programming.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Prediction-interval level in percent (CV+ / jackknife+ from the cross-validation).
+    #[arg(long, default_value_t = 90.0)]
+    pub level: f64,
+    /// Directory to save the trained models in (model.json), for `semvis predict`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print one JSON object instead of a text table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    for m in &args.models {
+        if !MODEL_NAMES[..4].contains(&m.as_str()) {
+            bail!("--models: unknown model {m:?} (expected mr, nn, gp, hybrid)");
+        }
+    }
+    let cv: Cv = args.cv.parse()?;
+    if !(args.level > 0.0 && args.level < 100.0) {
+        bail!("--level {} is not a percentage in (0, 100)", args.level);
+    }
+    let table = Table::read(&args.csv)?;
+    let data = Dataset::from_table(&table, &args.features, &args.target)
+        .with_context(|| format!("{}: reading the training data", args.csv.display()))?;
+    let trained = train(
+        &data,
+        &Settings::with_seed(args.seed),
+        cv,
+        1.0 - args.level / 100.0,
+    )?;
+    if let Some(dir) = &args.out {
+        trained.save(dir)?;
+        eprintln!(
+            "semvis: models saved in {}",
+            dir.join("model.json").display()
+        );
+    }
+    let report = train_json(&trained, &args.models)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "{} rows, target {}, cross-validation {}; precision = 100 (1 - mean |m - p| / m), %",
+        data.len(),
+        data.target,
+        cv
+    );
+    println!(
+        "{:<8} {:>10} {:>10} {:>8} {:>8} {:>8}",
+        "model", "in-sample", "cv", "rmse_cv", "mae_cv", "tau_cv"
+    );
+    for (name, m) in report["models"].as_object().into_iter().flatten() {
+        let f = |k: &str| m[k].as_f64().map_or("-".to_string(), |v| format!("{v:.2}"));
+        let tau = m["kendall_tau_cv"]
+            .as_f64()
+            .map_or("-".to_string(), |v| format!("{v:.3}"));
+        println!(
+            "{:<8} {:>10} {:>10} {:>8} {:>8} {:>8}",
+            name,
+            f("precision_in_sample"),
+            f("precision_cv"),
+            f("rmse_cv"),
+            f("mae_cv"),
+            tau
+        );
+    }
+    for (name, m) in report["models"].as_object().into_iter().flatten() {
+        if let Some(text) = m
+            .get("formula")
+            .or(m.get("description"))
+            .and_then(|v| v.as_str())
+        {
+            println!("{name}: {text}");
+        }
+        if let Some(a) = m.get("article_eq2") {
+            println!(
+                "mr (article eq. 2 on these data): precision {:.2} %",
+                a["precision_in_sample"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
