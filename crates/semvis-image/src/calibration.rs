@@ -13,8 +13,8 @@
 //! - JEOL: sidecar `<stem>.txt` (Latin-1): `$$SM_MICRON_MARKER <length><unit>` over
 //!   `$$SM_MICRON_BAR <pixels>`; the bar is measured in the `$CM_FULL_SIZE` frame, rescaled to the
 //!   stored columns if they differ; `$CM_FULL_SIZE` height = scanned rows.
-//! - TIFF XResolution with ResolutionUnit inch or centimetre, only when no vendor metadata was
-//!   found (vendors write a screen resolution there, e.g. FEI's 64 per inch).
+//! - TIFF XResolution with an explicit ResolutionUnit tag of inch or centimetre, only when no
+//!   vendor metadata was found (vendors write a screen resolution there, e.g. FEI's 64 per inch).
 //! - A user-given pixel size overrides all of these (a warning says when it disagrees).
 //!
 //! Malformed values never fail the read: they become warnings and the value is ignored.
@@ -422,13 +422,13 @@ pub(crate) fn jeol(text: &str, columns: usize, rows: usize) -> Calibration {
 
 /// TIFF XResolution / ResolutionUnit: pixels per inch (2) or per centimetre (3).
 pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibration> {
-    let unit = info.uint(page, tiffmeta::TAG_RES_UNIT).unwrap_or(2);
+    // Only an explicit unit counts: XResolution alone (e.g. a bare 72) says nothing physical.
+    let unit = info.uint(page, tiffmeta::TAG_RES_UNIT)?;
     let per_m = match unit {
         2 => 1.0 / 0.0254,
         3 => 100.0,
         _ => return None,
     };
-    // Without the tag there is no calibration (the default unit alone says nothing).
     let xres = info.rational(page, tiffmeta::TAG_XRES)?;
     if !(xres.is_finite() && xres > 0.0) {
         return None;

@@ -660,3 +660,51 @@ fn big_endian_palette_tiff_reads() {
     let want: Vec<f32> = idx.iter().map(|&i| 50.0 * (i as f32 + 1.0)).collect();
     assert_eq!(f.heights.iter().copied().collect::<Vec<_>>(), want);
 }
+
+#[test]
+fn resolution_tags_calibrate_only_with_an_explicit_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    let tiff_with = |unit: Option<tiff::tags::ResolutionUnit>| {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut enc = TiffEncoder::new(&mut out).unwrap();
+        let mut img = enc.new_image::<colortype::Gray8>(4, 4).unwrap();
+        let r = tiff::encoder::Rational { n: 2540, d: 1 };
+        match unit {
+            Some(u) => img.resolution(u, r),
+            None => {
+                img.encoder()
+                    .write_tag(Tag::XResolution, r.clone())
+                    .unwrap();
+                img.encoder().write_tag(Tag::YResolution, r).unwrap();
+            }
+        }
+        img.write_data(&[9u8; 16]).unwrap();
+        out.into_inner()
+    };
+    // 2540 per inch = 10 µm pixels; 2540 per centimetre = 1/254000 m.
+    let p = write(
+        dir.path(),
+        "inch.tif",
+        &tiff_with(Some(tiff::tags::ResolutionUnit::Inch)),
+    );
+    let f = read(&p).unwrap();
+    assert!((f.pixel_size_m.unwrap() - 1e-5).abs() < 1e-15);
+    let p = write(
+        dir.path(),
+        "cm.tif",
+        &tiff_with(Some(tiff::tags::ResolutionUnit::Centimeter)),
+    );
+    assert!((read(&p).unwrap().pixel_size_m.unwrap() - 0.01 / 2540.0).abs() < 1e-15);
+    let p = write(dir.path(), "nounit.tif", &tiff_with(None));
+    let f = read(&p).unwrap();
+    assert_eq!(
+        (f.pixel_size_m, f.provenance.calibration_source),
+        (None, CalibrationSource::Uncalibrated)
+    );
+    let p = write(
+        dir.path(),
+        "none.tif",
+        &tiff_with(Some(tiff::tags::ResolutionUnit::None)),
+    );
+    assert_eq!(read(&p).unwrap().pixel_size_m, None);
+}
