@@ -109,68 +109,66 @@ const TRICODES: [u8; 64] = [
 
 /// Census of a directed graph (loops ignored) by Batagelj & Mrvar's algorithm: every connected
 /// triad is classified once from its smallest node and one neighbour, dyadic triads (012, 102)
-/// are counted per arc-pair by a formula, and 003 is the remainder of C(n, 3).
+/// are counted per adjacent pair by a formula, and 003 is the remainder of C(n, 3).
+///
+/// Each node's undirected neighbourhood N(v) = out(v) ∪ in(v) is stored with two direction bits
+/// per neighbour, so the merge of N(v) and N(u) yields every arc of the triad without any lookup:
+/// the work is the sum over adjacent pairs of |N(v)| + |N(u)|.
 pub fn directed_census<G: DirectedAdjacency + Sync>(g: &G) -> TriadCensus {
     let n = g.node_count();
-    // Undirected neighbourhoods N(v) = out(v) ∪ in(v), sorted.
-    let und: Vec<Vec<u32>> = (0..n as u32)
-        .into_par_iter()
-        .map(|v| {
-            let mut l = union_sorted(g.out_neighbours(v), g.in_neighbours(v));
-            l.retain(|&w| w != v);
-            l
-        })
-        .collect();
-    let arc = |a: u32, b: u32| g.out_neighbours(a).binary_search(&b).is_ok();
+    let und = Neighbourhoods::new(g);
     let partial = (0..n as u32)
         .into_par_iter()
         .fold(
             || [0u128; 16],
             |mut acc, v| {
-                let nv = &und[v as usize];
-                for &u in nv.iter().filter(|&&u| u > v) {
-                    let nu = &und[u as usize];
-                    let (vu, uv) = (arc(v, u), arc(u, v));
-                    let base = vu as usize | (uv as usize) << 1;
-                    // Merge N(v) and N(u), skipping u and v, tracking membership of N(v).
+                let (nv, fv) = und.get(v);
+                for (k, &u) in nv.iter().enumerate() {
+                    if u <= v {
+                        continue;
+                    }
+                    let (nu, fu) = und.get(u);
+                    // Bit 0: v -> u, bit 1: u -> v (the flag of u in N(v)).
+                    let base = fv[k] as usize;
                     let (mut i, mut j, mut size) = (0, 0, 0u128);
-                    while i < nv.len() || j < nu.len() {
-                        let (w, in_v) = match (nv.get(i), nu.get(j)) {
+                    loop {
+                        // Next w of N(v) ∪ N(u) with its direction bits towards v and u.
+                        let (w, bits_v, bits_u) = match (nv.get(i), nu.get(j)) {
                             (Some(&a), Some(&b)) if a == b => {
                                 i += 1;
                                 j += 1;
-                                (a, true)
+                                (a, fv[i - 1], fu[j - 1])
                             }
                             (Some(&a), Some(&b)) if a < b => {
                                 i += 1;
-                                (a, true)
+                                (a, fv[i - 1], 0)
                             }
                             (Some(&a), None) => {
                                 i += 1;
-                                (a, true)
+                                (a, fv[i - 1], 0)
                             }
                             (_, Some(&b)) => {
                                 j += 1;
-                                (b, false)
+                                (b, 0, fu[j - 1])
                             }
-                            (None, None) => unreachable!("loop condition"),
+                            (None, None) => break,
                         };
                         if w == u || w == v {
                             continue;
                         }
                         size += 1;
+                        // Counted here unless the triad's pair (v, w) comes later (w in N(v),
+                        // v < w < u) or its smallest node is w (w < v).
+                        let in_v = bits_v != 0;
                         if u < w || (v < w && w < u && !in_v) {
-                            let code = base
-                                | (arc(v, w) as usize) << 2
-                                | (arc(w, v) as usize) << 3
-                                | (arc(u, w) as usize) << 4
-                                | (arc(w, u) as usize) << 5;
+                            // Bits 2, 3: v -> w, w -> v; bits 4, 5: u -> w, w -> u.
+                            let code = base | (bits_v as usize) << 2 | (bits_u as usize) << 4;
                             acc[TRICODES[code] as usize - 1] += 1;
                         }
                     }
                     // Triads of the dyad {v, u} and a node adjacent to neither.
                     let dyadic = n as u128 - size - 2;
-                    acc[if vu && uv { 2 } else { 1 }] += dyadic;
+                    acc[if base == 3 { 2 } else { 1 }] += dyadic;
                 }
                 acc
             },
@@ -189,26 +187,72 @@ pub fn directed_census<G: DirectedAdjacency + Sync>(g: &G) -> TriadCensus {
     TriadCensus { counts }
 }
 
-/// The sorted union of two ascending lists.
-fn union_sorted(a: &[u32], b: &[u32]) -> Vec<u32> {
-    let mut out = Vec::with_capacity(a.len() + b.len());
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        if a[i] < b[j] {
-            out.push(a[i]);
-            i += 1;
-        } else if b[j] < a[i] {
-            out.push(b[j]);
-            j += 1;
-        } else {
-            out.push(a[i]);
-            i += 1;
-            j += 1;
+/// Undirected neighbourhoods of a directed graph with direction bits: for neighbour w of v,
+/// bit 0 is set for the arc v -> w and bit 1 for w -> v.
+struct Neighbourhoods {
+    offsets: Vec<u64>,
+    nodes: Vec<u32>,
+    bits: Vec<u8>,
+}
+
+impl Neighbourhoods {
+    fn new<G: DirectedAdjacency + Sync>(g: &G) -> Self {
+        let lists: Vec<Vec<(u32, u8)>> = (0..g.node_count() as u32)
+            .into_par_iter()
+            .map(|v| {
+                let (out, inc) = (g.out_neighbours(v), g.in_neighbours(v));
+                let mut l = Vec::with_capacity(out.len() + inc.len());
+                let (mut i, mut j) = (0, 0);
+                while i < out.len() || j < inc.len() {
+                    let e = match (out.get(i), inc.get(j)) {
+                        (Some(&a), Some(&b)) if a == b => {
+                            i += 1;
+                            j += 1;
+                            (a, 3)
+                        }
+                        (Some(&a), Some(&b)) if a < b => {
+                            i += 1;
+                            (a, 1)
+                        }
+                        (Some(&a), None) => {
+                            i += 1;
+                            (a, 1)
+                        }
+                        (_, Some(&b)) => {
+                            j += 1;
+                            (b, 2)
+                        }
+                        (None, None) => unreachable!("loop condition"),
+                    };
+                    if e.0 != v {
+                        l.push(e);
+                    }
+                }
+                l
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(lists.len() + 1);
+        offsets.push(0u64);
+        let total: usize = lists.iter().map(Vec::len).sum();
+        let (mut nodes, mut bits) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for l in lists {
+            for (w, b) in l {
+                nodes.push(w);
+                bits.push(b);
+            }
+            offsets.push(nodes.len() as u64);
+        }
+        Neighbourhoods {
+            offsets,
+            nodes,
+            bits,
         }
     }
-    out.extend_from_slice(&a[i..]);
-    out.extend_from_slice(&b[j..]);
-    out
+
+    fn get(&self, v: u32) -> (&[u32], &[u8]) {
+        let r = self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize;
+        (&self.nodes[r.clone()], &self.bits[r])
+    }
 }
 
 /// What `semvis triads` reports about a graph read from an edge list.

@@ -2,7 +2,7 @@
 //! algorithm), with either sorted-merge or bitset intersections, in parallel with rayon.
 //!
 //! Every node gets a rank by (degree, id); each edge is kept once, in the list of its lower-ranked
-//! end ("forward" lists, sorted by rank). Each triangle is then found exactly once, from its
+//! end ("forward" lists). Each triangle is then found exactly once, from its
 //! lowest-ranked node r and its middle node s, as an element of fwd(r) ∩ fwd(s). Degree ordering
 //! bounds every forward list by sqrt(2m), so the work is O(m^1.5) at worst.
 
@@ -25,21 +25,35 @@ pub enum Intersection {
 /// Largest bitset (n^2 / 8 bytes) the `Auto` choice will allocate, in bytes.
 pub const MAX_BITSET_BYTES: u64 = 512 << 20;
 
-/// The degree-ordered forward adjacency of a graph, in rank space.
+/// The degree-ordered forward adjacency of a graph. Nodes are ranked by (degree, id); each edge is
+/// kept in the list of its lower-ranked end. Lists are indexed either by rank, holding ranks
+/// ([`Forward::by_rank`], for bitset rows whose bits then all lie above the row's own rank), or by
+/// node id, holding node ids ([`Forward::by_id`], no relabelling, the neighbour lists stay sorted).
 pub struct Forward {
     /// `rank_of[v]`: rank of node `v` (0 = smallest degree).
     pub rank_of: Vec<u32>,
     /// `node_of[r]`: node of rank `r`.
     pub node_of: Vec<u32>,
-    /// CSR offsets of the forward lists, indexed by rank.
+    /// Whether list indices and entries are ranks (true) or node ids (false).
+    pub by_rank: bool,
+    /// CSR offsets of the forward lists.
     pub offsets: Vec<u64>,
-    /// Concatenated forward lists: the ranks > r adjacent to rank r, ascending.
+    /// Concatenated forward lists, each ascending.
     pub targets: Vec<u32>,
 }
 
 impl Forward {
-    /// Orients every edge of `g` from its lower- to its higher-ranked end.
-    pub fn new(g: &Csr) -> Self {
+    /// Forward lists in rank space: list r holds the ranks > r adjacent to rank r.
+    pub fn by_rank(g: &Csr) -> Self {
+        Self::build(g, true)
+    }
+
+    /// Forward lists in node-id space: list v holds the neighbours of v ranked above v.
+    pub fn by_id(g: &Csr) -> Self {
+        Self::build(g, false)
+    }
+
+    fn build(g: &Csr, by_rank: bool) -> Self {
         let n = g.node_count();
         let mut node_of: Vec<u32> = (0..n as u32).collect();
         node_of.par_sort_unstable_by_key(|&v| (g.degree(v), v));
@@ -47,35 +61,61 @@ impl Forward {
         for (r, &v) in node_of.iter().enumerate() {
             rank_of[v as usize] = r as u32;
         }
-        let lists: Vec<Vec<u32>> = node_of
-            .par_iter()
-            .enumerate()
-            .map(|(r, &v)| {
-                let mut l: Vec<u32> = g
-                    .neighbours(v)
+        let node_at = |i: usize| if by_rank { node_of[i] } else { i as u32 };
+        let counts: Vec<u64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let v = node_at(i);
+                let rv = rank_of[v as usize];
+                g.neighbours(v)
                     .iter()
-                    .map(|&w| rank_of[w as usize])
-                    .filter(|&s| s as usize > r)
-                    .collect();
-                l.sort_unstable();
-                l
+                    .filter(|&&w| rank_of[w as usize] > rv)
+                    .count() as u64
             })
             .collect();
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0u64);
-        for l in &lists {
-            offsets.push(offsets.last().unwrap() + l.len() as u64);
+        for c in &counts {
+            offsets.push(offsets.last().unwrap() + c);
         }
-        let targets = lists.concat();
+        let mut targets = vec![0u32; *offsets.last().unwrap() as usize];
+        // Hand each list its own slice of `targets`, then fill them in parallel.
+        let mut chunks: Vec<&mut [u32]> = Vec::with_capacity(n);
+        let mut rest = targets.as_mut_slice();
+        for c in &counts {
+            let (head, tail) = rest.split_at_mut(*c as usize);
+            chunks.push(head);
+            rest = tail;
+        }
+        chunks.into_par_iter().enumerate().for_each(|(i, out)| {
+            let v = node_at(i);
+            let rv = rank_of[v as usize];
+            let kept = g
+                .neighbours(v)
+                .iter()
+                .filter(|&&w| rank_of[w as usize] > rv);
+            if by_rank {
+                for (o, &w) in out.iter_mut().zip(kept) {
+                    *o = rank_of[w as usize];
+                }
+                out.sort_unstable();
+            } else {
+                // A subsequence of a sorted list: already ascending.
+                for (o, &w) in out.iter_mut().zip(kept) {
+                    *o = w;
+                }
+            }
+        });
         Forward {
             rank_of,
             node_of,
+            by_rank,
             offsets,
             targets,
         }
     }
 
-    /// Number of ranks (nodes).
+    /// Number of lists (nodes).
     pub fn len(&self) -> usize {
         self.node_of.len()
     }
@@ -85,7 +125,7 @@ impl Forward {
         self.node_of.is_empty()
     }
 
-    /// Forward list of rank `r`.
+    /// Forward list `r` (of rank `r`, or of node `r` when indexed by id).
     pub fn fwd(&self, r: u32) -> &[u32] {
         &self.targets[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
     }
@@ -103,12 +143,20 @@ impl Forward {
             .sum()
     }
 
-    /// Estimated work of the bitset method: words ANDed over all forward edges.
+    /// Estimated work of the bitset method: words ANDed over all forward edges (in rank space a
+    /// row of rank s only needs the words from s / 64 on).
     fn bitset_cost(&self) -> u64 {
         let words = self.len().div_ceil(64) as u64;
         self.targets
             .par_iter()
-            .map(|&s| words - s as u64 / 64)
+            .map(|&s| {
+                let s = if self.by_rank {
+                    s
+                } else {
+                    self.rank_of[s as usize]
+                };
+                words - s as u64 / 64
+            })
             .sum()
     }
 
@@ -117,6 +165,7 @@ impl Forward {
     pub fn choose(&self) -> Intersection {
         let n = self.len() as u64;
         let bytes = n * n.div_ceil(64) * 8;
+        // The memory test first: it spares large sparse graphs the cost estimates.
         if bytes <= MAX_BITSET_BYTES && self.bitset_cost() * 4 < self.merge_cost() {
             Intersection::Bitset
         } else {
@@ -124,8 +173,9 @@ impl Forward {
         }
     }
 
-    /// Bit rows: row r has bit s set for every s in fwd(r).
+    /// Bit rows: row r has bit s set for every s in fwd(r). Needs rank space.
     fn bitset_rows(&self) -> Vec<u64> {
+        assert!(self.by_rank, "bitset rows are built in rank space");
         let words = self.len().div_ceil(64);
         let mut bits = vec![0u64; self.len() * words];
         bits.par_chunks_mut(words.max(1))
@@ -153,17 +203,27 @@ pub fn merge_count(a: &[u32], b: &[u32]) -> u64 {
 
 /// Number of triangles of `g`, with the intersection method `how`.
 pub fn triangle_count_with(g: &Csr, how: Intersection) -> u64 {
-    let f = Forward::new(g);
-    let how = match how {
-        Intersection::Auto => f.choose(),
-        h => h,
+    let by_id = match how {
+        Intersection::Bitset => None,
+        _ => Some(Forward::by_id(g)),
     };
-    let n = f.len() as u32;
-    match how {
-        Intersection::Bitset => {
+    let how = match (&by_id, how) {
+        (Some(f), Intersection::Auto) => f.choose(),
+        (_, h) => h,
+    };
+    match (how, by_id) {
+        (Intersection::Merge, Some(f)) => (0..f.len() as u32)
+            .into_par_iter()
+            .map(|r| {
+                let fr = f.fwd(r);
+                fr.iter().map(|&s| merge_count(fr, f.fwd(s))).sum::<u64>()
+            })
+            .sum(),
+        _ => {
+            let f = Forward::by_rank(g);
             let words = f.len().div_ceil(64);
             let bits = f.bitset_rows();
-            (0..n)
+            (0..f.len() as u32)
                 .into_par_iter()
                 .map(|r| {
                     let row_r = &bits[r as usize * words..(r as usize + 1) * words];
@@ -183,13 +243,6 @@ pub fn triangle_count_with(g: &Csr, how: Intersection) -> u64 {
                 })
                 .sum()
         }
-        _ => (0..n)
-            .into_par_iter()
-            .map(|r| {
-                let fr = f.fwd(r);
-                fr.iter().map(|&s| merge_count(fr, f.fwd(s))).sum::<u64>()
-            })
-            .sum(),
     }
 }
 
@@ -201,7 +254,7 @@ pub fn triangle_count(g: &Csr) -> u64 {
 /// The number of triangles through each node, `t[v]` (node ids of `g`); their sum is 3x the
 /// triangle count. Uses merge intersections.
 pub fn local_triangles(g: &Csr) -> Vec<u64> {
-    let f = Forward::new(g);
+    let f = Forward::by_id(g);
     let counts: Vec<AtomicU64> = (0..f.len()).map(|_| AtomicU64::new(0)).collect();
     (0..f.len() as u32).into_par_iter().for_each(|r| {
         let fr = f.fwd(r);
@@ -223,9 +276,7 @@ pub fn local_triangles(g: &Csr) -> Vec<u64> {
         }
         counts[r as usize].fetch_add(own, Ordering::Relaxed);
     });
-    // Back from ranks to node ids.
-    let by_rank: Vec<u64> = counts.into_iter().map(AtomicU64::into_inner).collect();
-    f.rank_of.iter().map(|&r| by_rank[r as usize]).collect()
+    counts.into_iter().map(AtomicU64::into_inner).collect()
 }
 
 #[cfg(test)]
@@ -261,10 +312,17 @@ mod tests {
 
     #[test]
     fn auto_picks_bitset_for_dense_and_merge_for_sparse() {
-        assert_eq!(Forward::new(&complete(300)).choose(), Intersection::Bitset);
+        assert_eq!(
+            Forward::by_id(&complete(300)).choose(),
+            Intersection::Bitset
+        );
+        assert_eq!(
+            Forward::by_rank(&complete(300)).choose(),
+            Intersection::Bitset
+        );
         let path: Vec<_> = (0..999u32).map(|u| (u, u + 1)).collect();
         assert_eq!(
-            Forward::new(&Csr::from_edges(1000, &path)).choose(),
+            Forward::by_id(&Csr::from_edges(1000, &path)).choose(),
             Intersection::Merge
         );
     }
