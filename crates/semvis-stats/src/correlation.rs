@@ -283,6 +283,12 @@ mod tests {
         // Ties: x = 1,1,2,3, y = 1,2,2,3. C = 4, D = 0, one tie in x, one in y: 4/sqrt(5*5).
         let t = kendall_tau(&[1.0, 1.0, 2.0, 3.0], &[1.0, 2.0, 2.0, 3.0]).unwrap();
         assert!((t.tau - 0.8).abs() < 1e-15);
+        // Tie-corrected variance: (4*3*13 - 2*1*9 - 2*1*9) / 18 + (2 * 2) / (2*4*3) = 41/6;
+        // z = 4 / sqrt(41/6) = 1.530184, p = erfc(z / sqrt 2) = 0.125971.
+        assert!((t.p_value - 0.125_971_16).abs() < 1e-7, "{}", t.p_value);
+        let c = correlate(&[1.0, 2.0, 3.0, 4.0], &[1.0, 3.0, 2.0, 4.0]).unwrap();
+        assert!((c.kendall_tau - 4.0 / 6.0).abs() < 1e-15);
+        assert!((c.pearson_r - 0.8).abs() < 1e-15 && (c.spearman_rho - 0.8).abs() < 1e-15);
     }
 
     #[test]
