@@ -110,7 +110,7 @@ pub struct CropRecord {
     pub height: usize,
     /// Rows removed below the kept region (the databar, usually).
     pub removed_bottom_rows: usize,
-    /// Words, e.g. "FEI [Image] ResolutionY = 442: 29 databar rows removed".
+    /// Words, e.g. "`FEI [Image] ResolutionY = 442: 29 databar rows removed`".
     pub detail: String,
 }
 
