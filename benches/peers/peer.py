@@ -39,6 +39,30 @@ def ts2vg_task(path, crit, mode):
     out(nodes=len(y), edges=edges, compute_s=time.perf_counter() - t)
 
 
+def ts2vg_arbitrate(path, semvis_edges):
+    """Diffs ts2vg's NVG edge set against semvis' edge list and decides every disagreeing pair (up
+    to 200) by the definition in exact rational arithmetic (fractions of the float64 values)."""
+    from fractions import Fraction
+    import ts2vg
+
+    y = np.load(path)
+    g = ts2vg.NaturalVG()
+    g.build(y)
+    a = {(min(u, v), max(u, v)) for u, v in g.edges}
+    e = np.loadtxt(semvis_edges, dtype=np.int64, ndmin=2)
+    b = set(zip(np.minimum(e[:, 0], e[:, 1]).tolist(), np.maximum(e[:, 0], e[:, 1]).tolist()))
+
+    def visible(i, j):
+        yi, yj = Fraction(float(y[i])), Fraction(float(y[j]))
+        return all(Fraction(float(y[k])) < yj + (yi - yj) * Fraction(j - k, j - i)
+                   for k in range(i + 1, j))
+
+    only_t, only_s = sorted(a - b), sorted(b - a)
+    semvis_right = sum(not visible(*p) for p in only_t[:100]) + sum(visible(*p) for p in only_s[:100])
+    out(only_ts2vg=len(only_t), only_semvis=len(only_s), decided=min(len(only_t), 100) +
+        min(len(only_s), 100), semvis_right=semvis_right)
+
+
 def read_igraph(path, n):
     import igraph as ig
 
@@ -305,7 +329,7 @@ def gdal_vis(path):
 
 def main():
     task, args = sys.argv[1], sys.argv[2:]
-    fns = {"ts2vg": ts2vg_task, "igraph_triangles": igraph_triangles,
+    fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
            "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
            "numpy_vis": numpy_vis, "gdal_vis": gdal_vis}

@@ -306,6 +306,41 @@ def bench_vg1d(cfg):
                     if cli and mode == "counts":
                         record("vg1d", f"{crit[0].upper()}VG {kind} n={n} {mode} (library)",
                                res[0], p, goal, chk)
+                    if cli and mode == "counts" and crit == "natural" and a != b and n == min(cfg["vg_sizes"]):
+                        arbitrate(f, kind, n)
+
+
+def arbitrate(f, kind, n):
+    """Where semvis and ts2vg disagree on NVG edges, which is right, by exact arithmetic."""
+    edges = WORK / f"semvis_nvg_{kind}_{n}.txt"
+    run([SEMVIS, "vg1d", f, "--edges", edges, "--json"])
+    _, o, err = run(peer("ts2vg_arbitrate", f, edges), 600)
+    edges.unlink(missing_ok=True)
+    if err:
+        print(f"  arbitration failed: {err}")
+        return
+    txt = (f"pairs only in ts2vg {o['only_ts2vg']}, only in semvis {o['only_semvis']}; of "
+           f"{o['decided']} decided exactly (fractions), semvis is right on {o['semvis_right']}")
+    ARBITRATION.append(f"NVG {kind} n={n}: {txt}")
+    print(f"  arbitration NVG {kind} n={n}: {txt}", flush=True)
+
+
+ARBITRATION = []
+NX_SKIPPED = []
+
+
+def census_cmp(sem, other, who):
+    """(ok, text): all 16 counts equal; a peer that counts in doubles (igraph) may round counts above
+    2^53 (003 of large sparse graphs), accepted within 4 ulp and said so."""
+    if sem is None or other is None:
+        return None, f"{who}: no answer"
+    if sem == other:
+        return True, "census equal"
+    bad = {k: (sem[k], other.get(k)) for k in sem if sem[k] != other.get(k)}
+    if all(v is not None and abs(v - u) <= 4 * 2.0 ** -52 * u and u > 2 ** 53 for u, v in bad.values()):
+        return True, ("census equal except " + ", ".join(f"{k}: semvis {u} {who} {v}" for k, (u, v) in bad.items())
+                      + f" ({who} counts in float64: rounded above 2^53)")
+    return False, f"census differs: {bad}"
 
 
 def census_of(o):
@@ -314,7 +349,7 @@ def census_of(o):
 
 def bench_triads(cfg):
     print("triad census vs igraph and networkx", flush=True)
-    nx_dead = False
+    nx_dead, nx_last = False, None
     ig_times = {}  # dense n -> igraph census whole-process seconds, for extrapolating timeouts
     for (n, prob) in cfg["graphs"]:
         f = gnp_dense(n, prob) if prob >= 0.01 else gnp_sparse(n, prob)
@@ -328,6 +363,15 @@ def bench_triads(cfg):
                   timeout=cfg["igraph_census_timeout"])
         sides = [cli, lb, it, ic]
         nxs = None
+        if nx_last and prob >= 0.01:
+            # networkx's census is O(n^3) here: skip a size it cannot finish in the timeout
+            n0, t0 = nx_last
+            predicted = t0 * (n / n0) ** 3
+            if predicted > cfg["nx_timeout"]:
+                nx_dead = True
+                print(f"  networkx skipped at n={n}: predicted {predicted:.0f} s (n^3 from n={n0}) "
+                      f"> {cfg['nx_timeout']} s", flush=True)
+                NX_SKIPPED.append(f"G({n}, {prob:g}): predicted {predicted:.0f} s from n = {n0}")
         if not nx_dead and n <= cfg["nx_max_n"]:
             nxs = Side("networkx triadic_census", peer("nx_census", f, n), lambda o: census_of(o),
                        timeout=cfg["nx_timeout"])
@@ -349,17 +393,17 @@ def bench_triads(cfg):
                (lib_ok and rt["answer"] == tri, f"triangles semvis {tri} igraph {rt['answer']}"))
         record("triads", f"{case}: census vs igraph census", sc, rc,
                ("ratio", 1000, ">= 1000x") if big else None,
-               (rc["answer"] == cen if not rc["error"] else None,
-                "census equal" if rc["answer"] == cen else
-                f"census semvis {cen} igraph {rc['answer']} {rc['error'] or ''}"),
+               census_cmp(cen, rc["answer"], "igraph") if not rc["error"] else (None, "igraph did not finish"),
                note=(rc["error"] or "") + (f"; {rc['estimate_note']}" if rc.get("estimate_note") else ""))
         if nxs is not None:
             rn = res[4]
             if rn["error"]:
                 nx_dead = True
+            elif prob >= 0.01:
+                nx_last = (n, rn["median_compute_s"] or rn["median_wall_s"])
             record("triads", f"{case}: census vs networkx census", sc, rn,
-                   None, (rn["answer"] == cen if not rn["error"] else None,
-                          "census equal" if rn["answer"] == cen else f"networkx: {rn['error']}"),
+                   None, census_cmp(cen, rn["answer"], "networkx") if not rn["error"] else
+                   (None, "networkx did not finish"),
                    note=rn["error"] or "")
         record("triads", f"{case}: census (library) vs igraph triangle count", sl, rt,
                ("ratio", 10, ">= 10x") if big else None,
@@ -557,6 +601,9 @@ def bench_network(cfg):
                 + (f" {s['error']}" if s["error"] else "")),
                note=("library in-process " + fmt_s(lib_s["median_compute_s"]) if lib_s else "")
                + ("; 1 run (over 30 s)" if slow else ""))
+        if len(res) > 1:  # the library too: the CLI's start-up (libtorch) is part of its time
+            record("network", f"{spec} over {label} (library)", res[0], None, goal,
+                   (agree, "library equals CLI" if agree else "library and CLI DIFFER"))
 
 
 # ---------------------------------------------------------------- scaling
@@ -692,6 +739,16 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
              "Ratio = peer / semvis, whole process. semvis runs on 2 threads (rayon); peers as "
              "shipped. \"semvis lib\" is the library through `examples/peers.rs`; \"semvis CLI\" the "
              "`semvis` command.", ""]
+    lines += ["## Goals of issue 9", "", "| case | semvis | ratio or time | goal | met |",
+              "| --- | --- | --- | --- | --- |"]
+    for r in ROWS:
+        if "goal" in r:
+            val = ratio_txt(r["ratio"], r) if r["goal"].startswith(">=") else (
+                fmt_s(r["semvis"]["median_wall_s"]) if r["semvis"]["median_wall_s"] else
+                (r["semvis"]["error"] or "-"))
+            met = {True: "yes", False: "**no**", None: "unknown"}[r.get("met")]
+            lines.append(f"| {r['case']} | {r['semvis']['label']} | {val} | {r['goal']} | {met} |")
+    lines += ["", "## All rows", ""]
     lines += ["| group | case | semvis | time (compute) | peer | time (compute) | ratio | goal | met | answers |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in ROWS:
@@ -705,6 +762,12 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
         lines.append(f"| {r['group']} | {r['case']} | {s['label']} | {cell(s)} | "
                      f"{p['label'] if p else '-'} | {cell(p)} | "
                      f"{ratio_txt(r['ratio'], r)} | {r.get('goal', '')} | {met} | {chk} |")
+    if NX_SKIPPED:
+        lines += ["", "networkx's triadic_census was not run where it would not finish in a minute "
+                  "(\"on the sizes it finishes in a minute\"): " + "; ".join(NX_SKIPPED) + "."]
+    if ARBITRATION:
+        lines += ["", "NVG disagreements with ts2vg, decided by the definition in exact rational "
+                  "arithmetic: " + "; ".join(ARBITRATION) + "."]
     lines += ["", "## Scaling", ""]
     sn, st = scaling.get("network"), scaling.get("triads")
     if sn:
@@ -715,6 +778,9 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
         lines.append(f"- Triad census of G(n, 0.2): n = {st['nodes']}, census "
                      f"{[round(t, 5) for t in st['census_s']]} s; fitted exponent {st['exponent']:.2f} "
                      "(triangle listing is O(m * d) = O(n^3) at fixed p). Plot: docs/scaling_triads.png")
+    prof = HERE / "PROFILE.md"
+    if prof.exists():
+        lines += ["", prof.read_text().strip()]
     lines += ["", "## Inputs", "",
               f"Generated once by run.py into benches/peers/work/ with NumPy's default_rng seeded {SEED}: "
               "uniform noise and Gaussian random walks (.npy, float64); Gaussian white noise for Hurst "
@@ -741,7 +807,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
     lines.append("")
     (HERE / "RESULTS.md").write_text("\n".join(lines))
     (HERE / "results.json").write_text(json.dumps(
-        {"quick": cfg["quick"], "machine": mach, "versions": vers, "rows": ROWS, "scaling": scaling,
+        {"quick": cfg["quick"], "machine": mach, "versions": vers, "rows": ROWS, "scaling": scaling, "nvg_arbitration": ARBITRATION,
          "config": {k: v for k, v in cfg.items()}, "total_s": total_s}, indent=1, default=str))
 
 
@@ -762,13 +828,13 @@ def main():
                   [(500, 0.2), (2000, 0.2), (6000, 0.2), (1_000_000, 1e-5)],
         "goal_n": 500 if q else 6000,
         "nx_max_n": 2000, "nx_timeout": 60,
-        "igraph_census_timeout": 60 if q else 240,
+        "igraph_census_timeout": 60 if q else 150,
         "hurst_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
         "fields": [16, 32] if q else [64, 128, 256],
         "numpy_max": 32 if q else 64, "numpy_timeout": 120,
         "gdal_timeout": 600,
         "random_nodes": 600 if q else 6000,
-        "network_timeout": 100 if q else 200,
+        "network_timeout": 100 if q else 120,
         "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [200, 500, 1000, 2000, 5000, 10000, 20000],
         "scale_triads": [30, 60, 120, 300, 600, 1200] if q else [60, 120, 300, 600, 1500, 3000, 6000],
     }
