@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build test demo check clippy fmt bench clean
+.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers clean
 
 all: build
 
@@ -22,9 +22,34 @@ build: bootstrap
 test: bootstrap
 	$(CARGO) test --workspace --release
 
-# The main job on the shipped data.
+# The main job: synthetic micrographs with databars -> `semvis analyze` with figures; models
+# trained on the article's Table 3, their predictions; and predictions from the images' features.
+DEMO := target/demo
+FEATURES3 := x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides
 demo: build
 	$(SEMVIS) summary data/table3.csv
+	rm -rf $(DEMO) && mkdir -p $(DEMO)
+	$(SEMVIS) synth $(DEMO)/micrographs --cols 256 --rows 192
+	@# Two images named for specimens S1 and S2 of Table 3 (file-name prefix rule of the join).
+	cp $(DEMO)/micrographs/fbm_h030_256x192_8bit_zeissbar.tif $(DEMO)/micrographs/S1_a.tif
+	cp $(DEMO)/micrographs/fbm_h070_256x192_16bit_feibar.tif $(DEMO)/micrographs/S2_a.tif
+	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --figures
+	$(SEMVIS) train --csv data/table3.csv --target y_carbide_content --features $(FEATURES3) \
+		--out $(DEMO)/model --figure $(DEMO)/measured_vs_predicted.png
+	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv --out $(DEMO)/predictions_table3.csv
+	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv \
+		--features $(DEMO)/analysis/features.csv --out $(DEMO)/predictions_from_images.csv
+	@echo
+	@echo "semvis demo outputs, in $(DEMO)/:"
+	@echo "  micrographs/                  synthetic micrographs (8/16-bit and palette TIFF with databars, PNG)"
+	@echo "  analysis/features.csv         one row of features per micrograph; errors.csv; <name>.json per image"
+	@echo "  analysis/*.surface.png        height fields as shaded 3D surfaces (Fig. 2)"
+	@echo "  analysis/*.network.png        visibility networks of a 12x12 lattice over the images (Fig. 4)"
+	@echo "  analysis/*.hurst.png          Hurst log-log fits (R/S and DFA)"
+	@echo "  measured_vs_predicted.png     Table 3: measured vs predicted carbide content per model (Fig. 9)"
+	@echo "  model/model.json              the trained models"
+	@echo "  predictions_table3.csv        predictions for the Table 3 specimens"
+	@echo "  predictions_from_images.csv   S1, S2 with x3, x4, x5 from their (synthetic) images"
 
 check: bootstrap
 	$(CARGO) fmt --all -- --check
@@ -39,6 +64,15 @@ fmt:
 
 bench: bootstrap
 	$(CARGO) bench --workspace
+
+# Side-by-side benchmarks against peer tools (issue 9): its own venv, seeded inputs, RESULTS.md.
+# PEERS_ARGS=--quick for a smoke test.
+PEERS_VENV := benches/peers/.venv
+bench-peers: build
+	$(CARGO) build --release --example peers --example peers_models
+	test -x $(PEERS_VENV)/bin/python || $(PYTHON) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/pip install -q -r benches/peers/requirements.txt
+	$(PEERS_VENV)/bin/python benches/peers/run.py $(PEERS_ARGS)
 
 clean:
 	$(CARGO) clean
