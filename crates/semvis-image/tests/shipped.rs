@@ -23,9 +23,18 @@ fn shipped_micrographs_match_the_generator() {
         )
         .unwrap();
         let grey = micrograph_grey(&spec).unwrap().mapv(f32::from);
-        assert_eq!(
-            full.heights, grey,
-            "{name}: regenerate with the make_micrographs example"
+        // Exact but for rounding: an FFT on another CPU may move a value across a .5 boundary.
+        assert_eq!(full.heights.dim(), grey.dim(), "{name}");
+        let diff: Vec<f32> = full
+            .heights
+            .iter()
+            .zip(&grey)
+            .map(|(a, b)| (a - b).abs())
+            .collect();
+        let off = diff.iter().filter(|&&d| d > 0.0).count();
+        assert!(
+            diff.iter().all(|&d| d <= 1.0) && off * 1000 <= diff.len(),
+            "{name}: {off} grey levels differ; regenerate with the make_micrographs example"
         );
         let f = read_height_field(&p, &ReadOptions::default()).unwrap();
         assert_eq!((f.width(), f.height()), (spec.cols, spec.rows), "{name}");
