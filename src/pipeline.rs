@@ -1099,7 +1099,7 @@ fn stem_of(name: &str) -> String {
 // Batches
 
 /// Options of a batch that do not change any result.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct BatchOptions {
     /// Worker threads (images in parallel); 0 = one per core.
     pub jobs: usize,
@@ -1107,16 +1107,6 @@ pub struct BatchOptions {
     pub recursive: bool,
     /// Recompute even when a result for the same parameters and input exists.
     pub force: bool,
-}
-
-impl Default for BatchOptions {
-    fn default() -> Self {
-        BatchOptions {
-            jobs: 0,
-            recursive: false,
-            force: false,
-        }
-    }
 }
 
 /// How one input ended.
@@ -1683,14 +1673,20 @@ mod tests {
 
     #[test]
     fn bad_options_are_named() {
-        let mut o = AnalyzeOptions::default();
-        o.nodes = "grid".into();
+        let o = AnalyzeOptions {
+            nodes: "grid".into(),
+            ..Default::default()
+        };
         assert!(o.validate().unwrap_err().contains("--nodes"));
-        let mut o = AnalyzeOptions::default();
-        o.crop = "left".into();
+        let o = AnalyzeOptions {
+            crop: "left".into(),
+            ..Default::default()
+        };
         assert!(o.validate().unwrap_err().contains("--crop"));
-        let mut o = AnalyzeOptions::default();
-        o.hurst_as = "signal".into();
+        let o = AnalyzeOptions {
+            hurst_as: "signal".into(),
+            ..Default::default()
+        };
         assert!(o.validate().unwrap_err().contains("--as"));
     }
 
