@@ -609,12 +609,24 @@ def bench_network(cfg):
 # ---------------------------------------------------------------- scaling
 
 
-def fit_exponent(ns, ts):
-    pts = [(math.log(n), math.log(t)) for n, t in zip(ns, ts) if t and t > 0]
+FIT_MIN_S = 0.005  # times below this are start-up overhead (thread pool, allocation), not the trend
+
+
+def fit_line(ns, ts):
+    """Least-squares line of ln t on ln n over the points with t >= FIT_MIN_S (all points when fewer
+    than 3 qualify): (exponent, intercept, sizes used)."""
+    pts = [(n, t) for n, t in zip(ns, ts) if t and t >= FIT_MIN_S]
     if len(pts) < 3:
-        return None
-    x, y = np.array(pts).T
-    return float(np.polyfit(x, y, 1)[0])
+        pts = [(n, t) for n, t in zip(ns, ts) if t and t > 0]
+    if len(pts) < 3:
+        return None, None, []
+    x, y = np.log(np.array(pts, dtype=float)).T
+    k, c = np.polyfit(x, y, 1)
+    return float(k), float(c), [n for n, _ in pts]
+
+
+def fit_exponent(ns, ts):
+    return fit_line(ns, ts)[0]
 
 
 def plot(path, title, xlabel, ns, ts, k, ref_label):
@@ -625,10 +637,12 @@ def plot(path, title, xlabel, ns, ts, k, ref_label):
 
     fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
     ax.loglog(ns, ts, "o-", label="semvis (in-process, 2 threads)")
+    k, lc, used = fit_line(ns, ts)
     if k is not None:
-        c = ts[-1] / ns[-1] ** k
+        xs = np.geomspace(used[0], used[-1], 50)
+        ax.loglog(xs, math.exp(lc) * xs ** k, "--",
+                  label=f"fit: t ∝ n^{k:.2f} (n = {used[0]}..{used[-1]})")
         xs = np.geomspace(ns[0], ns[-1], 50)
-        ax.loglog(xs, c * xs ** k, "--", label=f"fit: t ∝ n^{k:.2f}")
         if ref_label:
             kr, lab = ref_label
             cr = ts[-1] / ns[-1] ** kr
@@ -773,7 +787,8 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
     if sn:
         lines.append(f"- 3D network, random nodes over {sn['over']}: n = {sn['nodes']}, compute "
                      f"{[round(t, 4) for t in sn['compute_s']]} s; fitted exponent "
-                     f"{sn['exponent']:.2f} (t ∝ n^k; all pairs is k = 2). Plot: docs/scaling_network.png")
+                     f"{sn['exponent']:.2f} (t ∝ n^k, least squares of ln t on ln n over the sizes with t >= "
+                     f"{FIT_MIN_S} s; all pairs is k = 2). Plot: docs/scaling_network.png")
     if st:
         lines.append(f"- Triad census of G(n, 0.2): n = {st['nodes']}, census "
                      f"{[round(t, 5) for t in st['census_s']]} s; fitted exponent {st['exponent']:.2f} "
