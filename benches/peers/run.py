@@ -327,6 +327,7 @@ def arbitrate(f, kind, n):
 
 ARBITRATION = []
 NX_SKIPPED = []
+LOAD_AT_START = []
 
 
 def census_cmp(sem, other, who):
@@ -502,9 +503,12 @@ def gdal_python():
             return py, ""
     if shutil.which("apt-get") and hasattr(os, "geteuid") and os.geteuid() == 0:
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        install = ["apt-get", "install", "-y", "-q", "gdal-bin", "python3-gdal"]
         try:
-            subprocess.run(["apt-get", "install", "-y", "-q", "gdal-bin", "python3-gdal"], env=env,
-                           capture_output=True, timeout=900)
+            if subprocess.run(install, env=env, capture_output=True, timeout=900).returncode != 0:
+                # a fresh machine may have no package lists yet
+                subprocess.run(["apt-get", "update", "-q"], env=env, capture_output=True, timeout=300)
+                subprocess.run(install, env=env, capture_output=True, timeout=900)
         except subprocess.TimeoutExpired:
             pass
         if subprocess.run(["/usr/bin/python3", "-c", "from osgeo import gdal"],
@@ -733,6 +737,7 @@ def machine():
     except OSError:
         pass
     return {"nproc": os.cpu_count(), "cpu": model, "os": platform.platform(),
+            "load_at_end": [round(x, 2) for x in os.getloadavg()], "load_at_start": LOAD_AT_START,
             "memory_gib": round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)}
 
 
@@ -746,7 +751,9 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
     lines = ["# semvis against its peers", "",
              f"Written by `make bench-peers`{' --quick (a smoke test: small sizes, 1 repetition)' if cfg['quick'] else ''}"
              f" on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} in {total_s / 60:.1f} min. "
-             f"Machine: {mach['nproc']} cores ({mach['cpu']}), {mach['memory_gib']} GiB, {mach['os']}.", "",
+             f"Machine: {mach['nproc']} cores ({mach['cpu']}), {mach['memory_gib']} GiB, {mach['os']}; "
+             f"load average (1, 5, 15 min) {mach['load_at_start']} at the start, {mach['load_at_end']} "
+             "at the end (other work on the machine shows here).", "",
              "Times are medians of whole-process wall times (subprocess + time.perf_counter, "
              f"{cfg['reps']} runs each, semvis and the peer alternating A B A B); in brackets the "
              "median in-process compute time each side reports (input reading excluded). "
@@ -860,6 +867,7 @@ def main():
         if not exe.exists():
             sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and examples/peers*.rs)")
     groups = a.only.split(",")
+    LOAD_AT_START[:] = [round(x, 2) for x in os.getloadavg()]
     t0 = time.perf_counter()
     gdal_py, gdal_note = (gdal_python() if "terrain" in groups else (None, "not run"))
     print(f"GDAL: {gdal_py or gdal_note}", flush=True)
