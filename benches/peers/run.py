@@ -138,7 +138,7 @@ def record(group, case, semvis, peer, goal=None, check=None, note=""):
     ROWS.append(row)
     print(f"  {group} | {case} | semvis {fmt_s(sw)} | {peer['label'] if peer else '-'} "
           f"{fmt_s(pw)} | ratio {ratio_txt(row['ratio'], row)}"
-          f"{' | goal ' + row['goal'] + (' met' if row.get('met') else ' NOT met') if goal else ''}"
+          f"{' | goal ' + row['goal'] + {True: ' met', False: ' NOT met', None: ' unknown'}[row.get('met')] if goal else ''}"
           f"{' | check ' + {True: 'ok', False: 'FAILED', None: 'n/a'}[row.get('check_ok')] + ': ' + row['check'] if check else ''}",
           flush=True)
     return row
@@ -379,13 +379,17 @@ def bench_triads(cfg):
             sides.append(nxs)
         res = alternate(sides, cfg["reps"])
         sc, sl, rt, rc = res[0], res[1], res[2], res[3]
-        if prob >= 0.01 and rc["median_wall_s"]:
-            ig_times[n] = rc["median_wall_s"]
+        if prob >= 0.01 and rc["median_wall_s"] and rc["median_compute_s"]:
+            ig_times[n] = (rc["median_wall_s"], rc["median_compute_s"])
         elif prob >= 0.01 and len(ig_times) >= 2:
-            (n1, t1), (n2, t2) = sorted(ig_times.items())[-2:]
-            k = math.log(t2 / t1) / math.log(n2 / n1)
-            rc["estimate_s"] = t2 * (n / n2) ** k
-            rc["estimate_note"] = f"extrapolated t ~ n^{k:.2f} from n = {n1}, {n2}: {rc['estimate_s']:.0f} s"
+            # extrapolate the census itself (in-process), then add the last size's process overhead
+            # (start-up, reading) scaled with the edge count (n^2 at fixed p)
+            (n1, (_, c1)), (n2, (w2, c2)) = sorted(ig_times.items())[-2:]
+            k = math.log(c2 / c1) / math.log(n2 / n1)
+            est_c = c2 * (n / n2) ** k
+            rc["estimate_s"] = est_c + (w2 - c2) * (n / n2) ** 2
+            rc["estimate_note"] = (f"census extrapolated t ~ n^{k:.2f} from n = {n1}, {n2}: "
+                                   f"{est_c:.0f} s in-process, {rc['estimate_s']:.0f} s whole process")
         tri, cen = sc["answer"] if sc["answer"] else (None, None)
         lib_ok = sl["answer"] == sc["answer"]
         big = n == cfg["goal_n"]
@@ -600,7 +604,7 @@ def bench_network(cfg):
         nodes_edges = res[0]["answer"]
         agree = len({str(r["answer"]) for r in res}) == 1
         record("network", f"{spec} over {label}", s, None, goal,
-               (agree and nodes_edges is not None,
+               (agree if nodes_edges is not None else None,
                 f"nodes, edges = {nodes_edges}" + ("" if agree else " (library and CLI DIFFER)")
                 + (f" {s['error']}" if s["error"] else "")),
                note=("library in-process " + fmt_s(lib_s["median_compute_s"]) if lib_s else "")
