@@ -33,7 +33,7 @@ PEER = HERE / "peer.py"
 PY = sys.executable
 SEM_DIR = ROOT.parent / "shared" / "data" / "sem"
 SEED = 20180609
-SLOW_S = 60.0  # a side whose first run takes longer than this runs only once
+SLOW_S = 25.0  # a side whose first run takes longer than this runs only once (the time budget)
 
 
 # ---------------------------------------------------------------- running and timing
@@ -63,9 +63,11 @@ def med(xs):
 class Side:
     """One contender of a pair: a label, a command and how to read its answer."""
 
-    def __init__(self, label, cmd, answer, timeout=None, compute_key="compute_s", max_runs=None):
+    def __init__(self, label, cmd, answer, timeout=None, compute_key="compute_s", max_runs=None,
+                 slow_s=None):
         self.label, self.cmd, self.answer = label, cmd, answer
         self.timeout, self.compute_key, self.max_runs = timeout, compute_key, max_runs
+        self.slow_s = SLOW_S if slow_s is None else slow_s
         self.walls, self.computes, self.result, self.error = [], [], None, None
 
     def once(self):
@@ -73,7 +75,7 @@ class Side:
             return
         if self.max_runs is not None and len(self.walls) >= self.max_runs:
             return
-        if self.walls and self.walls[0] > SLOW_S:  # minutes-long runs: once (noted in the report)
+        if self.walls and self.walls[0] > self.slow_s:  # long runs: once (noted in the report)
             return
         wall, out, err = run(self.cmd, self.timeout)
         if err:
@@ -361,7 +363,7 @@ def bench_triads(cfg):
                   max_runs=1)
         it = Side("igraph transitivity", peer("igraph_triangles", f, n), lambda o: o["triangles"])
         ic = Side("igraph triad_census", peer("igraph_census", f, n), lambda o: census_of(o),
-                  timeout=cfg["igraph_census_timeout"])
+                  timeout=cfg["igraph_census_timeout"] if n == cfg["goal_n"] else 150)
         sides = [cli, lb, it, ic]
         nxs = None
         if nx_last and prob >= 0.01:
@@ -454,7 +456,8 @@ def bench_models(cfg):
     table = ROOT / "data" / "table3.csv"
     # GP: both stochastic; the check is that both fit Table 3 well (training R^2 >= 0.7)
     sides = [Side("semvis lib GP", [LIB_MODELS, table, "gp", 1], lambda o: o["r2"]),
-             Side("gplearn SymbolicRegressor", peer("gplearn", table, 1), lambda o: o["r2"])]
+             Side("gplearn SymbolicRegressor", peer("gplearn", table, 1), lambda o: o["r2"],
+                  slow_s=150)]  # a goal pair: 3 runs even though each takes a while
     res = alternate(sides, cfg["gp_reps"])
     a, b = res[0]["answer"], res[1]["answer"]
     record("models", "GP, Table 2 settings, Table 3 (22 rows)", res[0], res[1], ("ratio", 10, ">= 10x"),
@@ -473,7 +476,8 @@ def bench_models(cfg):
     record("models", "MR (OLS, 6 features)", res[0], res[1], None,
            (ok, "coefficients equal to 1e-6 relative" if ok else f"semvis {a} sklearn {b}"))
     sides = [Side("semvis lib NN", [LIB_MODELS, table, "nn", 1], lambda o: o["r2"]),
-             Side("sklearn MLPRegressor", peer("sk_nn", table, 1), lambda o: o["r2"])]
+             Side("sklearn MLPRegressor", peer("sk_nn", table, 1), lambda o: o["r2"],
+                  max_runs=1)]  # no goal: one run (about 20 s) saves the budget
     res = alternate(sides, cfg["reps"])
     a, b = res[0]["answer"], res[1]["answer"]
     lr = (res[1]["answer"] is not None) and sides[1].result.get("lr")
@@ -528,6 +532,8 @@ def bench_terrain(cfg, gdal_py):
         f = iid_field(s)
         sides = [Side("semvis lib", lib("network", f, "all", 0), lambda o: o["edges"],
                       max_runs=1 if cli else None)]
+        if cli and s > cfg["terrain_lib_max"]:
+            sides = []  # the CLI alone: a second semvis of a minute would not fit the budget
         if cli:
             sides.append(Side("semvis CLI", [SEMVIS, "network", f, "--nodes", "all", "--json"],
                               lambda o: o["edges"], compute_key="-"))
@@ -542,9 +548,12 @@ def bench_terrain(cfg, gdal_py):
                        timeout=cfg["numpy_timeout"])
             sides.append(npy)
         res = alternate(sides, cfg["reps"])
+        has_lib = res[0]["label"] == "semvis lib"
+        if not has_lib:
+            res.insert(0, None)
         main = res[1] if cli else res[0]
-        e = res[0]["answer"]
-        cli_ok = (not cli) or res[1]["answer"] == e
+        e = main["answer"]
+        cli_ok = (not cli) or (not has_lib) or res[1]["answer"] == res[0]["answer"]
         if g is not None:
             gs = res[2 if cli else 1]
             go = gs["answer"] or {}
@@ -561,7 +570,7 @@ def bench_terrain(cfg, gdal_py):
             record("terrain", f"all cells of {s}x{s} i.i.d. vs NumPy", main, ns, None,
                    (ok if not ns["error"] else None,
                     f"edges semvis {e} NumPy {ns['answer']}" + (f" {ns['error']}" if ns["error"] else "")))
-        if cli:
+        if cli and has_lib:
             gs = res[2] if g is not None else None
             record("terrain", f"all cells of {s}x{s} i.i.d. (library, in-process "
                    f"{fmt_s(res[0]['median_compute_s'])})", res[0], gs,
@@ -573,14 +582,14 @@ def bench_network(cfg):
     print("3D network on micrographs (absolute goals)", flush=True)
     cli = cli_has("network")
     m = micrographs(cfg["quick"])
-    cases = [("big", f"random:{cfg['random_nodes']}", ("max_s", 0.3, "<= 0.3 s")),
-             ("zeiss", "extrema", ("max_s", 20, "<= 20 s")),
-             ("big", "extrema", ("max_s", 60, "<= 60 s"))]
-    for key, spec, goal in cases:
+    cases = [("big", f"random:{cfg['random_nodes']}", ("max_s", 0.3, "<= 0.3 s"), cfg["network_timeout"]),
+             ("zeiss", "extrema", ("max_s", 20, "<= 20 s"), cfg["extrema_timeouts"][0]),
+             ("big", "extrema", ("max_s", 60, "<= 60 s"), cfg["extrema_timeouts"][1])]
+    for key, spec, goal, tmo in cases:
         label, path, resample = m[key]
         args = [path, spec, 1] + ([resample] if resample else [])
         sides = [Side("semvis lib", lib("network", *args), lambda o: (o["nodes"], o["edges"]),
-                      timeout=cfg["network_timeout"])]
+                      timeout=tmo)]
         if cli and spec == "extrema":  # minutes each: the CLI alone
             sides = []
         if cli:
@@ -588,7 +597,7 @@ def bench_network(cfg):
             if resample:
                 cmd[3:3] = ["--resample", resample]
             sides.append(Side("semvis CLI", cmd, lambda o: (o["nodes"], o["edges"]), compute_key="-",
-                              timeout=cfg["network_timeout"]))
+                              timeout=tmo))
         # the slow cases run once: each is minutes of a 2-core machine
         first = alternate(sides, 1)
         slow = any((x["median_wall_s"] or 1e9) > 30 for x in first)
@@ -854,14 +863,16 @@ def main():
                   [(500, 0.2), (2000, 0.2), (6000, 0.2), (1_000_000, 1e-5)],
         "goal_n": 500 if q else 6000,
         "nx_max_n": 2000, "nx_timeout": 60,
-        "igraph_census_timeout": 60 if q else 150,
+        "igraph_census_timeout": 60,
         "hurst_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
         "fields": [16, 32] if q else [64, 128, 256],
         "numpy_max": 32 if q else 64, "numpy_timeout": 120,
         "gdal_timeout": 600,
         "random_nodes": 600 if q else 6000,
         "network_timeout": 100 if q else 120,
-        "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [200, 500, 1000, 2000, 5000, 10000, 20000],
+        "extrema_timeouts": (100, 100) if q else (45, 75),
+        "terrain_lib_max": 128,
+        "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [100, 200, 500, 1000, 2000, 5000, 10000],
         "scale_triads": [30, 60, 120, 300, 600, 1200] if q else [60, 120, 300, 600, 1500, 3000, 6000],
     }
     WORK.mkdir(parents=True, exist_ok=True)
