@@ -291,6 +291,39 @@ def numpy_vis(path):
         compute_s=time.perf_counter() - t)
 
 
+def gdal_agree(path, edges_path):
+    """Per-pair agreement of GDAL's viewsheds (a pair counted visible when both see each other,
+    or when either does) with semvis' edge list, over all unordered pairs of cells."""
+    from osgeo import gdal
+
+    gdal.UseExceptions()
+    z = np.load(path).astype(np.float32)
+    R, C = z.shape
+    n = R * C
+    drv = gdal.GetDriverByName("MEM")
+    src = drv.Create("", C, R, 1, gdal.GDT_Float32)
+    src.SetGeoTransform((0.0, 1.0, 0.0, float(R), 0.0, -1.0))
+    band = src.GetRasterBand(1)
+    band.WriteArray(z)
+    vis = np.zeros((n, n), dtype=bool)
+    for r in range(R):
+        for c in range(C):
+            ds = gdal.ViewshedGenerate(band, "MEM", "", [], c + 0.5, R - r - 0.5, 0.0, 0.0,
+                                       1.0, 0.0, 0.0, -1.0, 0.0, gdal.GVM_Edge, 0.0)
+            vis[r * C + c] = (ds.GetRasterBand(1).ReadAsArray() > 0.5).ravel()
+            ds = None
+    np.fill_diagonal(vis, False)
+    sem = np.zeros((n, n), dtype=bool)
+    e = np.loadtxt(edges_path, dtype=np.int64, ndmin=2)
+    sem[e[:, 0], e[:, 1]] = True
+    sem |= sem.T
+    iu = np.triu_indices(n, 1)
+    s_, mutual, either = sem[iu], (vis & vis.T)[iu], (vis | vis.T)[iu]
+    out(pairs=int(len(s_)), semvis_edges=int(s_.sum()),
+        agree_mutual=float((s_ == mutual).mean()), agree_either=float((s_ == either).mean()),
+        semvis_edges_gdal_sees_either=float(either[s_].mean()) if s_.any() else None)
+
+
 def gdal_vis(path):
     """GDAL's viewshed from every cell (observer and target at the surface, no curvature): the
     count of pairs both of whose viewsheds see the other (symmetric pairs) and of ordered pairs."""
@@ -332,7 +365,7 @@ def main():
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
            "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
-           "numpy_vis": numpy_vis, "gdal_vis": gdal_vis}
+           "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree}
     fns[task](*args)
 
 

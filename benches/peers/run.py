@@ -562,6 +562,15 @@ def bench_terrain(cfg, gdal_py):
                    + (f", mutual {go['mutual_edges']}, either {go['either_edges']}" if "mutual_edges" in go else "")
                    + " (GDAL's viewshed uses its own line-of-sight model, not this definition: "
                      "not expected equal)")
+            if s <= cfg["numpy_max"] and cli and not gs["error"]:
+                ef = WORK / f"semvis_edges_{s}.txt"
+                run([SEMVIS, "network", f, "--nodes", "all", "--edges", ef, "--json"])
+                _, ag, err = run(peer("gdal_agree", f, ef, py=gdal_py), 600)
+                ef.unlink(missing_ok=True)
+                if ag:
+                    txt += (f"; per pair over all {ag['pairs']} pairs, GDAL (both see each other) "
+                            f"agrees with semvis on {100 * ag['agree_mutual']:.1f}%, (either sees "
+                            f"the other) on {100 * ag['agree_either']:.1f}%")
             record("terrain", f"all cells of {s}x{s} i.i.d.", main, gs,
                    ("ratio", 10, ">= 10x"), (None, txt), note=gs["error"] or "")
         if npy is not None:
