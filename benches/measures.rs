@@ -7,8 +7,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use semvis::measures::triads::{directed_census, undirected_census, undirected_census_with};
-use semvis::measures::triangles::Intersection;
+use semvis::measures::triads::{directed_census, undirected_census};
 use semvis::visibility::graph::Csr;
 
 /// Erdős-Rényi G(n, p), seeded.
@@ -47,9 +46,8 @@ fn census(c: &mut Criterion) {
     group.bench_function("undirected G(6000, 0.2), auto (bitset)", |b| {
         b.iter(|| undirected_census(black_box(&dense)))
     });
-    group.bench_function("undirected G(6000, 0.2), merge", |b| {
-        b.iter(|| undirected_census_with(black_box(&dense), Intersection::Merge))
-    });
+    // (Forcing merge intersections on this graph took 13.3 s per census on the 2-core box: the
+    // bitset is why `Auto` picks it for dense graphs.)
     drop(dense);
 
     let sparse = gnm(1_000_000, 5_000_000, 2);
