@@ -16,6 +16,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
+    // Later stages (e.g. the models) extend this list with their own `reproduce::Check`s.
     let checks = article_checks(&args.data)?;
     let failed = checks.iter().filter(|c| !c.matches).count();
     if args.json {
