@@ -150,8 +150,8 @@ pub fn detect_databar(img: ArrayView2<f32>) -> Option<usize> {
     for y in start.max(1)..h - 1 {
         row.clear();
         row.extend(img.row(y).iter().copied());
-        row.sort_by(f32::total_cmp);
-        let med = row[w / 2];
+        // The median by selection, O(w); no full sort needed.
+        let med = *row.select_nth_unstable_by(w / 2, f32::total_cmp).1;
         if !extreme(med, 0.05) {
             continue;
         }
