@@ -92,6 +92,9 @@ pub fn metrics(measured: &[f64], predicted: &[f64]) -> Result<Metrics, ModelErro
     })
 }
 
+/// Training rows and held-out rows of one fold.
+type Fold = (Vec<usize>, Vec<usize>);
+
 /// Names of the models, in report order.
 pub const MODEL_NAMES: [&str; 5] = ["mr", "nn", "gp", "hybrid", "mean"];
 
@@ -170,8 +173,7 @@ pub fn train(
         Combination::Equal => Vec::new(),
         Combination::Stacked => folds(rows, settings.inner_folds),
     };
-    let mut groups: Vec<(Vec<usize>, Vec<(Vec<usize>, Vec<usize>)>)> =
-        vec![(all.clone(), inner(&all))];
+    let mut groups: Vec<(Vec<usize>, Vec<Fold>)> = vec![(all.clone(), inner(&all))];
     for (train_rows, _) in &outer {
         groups.push((train_rows.clone(), inner(train_rows)));
     }

@@ -238,7 +238,7 @@ pub fn convex_least_squares(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], Model
         // Ties go to the set found first (fewer, earlier components).
         if best
             .as_ref()
-            .is_none_or(|(b, _)| sse < *b - 1e-12 * b.abs())
+            .map_or(true, |(b, _)| sse < *b - 1e-12 * b.abs())
         {
             best = Some((sse, w));
         }
@@ -249,6 +249,7 @@ pub fn convex_least_squares(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], Model
 
 /// Minimiser of the squared error with weights on `active` summing to 1 (KKT system solved by
 /// Gaussian elimination); None when singular.
+#[allow(clippy::needless_range_loop)] // index form mirrors the algebra
 fn equality_ls(p: &[[f64; 4]], y: &[f64], active: &[usize]) -> Option<[f64; 4]> {
     let m = active.len();
     // [G 1; 1' 0] [w; lambda] = [P'y; 1]

@@ -164,6 +164,7 @@ fn gram(rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
 
 /// Inverse of a symmetric positive-definite matrix by Gauss-Jordan with partial pivoting, after
 /// scaling rows and columns by the diagonal so that raw units (x1 ~ 1e3, x5 ~ 0.2) do not matter.
+#[allow(clippy::needless_range_loop)] // index form mirrors the algebra
 fn invert(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     let k = a.len();
     let d: Vec<f64> = (0..k).map(|i| a[i][i].sqrt()).collect();

@@ -17,6 +17,7 @@ fn table3() -> Dataset {
 /// Least squares by the normal equations on standardised columns (so that x1 ~ 1e3 and
 /// x5 ~ 0.2 do not ruin the conditioning), Gaussian elimination with partial pivoting in f64,
 /// mapped back to raw units. Independent of linfa's SVD-based solver.
+#[allow(clippy::needless_range_loop)] // index form mirrors the algebra
 fn normal_equations(x: &[Vec<f64>], y: &[f64]) -> (f64, Vec<f64>) {
     let n = x.len();
     let p = x[0].len();
