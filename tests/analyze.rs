@@ -426,3 +426,84 @@ fn the_shipped_and_real_micrographs_analyse() {
         assert!(l.contains(",fractal,") && l.contains("constant"), "{l}");
     }
 }
+
+#[test]
+fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let table3 = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/table3.csv");
+    let model = t.join("model");
+    let train = semvis(&[
+        "train",
+        "--csv",
+        s(&table3),
+        "--target",
+        "y_carbide_content",
+        "--features",
+        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
+        "--cv",
+        "k=2",
+        "--out",
+        s(&model),
+    ]);
+    assert!(
+        train.status.success(),
+        "{}",
+        String::from_utf8_lossy(&train.stderr)
+    );
+    // Specimens without image columns; S3 has no image.
+    let specimens = t.join("specimens.csv");
+    std::fs::write(
+        &specimens,
+        "specimen,x1_temperature_c,x2_speed_mm_s,x6_carbides\nS1,1000,2,85\nS2,1000,3,85\nS3,1000,4,85\n",
+    )
+    .unwrap();
+    // Two images of S1 (prefix rule, one in a subfolder), one of S2, one of no specimen.
+    let features = t.join("features.csv");
+    std::fs::write(
+        &features,
+        "file,width,d2_box,d3,density\nS1_a.tif,64,1.90,2.20,0.18\nsub/S1-b.png,64,1.96,2.36,0.22\nS2_a.tif,64,1.96,2.26,0.224\nZ7_a.tif,64,1,2,0.1\n",
+    )
+    .unwrap();
+    // The same rows written out by hand, with the means of S1's two images.
+    let by_hand = t.join("by_hand.csv");
+    std::fs::write(
+        &by_hand,
+        "specimen,x1_temperature_c,x2_speed_mm_s,x6_carbides,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn\nS1,1000,2,85,1.93,2.28,0.2\nS2,1000,3,85,1.96,2.26,0.224\n",
+    )
+    .unwrap();
+    let joined = semvis(&[
+        "predict",
+        "--model",
+        s(&model),
+        "--csv",
+        s(&specimens),
+        "--features",
+        s(&features),
+    ]);
+    assert!(
+        joined.status.success(),
+        "{}",
+        String::from_utf8_lossy(&joined.stderr)
+    );
+    let direct = semvis(&["predict", "--model", s(&model), "--csv", s(&by_hand)]);
+    assert!(direct.status.success());
+    let (a, b) = (
+        String::from_utf8(joined.stdout).unwrap(),
+        String::from_utf8(direct.stdout).unwrap(),
+    );
+    assert_eq!(a.lines().count(), 3, "{a}");
+    // Means such as (1.90 + 1.96) / 2 may differ from the typed decimal in the last bit, so
+    // compare the predictions to 1e-9.
+    for (la, lb) in a.lines().zip(b.lines()).skip(1) {
+        let (ca, cb): (Vec<&str>, Vec<&str>) = (la.split(',').collect(), lb.split(',').collect());
+        assert_eq!(ca[0], cb[0]);
+        for (x, y) in ca[1..].iter().zip(&cb[1..]) {
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{la} vs {lb}");
+        }
+    }
+    let notes = String::from_utf8_lossy(&joined.stderr);
+    assert!(notes.contains("left out: S3"), "{notes}");
+    assert!(notes.contains("Z7_a.tif"), "{notes}");
+}
