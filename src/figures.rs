@@ -256,7 +256,7 @@ pub fn network_overlay(
                 (oy + (n.0 as f64 + 0.5) * k) as i32,
             )
         };
-        let edge_style = RGBAColor(230, 40, 20, 0.35).stroke_width(1);
+        let edge_style = RGBAColor(230, 40, 20, 0.55).stroke_width(1);
         for (u, v) in graph.edges() {
             root.draw(&PathElement::new(
                 vec![at(nodes[u as usize]), at(nodes[v as usize])],
