@@ -11,7 +11,9 @@ pub use semvis_models as models;
 pub use semvis_stats as stats;
 pub use semvis_visibility as visibility;
 
+pub mod figures;
 pub mod output;
+pub mod pipeline;
 
 /// The version of semvis, as written into result files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
