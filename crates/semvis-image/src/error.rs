@@ -59,6 +59,22 @@ pub enum ImageError {
         /// The limit in force (pixels).
         max_pixels: u64,
     },
+    /// The file is larger than any image within the pixel limit could be; refused before reading.
+    #[error(
+        "{}: the file has {bytes} bytes, more than an image within the limit of {max_pixels} \
+         pixels can take ({limit} bytes; raise it with --max-pixels if this is intended)",
+        path.display()
+    )]
+    FileTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size (bytes).
+        bytes: u64,
+        /// The largest size accepted (bytes).
+        limit: u64,
+        /// The pixel limit in force.
+        max_pixels: u64,
+    },
     /// Fewer than [`crate::MIN_SIDE`] pixels along a side (after cropping, if any).
     #[error("{}: the image is {width}x{height} pixels{context}; at least {min}x{min} are needed", path.display())]
     TooSmall {

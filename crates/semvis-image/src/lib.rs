@@ -190,10 +190,26 @@ impl Default for ReadOptions {
 /// Reads a micrograph (TIFF, PNG, JPEG, BMP) or a `.npy` array and lifts it to a calibrated,
 /// cropped height field. See the crate docs for the order of operations.
 pub fn read_height_field(path: &Path, options: &ReadOptions) -> Result<HeightField, ImageError> {
-    let bytes = std::fs::read(path).map_err(|source| ImageError::Io {
+    let io = |source| ImageError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    // Up to 4 samples of 8 bytes per pixel plus room for metadata: nothing larger can be an image
+    // within the limit, so a huge file is refused before it is read into memory.
+    let limit = options
+        .max_pixels
+        .saturating_mul(32)
+        .saturating_add(64 << 20);
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    if len > limit {
+        return Err(ImageError::FileTooLarge {
+            path: path.to_path_buf(),
+            bytes: len,
+            limit,
+            max_pixels: options.max_pixels,
+        });
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     height_field_from_bytes(path, &bytes, options)
 }
 

@@ -485,6 +485,16 @@ fn bad_input_gives_clear_errors_naming_the_file() {
             ..
         }
     ));
+    // A file too big for any image within the pixel limit is refused before it is read.
+    let p = write(dir.path(), "big.bin", &vec![0u8; 70 << 20]);
+    let tiny = ReadOptions {
+        max_pixels: 100,
+        ..Default::default()
+    };
+    assert!(matches!(
+        check(&p, &tiny, &["73400320 bytes", "--max-pixels"]),
+        ImageError::FileTooLarge { .. }
+    ));
     // Declared strip beyond the end of the file.
     let p = write(dir.path(), "short.tif", &header_only_tiff(100, 100, 10_000));
     assert!(matches!(
