@@ -30,6 +30,7 @@ use ndarray::Array2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rustfft::{num_complex::Complex, FftPlanner};
 use std::f64::consts::PI;
 
 /// Why a synthetic series cannot be made.
@@ -125,9 +126,17 @@ fn circulant_eigenvalues(n: usize, hurst: f64) -> Result<Vec<f64>, SynthError> {
     let size = 2 * m;
     let mut re = vec![0.0; size];
     let mut im = vec![0.0; size];
+    // k^2H once per lag (not three times): gamma(k) = (p[k+1] - 2 p[k] + p[k-1]) / 2, the same
+    // arithmetic as fgn_autocovariance.
+    let h2 = 2.0 * hurst;
+    let p: Vec<f64> = (0..=m + 1).map(|k| (k as f64).powf(h2)).collect();
     for (j, r) in re.iter_mut().enumerate() {
         let lag = if j <= m { j } else { size - j };
-        *r = fgn_autocovariance(lag, hurst);
+        *r = if lag == 0 {
+            1.0
+        } else {
+            0.5 * (p[lag + 1] - 2.0 * p[lag] + p[lag - 1])
+        };
     }
     fft_in_place(&mut re, &mut im, false);
     for l in re.iter_mut() {
@@ -259,9 +268,9 @@ fn signed_freq(i: usize, n: usize) -> f64 {
     }
 }
 
-/// In-place radix-2 FFT of a complex sequence held as separate real and imaginary parts; the length
-/// must be a power of two. Forward: `X_k = sum_j x_j e^{-2 pi i jk/N}`; inverse uses `+i` and is not
-/// scaled.
+/// In-place FFT (rustfft) of a complex sequence held as separate real and imaginary parts; the
+/// length must be a power of two (the sizes used here). Forward: `X_k = sum_j x_j e^{-2 pi i jk/N}`;
+/// inverse uses `+i` and is not scaled.
 pub(crate) fn fft_in_place(re: &mut [f64], im: &mut [f64], inverse: bool) {
     let n = re.len();
     assert_eq!(n, im.len());
@@ -269,41 +278,27 @@ pub(crate) fn fft_in_place(re: &mut [f64], im: &mut [f64], inverse: bool) {
     if n <= 1 {
         return;
     }
-    // Bit-reversal permutation.
-    let bits = n.trailing_zeros();
-    for i in 0..n {
-        let j = i.reverse_bits() >> (usize::BITS - bits);
-        if j > i {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
+    let mut buf: Vec<Complex<f64>> = re
+        .iter()
+        .zip(im.iter())
+        .map(|(&a, &b)| Complex::new(a, b))
+        .collect();
+    // One planner per thread keeps the twiddle tables of the sizes already used.
+    thread_local! {
+        static PLANNER: std::cell::RefCell<FftPlanner<f64>> = std::cell::RefCell::new(FftPlanner::new());
     }
-    let sign = if inverse { 1.0 } else { -1.0 };
-    let mut len = 2;
-    while len <= n {
-        let half = len / 2;
-        // Twiddles computed directly (not by repeated multiplication) to keep rounding small on
-        // long transforms.
-        let tw: Vec<(f64, f64)> = (0..half)
-            .map(|k| {
-                let a = sign * 2.0 * PI * k as f64 / len as f64;
-                (a.cos(), a.sin())
-            })
-            .collect();
-        for start in (0..n).step_by(len) {
-            for (k, &(wr, wi)) in tw.iter().enumerate() {
-                let i = start + k;
-                let j = i + half;
-                let (xr, xi) = (re[j], im[j]);
-                let tr = xr * wr - xi * wi;
-                let ti = xr * wi + xi * wr;
-                re[j] = re[i] - tr;
-                im[j] = im[i] - ti;
-                re[i] += tr;
-                im[i] += ti;
-            }
+    let fft = PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        if inverse {
+            p.plan_fft_inverse(n)
+        } else {
+            p.plan_fft_forward(n)
         }
-        len *= 2;
+    });
+    fft.process(&mut buf);
+    for ((r, i), c) in re.iter_mut().zip(im.iter_mut()).zip(&buf) {
+        *r = c.re;
+        *i = c.im;
     }
 }
 
