@@ -610,6 +610,33 @@ pub fn analyze_image_named(
     out: Option<(&Path, &str)>,
     options: &AnalyzeOptions,
 ) -> Result<ImageResult, StageError> {
+    // A panic in a stage (a bug) fails this image at that stage; the batch goes on.
+    let stage = std::cell::Cell::new(Stage::Read);
+    let run = std::panic::AssertUnwindSafe(|| analyze_stages(path, name, out, options, &stage));
+    match std::panic::catch_unwind(run) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(fail(
+                stage.get(),
+                path,
+                format!("internal error (a bug in semvis; please report it): {what}"),
+            ))
+        }
+    }
+}
+
+fn analyze_stages(
+    path: &Path,
+    name: &str,
+    out: Option<(&Path, &str)>,
+    options: &AnalyzeOptions,
+    stage: &std::cell::Cell<Stage>,
+) -> Result<ImageResult, StageError> {
     let t_all = Instant::now();
     options.validate().map_err(|m| fail(Stage::Read, path, m))?;
     let seed = image_seed(options.seed, name);
@@ -632,6 +659,7 @@ pub fn analyze_image_named(
     timings.read_s = t.elapsed().as_secs_f64();
 
     // network (parallel: integer results only)
+    stage.set(Stage::Network);
     let t = Instant::now();
     let mut small = field.clone();
     if let Some(target) = options.resample {
@@ -656,6 +684,7 @@ pub fn analyze_image_named(
         .map_err(|e| fail(Stage::Measures, path, e))?;
 
     // measures
+    stage.set(Stage::Measures);
     let t = Instant::now();
     let (gm, census, extremes) = single.install(|| {
         (
@@ -695,6 +724,7 @@ pub fn analyze_image_named(
     timings.measures_s = t.elapsed().as_secs_f64();
 
     // fractal
+    stage.set(Stage::Fractal);
     let t = Instant::now();
     let kind = options
         .series_kind()
@@ -756,6 +786,7 @@ pub fn analyze_image_named(
     timings.fractal_s = t.elapsed().as_secs_f64();
 
     // figures and edge list
+    stage.set(Stage::Figures);
     let t = Instant::now();
     let mut figure_files = Vec::new();
     let mut edge_list = None;
