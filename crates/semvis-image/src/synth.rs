@@ -31,7 +31,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rustfft::{num_complex::Complex, FftPlanner};
-use std::f64::consts::PI;
 
 /// Why a synthetic series cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -326,6 +325,7 @@ fn fft_2d(re: &mut [f64], im: &mut [f64], rows: usize, cols: usize, inverse: boo
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     /// Naive DFT, the definition written out.
     fn dft(re: &[f64], im: &[f64]) -> (Vec<f64>, Vec<f64>) {
