@@ -51,6 +51,22 @@ fn main() {
             &nodes::lattice(768, 1024, 64, 64).unwrap(),
         );
     }
+    if which == "zeiss" || which == "extrema" {
+        let path = std::path::Path::new("/work/shared/data/sem/test_tiff_Zeiss_SEM_1k.tif");
+        let f =
+            semvis_image::read_height_field(path, &semvis_image::ReadOptions::default()).unwrap();
+        let z = f.heights;
+        let (rows, cols) = z.dim();
+        if which == "zeiss" {
+            run(
+                "random 6000 over Zeiss 1k",
+                &z,
+                &nodes::random(rows, cols, 6000, 1).unwrap(),
+            );
+        } else {
+            run("extrema of Zeiss 1k", &z, &nodes::extrema(&z));
+        }
+    }
     if which == "big" {
         let z = iid(256, 256, 4);
         run("all 256x256 iid", &z, &nodes::all(256, 256).unwrap());

@@ -55,6 +55,9 @@ const MIN_LEVEL: u32 = 3;
 /// Direct steps before the pyramid is tried: most pairs over rough terrain are blocked by then.
 const WARMUP: i64 = 6;
 
+/// Segments this long (in column steps) are probed in the middle before the walk.
+const PROBE_MIN: i64 = 8;
+
 /// One orientation of the field with its max-pyramid.
 #[derive(Debug, Clone)]
 struct View {
@@ -68,7 +71,18 @@ struct View {
 struct Level {
     brows: usize,
     bcols: usize,
-    max: Vec<f32>,
+    /// `[max, min]` of each block.
+    mm: Vec<[f32; 2]>,
+}
+
+/// What a pyramid block says about a run of crossings.
+enum Run {
+    /// Every crossing in the run is strictly below the segment.
+    Clear,
+    /// Every crossing in the run is at or above the segment, and there is one.
+    Blocked,
+    /// Neither: look closer.
+    Unknown,
 }
 
 impl View {
@@ -81,14 +95,16 @@ impl View {
             }
             let brows = rows.saturating_sub(1).div_ceil(l).max(1);
             let bcols = cols.saturating_sub(1).div_ceil(l).max(1);
-            let mut max = vec![f32::NEG_INFINITY; brows * bcols];
+            let mut mm = vec![[f32::NEG_INFINITY, f32::INFINITY]; brows * bcols];
             for br in 0..brows {
                 for bc in 0..bcols {
-                    let m = &mut max[br * bcols + bc];
+                    let m = &mut mm[br * bcols + bc];
                     if k == 1 {
                         for r in 2 * br..=(2 * br + 2).min(rows - 1) {
                             for c in 2 * bc..=(2 * bc + 2).min(cols - 1) {
-                                *m = m.max(z[r * cols + c]);
+                                let v = z[r * cols + c];
+                                m[0] = m[0].max(v);
+                                m[1] = m[1].min(v);
                             }
                         }
                     } else {
@@ -96,13 +112,15 @@ impl View {
                         let prev = &levels[k as usize - 2];
                         for r in 2 * br..(2 * br + 2).min(prev.brows) {
                             for c in 2 * bc..(2 * bc + 2).min(prev.bcols) {
-                                *m = m.max(prev.max[r * prev.bcols + c]);
+                                let p = prev.mm[r * prev.bcols + c];
+                                m[0] = m[0].max(p[0]);
+                                m[1] = m[1].min(p[1]);
                             }
                         }
                     }
                 }
             }
-            levels.push(Level { brows, bcols, max });
+            levels.push(Level { brows, bcols, mm });
         }
         View { cols, z, levels }
     }
@@ -193,10 +211,12 @@ impl View {
         false
     }
 
-    /// Whether the run of column steps `w.i..i_end` (level `k`, `x(i)` aligned to `2^k`) can be
-    /// skipped: the segment's lowest point over it is strictly above the blocks' maximum.
+    /// What the pyramid says about the run of column steps `w.i..i_end` (level `k`, `x(i)` aligned
+    /// to `2^k`, `w.i + 1 < d`): clear when the segment's lowest point over the run is strictly above
+    /// the blocks' maximum, blocked when its highest point is at or below their minimum (the run
+    /// holds the column crossing at step `w.i + 1`, so it is not empty).
     #[inline(always)]
-    fn run_clears<C: Cmp>(&self, s: &Seg, w: &Walk, i_end: i64, k: u32) -> bool {
+    fn run_test<C: Cmp>(&self, s: &Seg, w: &Walk, i_end: i64, k: u32) -> Run {
         let lvl = &self.levels[k as usize - 1];
         let x = s.ca + s.sx * w.i;
         let bc = if s.sx > 0 { x >> k } else { (x >> k) - 1 } as usize;
@@ -214,21 +234,24 @@ impl View {
         } else {
             b_lo
         };
-        let mut m = lvl.max[b_lo * lvl.bcols + bc];
+        let mut m = lvl.mm[b_lo * lvl.bcols + bc];
         if b_hi > b_lo {
-            m = m.max(lvl.max[b_hi * lvl.bcols + bc]);
+            let o = lvl.mm[b_hi * lvl.bcols + bc];
+            m = [m[0].max(o[0]), m[1].min(o[1])];
         }
-        let im = if s.zb >= s.za { w.i } else { i_end };
-        !C::ge(
-            m as f64,
-            s.d as f64,
-            0.0,
-            0.0,
-            s.za,
-            (s.d - im) as f64,
-            s.zb,
-            im as f64,
-        )
+        // za <= zb (the walk starts at the lower end): the segment rises along the run.
+        let (lo, hi) = (w.i, i_end);
+        let d = s.d as f64;
+        let seg = |i: i64| (s.za, (s.d - i) as f64, s.zb, i as f64);
+        let (a, wa, b, wb) = seg(lo);
+        if !C::ge(m[0] as f64, d, 0.0, 0.0, a, wa, b, wb) {
+            return Run::Clear;
+        }
+        let (a, wa, b, wb) = seg(hi);
+        if C::ge(m[1] as f64, d, 0.0, 0.0, a, wa, b, wb) {
+            return Run::Blocked;
+        }
+        Run::Unknown
     }
 
     /// Line of sight along the dominant axis (`d >= e`, `d >= 2`).
@@ -257,6 +280,17 @@ impl View {
         if self.strip_blocks::<C>(s, &mut wb) {
             return false;
         }
+        // Smooth terrain blocks long segments with broad hills: probe the middle (and quarters).
+        if d >= PROBE_MIN {
+            let probes = [d / 2, d / 4, d - d / 4];
+            let count = if d >= 4 * PROBE_MIN { 3 } else { 1 };
+            for &i in &probes[..count] {
+                let mut p = self.walk_at(s, i);
+                if self.strip_blocks::<C>(s, &mut p) {
+                    return false;
+                }
+            }
+        }
         let top = self.levels.len() as u32;
         // Pyramid budget: the largest level worth trying. A failed try lowers it, a skip or every
         // aligned position of the next level raises it, so rough terrain costs few failed tries.
@@ -269,15 +303,18 @@ impl View {
             let k = level.min(x.trailing_zeros());
             if k >= MIN_LEVEL && w.i >= WARMUP {
                 let i_end = (w.i + (1 << k)).min(d);
-                if self.run_clears::<C>(s, &w, i_end, k) {
-                    if i_end >= d - 1 {
-                        return true; // the last strip was tested first
+                match self.run_test::<C>(s, &w, i_end, k) {
+                    Run::Clear => {
+                        if i_end >= d - 1 {
+                            return true; // the last strip was tested first
+                        }
+                        w = self.walk_at(s, i_end);
+                        level = (k + 1).min(top);
+                        continue;
                     }
-                    w = self.walk_at(s, i_end);
-                    level = (k + 1).min(top);
-                    continue;
+                    Run::Blocked => return false,
+                    Run::Unknown => level = k - 1,
                 }
-                level = k - 1;
             }
             if self.strip_blocks::<C>(s, &mut w) {
                 return false;

@@ -169,6 +169,23 @@ fn larger_random_fields_agree_with_brute_force() {
 }
 
 #[test]
+fn smooth_hills_agree_with_brute_force() {
+    // Broad hills and plateaus (many ties) over 70x90: long segments that the max/min pyramid
+    // clears or blocks whole runs of.
+    let (rows, cols) = (70usize, 90usize);
+    let h = Array2::from_shape_fn((rows, cols), |(r, c)| {
+        let v = 40.0 * ((r as f64) / 9.0).sin() * ((c as f64) / 13.0).cos() + 0.02 * (r * c) as f64;
+        (v / 4.0).round() as i64
+    });
+    let ns = nodes::random(rows, cols, 160, 21).unwrap();
+    for c in [Natural, Horizontal] {
+        let g = visibility_network(&as_f32(&h, 1.0), &ns, c).unwrap();
+        assert!(g.edge_count() > 0);
+        assert!(edges(&g) == brute_network(&h, &ns, c), "{c:?}");
+    }
+}
+
+#[test]
 fn nodes_on_one_row_give_the_1d_graph_of_that_row() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let z = Array2::from_shape_fn((7, 40), |_| rng.gen_range(0..6) as f32);
