@@ -7,7 +7,6 @@ use semvis_image::{read_height_field, ReadOptions};
 use semvis_measures::extrema::extreme_number;
 use semvis_measures::graph::measure;
 use semvis_measures::triads::{directed_census, triples, undirected_census};
-use semvis_measures::DirectedAdjacency;
 use semvis_visibility::network::visibility_network;
 use semvis_visibility::series::Criterion;
 use std::path::Path;
