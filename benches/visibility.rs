@@ -1,17 +1,126 @@
-//! Criterion benchmarks of the visibility stage. Run with `cargo bench --bench visibility`.
+//! Criterion benchmarks of the visibility stage (issue 4). Run with `cargo bench --bench visibility`.
+//!
+//! - 1D NVG and HVG of 10^6 points (uniform noise and a random walk), counts only and with edges;
+//! - the exact 3D network: 4096 nodes (64x64 lattice) over a 1024x768 terrain, counts only and with
+//!   edges; 6000 random nodes over 1280x960; all nodes of 128x128 and 256x256 i.i.d. fields (the
+//!   work of a viewshed from every cell); 6000 random nodes over a real Zeiss micrograph when
+//!   ../shared/data/sem is present.
+//!
+//! Terrains are 8-bit grey levels (integers 0..255, i.i.d. uniform), built outside the timed loop;
+//! the terrain preparation (transpose and pyramids) is timed with the network, as a user sees it.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use ndarray::Array2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use semvis::visibility::network::Terrain;
+use semvis::visibility::nodes;
+use semvis::visibility::series::{visibility_counts, visibility_graph};
+use semvis::visibility::Criterion as Vis;
+use std::time::Duration;
 
-fn density_of_counts(c: &mut Criterion) {
-    // Wiring check until this stage has its own benchmarks.
-    c.bench_function("visibility: density of 1e3 graphs", |b| {
-        b.iter(|| {
-            (2..1002u64)
-                .filter_map(|n| semvis::measures::density(black_box(n), n))
-                .sum::<f64>()
-        })
-    });
+fn iid_field(rows: usize, cols: usize, seed: u64) -> Array2<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    Array2::from_shape_fn((rows, cols), |_| rng.gen_range(0..256) as f32)
 }
 
-criterion_group!(benches, density_of_counts);
+fn series_1d(c: &mut Criterion) {
+    let n = 1_000_000;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let noise: Vec<f64> = (0..n).map(|_| rng.gen()).collect();
+    let mut walk = Vec::with_capacity(n);
+    let mut y = 0.0f64;
+    for _ in 0..n {
+        y += rng.gen::<f64>() - 0.5;
+        walk.push(y);
+    }
+    let mut g = c.benchmark_group("visibility 1d (1e6 points)");
+    g.sample_size(10);
+    for (name, s) in [("uniform noise", &noise), ("random walk", &walk)] {
+        for crit in [Vis::Natural, Vis::Horizontal] {
+            g.bench_function(format!("{} {name}, counts", crit.name()), |b| {
+                b.iter(|| visibility_counts(black_box(s), crit).unwrap().edges)
+            });
+            g.bench_function(format!("{} {name}, edges", crit.name()), |b| {
+                b.iter(|| visibility_graph(black_box(s), crit).unwrap().edge_count())
+            });
+        }
+    }
+    g.finish();
+}
+
+fn network_3d(c: &mut Criterion) {
+    let mut g = c.benchmark_group("visibility 3d");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(20));
+
+    let z = iid_field(768, 1024, 3);
+    let lattice = nodes::lattice(768, 1024, 64, 64).unwrap();
+    g.bench_function("64x64 lattice over 1024x768 iid, counts", |b| {
+        b.iter(|| {
+            Terrain::new(&z)
+                .unwrap()
+                .counts(&lattice, Vis::Natural)
+                .unwrap()
+                .edges
+        })
+    });
+    g.bench_function("64x64 lattice over 1024x768 iid, edges", |b| {
+        b.iter(|| {
+            Terrain::new(&z)
+                .unwrap()
+                .network(&lattice, Vis::Natural)
+                .unwrap()
+                .edge_count()
+        })
+    });
+
+    let z = iid_field(960, 1280, 2);
+    let random = nodes::random(960, 1280, 6000, 1).unwrap();
+    g.bench_function("6000 random over 1280x960 iid, counts", |b| {
+        b.iter(|| {
+            Terrain::new(&z)
+                .unwrap()
+                .counts(&random, Vis::Natural)
+                .unwrap()
+                .edges
+        })
+    });
+
+    let zeiss = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sem/test_tiff_Zeiss_SEM_1k.tif");
+    match semvis::image::read_height_field(&zeiss, &semvis::image::ReadOptions::default()) {
+        Ok(f) => {
+            let (rows, cols) = f.heights.dim();
+            let random = nodes::random(rows, cols, 6000, 1).unwrap();
+            g.bench_function("6000 random over the Zeiss 1k micrograph, counts", |b| {
+                b.iter(|| {
+                    Terrain::new(&f.heights)
+                        .unwrap()
+                        .counts(&random, Vis::Natural)
+                        .unwrap()
+                        .edges
+                })
+            });
+        }
+        Err(e) => eprintln!("skipping the micrograph benchmark: {e}"),
+    }
+
+    for n in [128usize, 256] {
+        let z = iid_field(n, n, 4);
+        let all = nodes::all(n, n).unwrap();
+        g.bench_function(format!("all nodes of {n}x{n} iid, counts"), |b| {
+            b.iter(|| {
+                Terrain::new(&z)
+                    .unwrap()
+                    .counts(&all, Vis::Natural)
+                    .unwrap()
+                    .edges
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, series_1d, network_3d);
 criterion_main!(benches);
