@@ -187,7 +187,13 @@ pub fn pearson(x: &[f64], y: &[f64]) -> Result<f64, StatsError> {
     if y.iter().all(|&v| v == y[0]) || syy == 0.0 {
         return Err(StatsError::Constant { which: "y" });
     }
-    Ok((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+    let r = sxy / (sxx.sqrt() * syy.sqrt());
+    if !(sxx.is_finite() && syy.is_finite() && sxy.is_finite() && r.is_finite()) {
+        return Err(StatsError::Overflow {
+            statistic: "Pearson's r",
+        });
+    }
+    Ok(r.clamp(-1.0, 1.0))
 }
 
 /// Ranks 1..=n of a finite sample, ties given the mean of the ranks they span.
@@ -347,6 +353,10 @@ mod tests {
             Err(StatsError::TooFew { .. })
         ));
         assert_eq!(spearman(&[], &[]), Err(StatsError::Empty));
+        assert!(matches!(
+            pearson(&[1e300, -1e300], &[1.0, 2.0]),
+            Err(StatsError::Overflow { .. })
+        ));
         assert_eq!(
             pearson(&[1.0, 2.0], &[1.0]),
             Err(StatsError::LengthMismatch { x: 2, y: 1 })

@@ -133,6 +133,11 @@ pub fn descriptive(values: &[f64]) -> Result<Descriptive, StatsError> {
         m2 += d2;
         m4 += d2 * d2;
     }
+    if !(mean.is_finite() && m2.is_finite()) {
+        return Err(StatsError::Overflow {
+            statistic: "the descriptive statistics",
+        });
+    }
     let standard_deviation = (m2 / (nf - 1.0)).sqrt();
     m2 /= nf;
     m4 /= nf;
@@ -148,7 +153,10 @@ pub fn descriptive(values: &[f64]) -> Result<Descriptive, StatsError> {
     let harmonic_mean = positive.then(|| nf / values.iter().map(|v| 1.0 / v).sum::<f64>());
     // A constant sample has m2 = 0 exactly only if every value equals the first.
     let constant = values.iter().all(|&v| v == values[0]);
-    let kurtosis = (!constant && m2 > 0.0).then(|| m4 / (m2 * m2));
+    // m4 may overflow where m2 does not: then the kurtosis is reported undefined.
+    let kurtosis = (!constant && m2 > 0.0)
+        .then(|| m4 / (m2 * m2))
+        .filter(|k| k.is_finite());
     let fishers_g2 = kurtosis
         .filter(|_| n >= 4)
         .map(|b2| (nf - 1.0) / ((nf - 2.0) * (nf - 3.0)) * ((nf + 1.0) * (b2 - 3.0) + 6.0));
@@ -223,6 +231,10 @@ mod tests {
         assert!(matches!(
             descriptive(&[1.0]),
             Err(StatsError::TooFew { .. })
+        ));
+        assert!(matches!(
+            descriptive(&[1e300, -1e300]),
+            Err(StatsError::Overflow { .. })
         ));
         assert!(matches!(
             descriptive(&[1.0, f64::INFINITY]),

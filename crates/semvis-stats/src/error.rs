@@ -22,6 +22,9 @@ pub enum StatsError {
     /// A measured value is zero, so a relative error is undefined.
     #[error("measured value {index} is zero: the relative error is undefined")]
     ZeroMeasured { index: usize },
+    /// Intermediate sums overflowed f64 (values near 1e154 or beyond); rescale the data.
+    #[error("{statistic} overflowed f64: the values are too large (rescale them)")]
+    Overflow { statistic: &'static str },
     /// A sample is constant, so a correlation coefficient is undefined (0/0).
     #[error("sample {which} is constant: its correlation with anything is undefined")]
     Constant { which: &'static str },
