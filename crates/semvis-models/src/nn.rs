@@ -152,7 +152,7 @@ impl Nn {
         let mut rngs: Vec<ChaCha8Rng> = (0..kn)
             .map(|_| ChaCha8Rng::seed_from_u64(config.seed))
             .collect();
-        let mut params = Vec::new();
+        let mut blocks: Vec<(Vec<f64>, usize)> = Vec::new();
         for layer in 0..3 {
             let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
             let bound = 1.0 / (fan_in as f64).sqrt();
@@ -169,18 +169,40 @@ impl Nn {
                     b[k * fan_out + o] = rng.gen_range(-bound..bound);
                 }
             }
-            params.push(
-                Tensor::from_slice(&w)
-                    .reshape([kn as i64, fan_in as i64, fan_out as i64])
-                    .set_requires_grad(true),
-            );
-            params.push(
-                Tensor::from_slice(&b)
-                    .reshape([kn as i64, 1, fan_out as i64])
-                    .set_requires_grad(true),
-            );
+            blocks.push((w, fan_in * fan_out));
+            blocks.push((b, fan_out));
         }
-        let mut velocity: Vec<Tensor> = params.iter().map(Tensor::zeros_like).collect();
+        // All parameters of network k in one row of a leaf tensor [K, total]: one optimiser update
+        // per step instead of six, which matters since libtorch's per-call overhead dominates.
+        let total: usize = blocks.iter().map(|b| b.1).sum();
+        let mut flat_init = Vec::with_capacity(kn * total);
+        for k in 0..kn {
+            for (values, len) in &blocks {
+                flat_init.extend_from_slice(&values[k * len..(k + 1) * len]);
+            }
+        }
+        let mut flat = Tensor::from_slice(&flat_init)
+            .reshape([kn as i64, total as i64])
+            .set_requires_grad(true);
+        let views = |flat: &Tensor| -> Vec<Tensor> {
+            let mut offset = 0i64;
+            let mut out = Vec::with_capacity(6);
+            for layer in 0..3 {
+                let (fan_in, fan_out) = (sizes[layer] as i64, sizes[layer + 1] as i64);
+                out.push(
+                    flat.narrow(1, offset, fan_in * fan_out)
+                        .reshape([kn as i64, fan_in, fan_out]),
+                );
+                offset += fan_in * fan_out;
+                out.push(
+                    flat.narrow(1, offset, fan_out)
+                        .reshape([kn as i64, 1, fan_out]),
+                );
+                offset += fan_out;
+            }
+            out
+        };
+        let mut velocity = flat.zeros_like();
         let mut active = vec![true; kn];
         let mut epochs = vec![0usize; kn];
         let mut max_err = vec![f64::INFINITY; kn];
@@ -188,7 +210,7 @@ impl Nn {
         let steps = subsets.iter().map(Vec::len).max().unwrap_or(0);
         for epoch in 0..=config.max_epochs {
             let err = tch::no_grad(|| {
-                ((forward(&params, &xs, act) - &ys).abs() * &member).amax([1, 2], false)
+                ((forward(&views(&flat), &xs, act) - &ys).abs() * &member).amax([1, 2], false)
             });
             let err = Vec::<f64>::try_from(err)?;
             for k in 0..kn {
@@ -225,20 +247,21 @@ impl Nn {
                 let mask = Tensor::from_slice(&mask).reshape([kn as i64, 1, 1]);
                 let x = xs_rows.index_select(0, &index);
                 let y = ys_rows.index_select(0, &index);
-                let loss =
-                    ((forward(&params, &x, act) - y).square() * &mask).sum(Kind::Double) * 0.5;
+                let loss = ((forward(&views(&flat), &x, act) - y).square() * &mask)
+                    .sum(Kind::Double)
+                    * 0.5;
                 loss.backward();
+                let mask = mask.reshape([kn as i64, 1]);
                 tch::no_grad(|| {
-                    for (p, v) in params.iter_mut().zip(velocity.iter_mut()) {
-                        let g = p.grad();
-                        // PyTorch SGD, v <- momentum v + g; p <- p - lr v, on unmasked networks only.
-                        *v += (&*v * (config.momentum - 1.0) + &g) * &mask;
-                        *p -= &*v * &mask * config.learning_rate;
-                        p.zero_grad();
-                    }
+                    let g = flat.grad();
+                    // PyTorch SGD, v <- momentum v + g; p <- p - lr v, on unmasked networks only.
+                    velocity += (&velocity * (config.momentum - 1.0) + &g) * &mask;
+                    flat -= &velocity * &mask * config.learning_rate;
+                    flat.zero_grad();
                 });
             }
         }
+        let params = views(&flat.detach());
         let mut nets = Vec::with_capacity(kn);
         for (k, (x_scale, y_min, y_range)) in scalers.into_iter().enumerate() {
             let mut layers = Vec::new();
