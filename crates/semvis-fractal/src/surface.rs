@@ -4,11 +4,17 @@
 //! Two readings are reported for each direction:
 //! * `concatenated`: the article's method. Rows (or columns, column-major) are joined into one series
 //!   of `rows * cols` values. At each join the last value of one row is followed by the first of the
-//!   next, a jump that is not part of either row; on a grey-level image with a gradient this adds
-//!   spurious large-scale fluctuation (H reads high). On a surface cut from ONE path
-//!   ([`semvis_image::synth::fbm_surface`]) the joins are the path's own steps and the method is exact.
+//!   next, a jump that is not part of either row. On a surface cut from ONE path
+//!   ([`semvis_image::synth::fbm_surface`]) the joins are the path's own steps and the method is
+//!   exact. On a genuinely 2D surface read as a path, the joins are large steps between unrelated
+//!   heights, once every `cols` values: the increments look anti-persistent and H reads low (the
+//!   shipped 192 x 192 spectral micrograph with H = 0.8, `data/micrographs/`, reads 0.22 by R/S,
+//!   0.25 by DFA, while the per-row mean reads 0.85 and 0.81); read as a noise (the article's reading)
+//!   the same file gives 0.70 by R/S and 0.79 by DFA.
 //! * `per_line`: H of every row (column) on its own, averaged over the lines. No joins, but each
-//!   series is short (`cols` values), so the estimates are noisier and the largest scales are lost.
+//!   series is short (`cols` values), so the estimates are noisier and the largest scales are lost;
+//!   the smallest R/S window and DFA scale are lowered to 8 for them ([`per_line_options`]), so
+//!   lines of 128 values or more are measured.
 //!
 //! [`Order::Both`] does rows and columns and averages the two directions.
 
@@ -124,6 +130,15 @@ fn check_surface(z: &Array2<f32>) -> Result<(), FractalError> {
     Ok(())
 }
 
+/// Options of the per-line estimates: the smallest R/S window and DFA scale are lowered to 8 (the
+/// smallest tabulated R/S window) so that lines of 128 values or more get an estimate.
+pub fn per_line_options(opt: &HurstOptions) -> HurstOptions {
+    let mut o = *opt;
+    o.rs.min_window = o.rs.min_window.min(8);
+    o.dfa.min_scale = o.dfa.min_scale.min(8);
+    o
+}
+
 fn direction(
     lines: Vec<Vec<f64>>,
     kind: SeriesKind,
@@ -131,8 +146,11 @@ fn direction(
 ) -> Result<DirectionHurst, FractalError> {
     let joined: Vec<f64> = lines.iter().flatten().copied().collect();
     let concatenated = estimate(&joined, kind, opt)?;
-    let results: Vec<Result<HurstReport, FractalError>> =
-        lines.par_iter().map(|l| estimate(l, kind, opt)).collect();
+    let line_opt = per_line_options(opt);
+    let results: Vec<Result<HurstReport, FractalError>> = lines
+        .par_iter()
+        .map(|l| estimate(l, kind, &line_opt))
+        .collect();
     let ok: Vec<&HurstReport> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
     let skipped = results
         .iter()

@@ -341,6 +341,12 @@ fn bad_series_and_surfaces_give_clear_errors() {
     assert!(rows.per_line.is_none());
     assert!(rows.per_line_error.unwrap().contains("too short"));
     assert!(s.hurst.is_finite());
+    // Rows of 192 values (191 increments) are long enough with the per-line options (windows from 8).
+    let z = fbm_surface(64, 192, 0.5, 3);
+    let s = surface_hurst(&z, SeriesKind::Path, Order::Rows, Estimator::Rs, &opt).unwrap();
+    let per = s.rows.unwrap().per_line.unwrap();
+    assert_eq!((per.lines_used, per.lines_skipped), (64, 0));
+    assert!((per.hurst_dfa - 0.5).abs() < 0.1, "{}", per.hurst_dfa);
 }
 
 #[test]
