@@ -104,63 +104,180 @@ fn hvg(y: &[f64], sink: &mut impl FnMut(u32, u32)) {
     }
 }
 
+/// Maxima of aligned blocks: `levels[s - 1][b]` is the index of the (leftmost) maximum of
+/// `y[b 2^s .. (b + 1) 2^s]` (clipped to the series).
+struct MaxPyramid {
+    levels: Vec<Vec<u32>>,
+}
+
+impl MaxPyramid {
+    fn new(y: &[f64]) -> MaxPyramid {
+        let mut levels: Vec<Vec<u32>> = Vec::new();
+        let mut prev: Vec<u32> = (0..y.len() as u32).collect();
+        while prev.len() > 1 {
+            let next: Vec<u32> = prev
+                .chunks(2)
+                .map(|c| match c {
+                    [a, b] if y[*b as usize] > y[*a as usize] => *b,
+                    [a, ..] => *a,
+                    [] => unreachable!("chunks are never empty"),
+                })
+                .collect();
+            levels.push(next.clone());
+            prev = next;
+        }
+        MaxPyramid { levels }
+    }
+
+    /// Index of the maximum of the aligned block of `2^s` points starting at `start`.
+    #[inline(always)]
+    fn block(&self, s: u32, start: usize) -> usize {
+        if s == 0 {
+            start
+        } else {
+            self.levels[s as usize - 1][start >> s] as usize
+        }
+    }
+
+    /// Largest level usable for a block starting at `start` (aligned) and fitting in `len` points.
+    #[inline(always)]
+    fn fit(&self, start: usize, len: usize) -> u32 {
+        let align = if start == 0 {
+            63
+        } else {
+            start.trailing_zeros()
+        };
+        let size = usize::BITS - 1 - len.leading_zeros();
+        align.min(size).min(self.levels.len() as u32)
+    }
+
+    /// Index of the leftmost maximum of `y[l..=r]`, in O(log n).
+    fn argmax(&self, y: &[f64], l: usize, r: usize) -> usize {
+        let mut best = l;
+        let mut lo = l;
+        while lo <= r {
+            let s = self.fit(lo, r + 1 - lo);
+            let i = self.block(s, lo);
+            if y[i] > y[best] {
+                best = i;
+            }
+            lo += 1 << s;
+        }
+        best
+    }
+}
+
 fn nvg<C: Cmp>(y: &[f64], sink: &mut impl FnMut(u32, u32)) {
     let n = y.len();
     if n < 2 {
         return;
     }
+    let pyr = MaxPyramid::new(y);
     // Explicit stack of inclusive intervals: recursion depth would be n on a monotone series.
     let mut todo: Vec<(usize, usize)> = vec![(0, n - 1)];
     while let Some((l, r)) = todo.pop() {
         if r <= l {
             continue;
         }
-        let mut k = l;
-        for i in l + 1..=r {
-            if y[i] > y[k] {
-                k = i;
-            }
-        }
+        let k = pyr.argmax(y, l, r);
         let yk = y[k];
         if k > l {
             sink((k - 1) as u32, k as u32);
-            let mut m = k - 1; // horizon: the steepest point seen so far from k
-            for j in (l..k - 1).rev() {
-                // j sees k iff the horizon m lies strictly below the line j-k:
-                // NOT y_m (k - j) >= y_j (k - m) + y_k (m - j).
+            // Scan left from k keeping the horizon m, the steepest point seen so far. Point j sees
+            // k iff NOT y_m (k - j) >= y_j (k - m) + y_k (m - j). A block whose maximum Y fails
+            // at its leftmost point p0 fails everywhere (the test is monotone in j since y_m <= y_k)
+            // and is skipped whole.
+            let mut m = k - 1;
+            let mut j = m; // next candidate is j - 1
+            while j > l {
+                let p = j - 1;
+                // Largest aligned block ending at p and starting at or after l.
+                let mut sz = pyr.fit(0, p + 1 - l).min((p + 1).trailing_zeros());
+                let mut skipped = false;
+                while sz > 0 {
+                    let p0 = p + 1 - (1 << sz);
+                    let big = y[pyr.block(sz, p0)];
+                    if C::ge(
+                        y[m],
+                        (k - p0) as f64,
+                        0.0,
+                        0.0,
+                        big,
+                        (k - m) as f64,
+                        yk,
+                        (m - p0) as f64,
+                    ) {
+                        j = p0;
+                        skipped = true;
+                        break;
+                    }
+                    sz -= 1;
+                }
+                if skipped {
+                    continue;
+                }
                 if !C::ge(
                     y[m],
-                    (k - j) as f64,
+                    (k - p) as f64,
                     0.0,
                     0.0,
-                    y[j],
+                    y[p],
                     (k - m) as f64,
                     yk,
-                    (m - j) as f64,
+                    (m - p) as f64,
                 ) {
-                    sink(j as u32, k as u32);
-                    m = j;
+                    sink(p as u32, k as u32);
+                    m = p;
                 }
+                j = p;
             }
             todo.push((l, k - 1));
         }
         if k < r {
             sink(k as u32, (k + 1) as u32);
+            // Mirror image: j > m sees k iff NOT y_m (j - k) >= y_k (j - m) + y_j (m - k); a block
+            // is tested at its rightmost point p1.
             let mut m = k + 1;
-            for j in k + 2..=r {
+            let mut p = m + 1; // next candidate
+            while p <= r {
+                let mut sz = pyr.fit(p, r + 1 - p);
+                let mut skipped = false;
+                while sz > 0 {
+                    let p1 = p + (1 << sz) - 1;
+                    let big = y[pyr.block(sz, p)];
+                    if C::ge(
+                        y[m],
+                        (p1 - k) as f64,
+                        0.0,
+                        0.0,
+                        yk,
+                        (p1 - m) as f64,
+                        big,
+                        (m - k) as f64,
+                    ) {
+                        p = p1 + 1;
+                        skipped = true;
+                        break;
+                    }
+                    sz -= 1;
+                }
+                if skipped {
+                    continue;
+                }
                 if !C::ge(
                     y[m],
-                    (j - k) as f64,
+                    (p - k) as f64,
                     0.0,
                     0.0,
                     yk,
-                    (j - m) as f64,
-                    y[j],
+                    (p - m) as f64,
+                    y[p],
                     (m - k) as f64,
                 ) {
-                    sink(k as u32, j as u32);
-                    m = j;
+                    sink(k as u32, p as u32);
+                    m = p;
                 }
+                p += 1;
             }
             todo.push((k + 1, r));
         }
@@ -279,6 +396,44 @@ mod tests {
                     for_each_edge_with::<Robust>(&y, c, &mut |i, j| a.push((i, j)));
                     assert_eq!(Csr::from_edges(y.len(), &a), g);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn long_random_walks_match_the_definition() {
+        // Long walks make the block skipping work over many levels.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for trial in 0..6 {
+            let n = 150 + 50 * trial;
+            let mut v = 0i64;
+            let y: Vec<f64> = (0..n)
+                .map(|_| {
+                    v += rng.gen_range(-3..=3);
+                    v as f64
+                })
+                .collect();
+            for c in [Criterion::Natural, Criterion::Horizontal] {
+                let g = visibility_graph(&y, c).unwrap();
+                assert!(g.edges().collect::<Vec<_>>() == brute(&y, c), "{c:?} n={n}");
+            }
+        }
+    }
+
+    #[test]
+    fn argmax_by_pyramid() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let y: Vec<f64> = (0..100).map(|_| rng.gen_range(0..20) as f64).collect();
+        let p = MaxPyramid::new(&y);
+        for l in 0..100 {
+            for r in l..100 {
+                let mut best = l;
+                for i in l..=r {
+                    if y[i] > y[best] {
+                        best = i;
+                    }
+                }
+                assert_eq!(p.argmax(&y, l, r), best);
             }
         }
     }
