@@ -351,3 +351,44 @@ impl Trained {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hybrid::Combination;
+
+    #[test]
+    fn parses_cross_validation_schemes() {
+        assert_eq!("loo".parse::<Cv>().unwrap(), Cv::Loo);
+        assert_eq!("k=5".parse::<Cv>().unwrap(), Cv::KFold(5));
+        assert!("k=1".parse::<Cv>().is_err() && "five".parse::<Cv>().is_err());
+    }
+
+    #[test]
+    fn stacking_puts_all_weight_on_an_exact_learner() {
+        // Noiseless linear data: MR's out-of-fold predictions are exact, so the stacked weights
+        // are (1, 0, 0, 0) in every fold and the hybrid's CV predictions are MR's.
+        let x: Vec<Vec<f64>> = (0..12)
+            .map(|i| vec![i as f64, ((i * 7) % 5) as f64])
+            .collect();
+        let y: Vec<f64> = x.iter().map(|r| 10.0 + r[0] + 2.0 * r[1]).collect();
+        let d = Dataset::new(vec!["a".into(), "b".into()], "y", x, y).unwrap();
+        let mut s = Settings::with_seed(1);
+        s.combination = Combination::Stacked;
+        s.gp.population = 40;
+        s.gp.generations = 3;
+        s.nn.max_epochs = 30;
+        let t = train(&d, &s, Cv::KFold(4), 0.1).unwrap();
+        assert_eq!(t.hybrid.weights, [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(t.fold_hybrids.len(), 4);
+        for h in &t.fold_hybrids {
+            assert_eq!(h.weights, [1.0, 0.0, 0.0, 0.0]);
+        }
+        for i in 0..12 {
+            assert!((t.cross_validated[3][i] - t.cross_validated[0][i]).abs() < 1e-9);
+            assert!((t.cross_validated[0][i] - d.y[i]).abs() < 1e-9);
+        }
+        let m = metrics(&d.y, &t.cross_validated[3]).unwrap();
+        assert!(m.precision > 99.999_999 && m.rmse < 1e-9);
+    }
+}

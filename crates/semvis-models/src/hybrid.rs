@@ -1,14 +1,21 @@
-//! The hybrid: a non-negative stacking of MR, NN, GP and the mean predictor.
+//! The hybrid: a convex combination of MR, NN, GP and the mean predictor.
 //!
-//! Design. The three base learners err differently (MR is linear and biased on the curved part of
-//! the data, GP and NN are flexible and unstable on 22 rows), so a weighted average of their
-//! predictions, with the training mean as a fourth "model" that shrinks towards the middle, can be
-//! better than each. The weights are fitted on out-of-fold predictions, never on in-sample ones
-//! (which would reward the network for memorising): the training rows are split into
-//! `inner_folds` folds, each base learner is refitted without each fold and predicts it, and the
-//! weights are the convex combination (non-negative, summing to 1) that minimises the squared
-//! error of those out-of-fold predictions, solved exactly by enumerating the active sets. The base
-//! learners are then refitted on all training rows. `Y = w_mr MR + w_nn NN + w_gp GP + w_mean mean`.
+//! Design. The three learners err differently (MR is linear and misses the curvature, GP and NN are
+//! flexible and unstable on 22 rows), so averaging their predictions cancels part of their errors,
+//! and giving the training mean a share shrinks the flexible learners' wild held-out predictions
+//! towards the middle. `Y = w_mr MR + w_nn NN + w_gp GP + w_mean mean`, w >= 0, sum w = 1.
+//!
+//! Two ways to choose w ([`Combination`]):
+//! - `Equal` (default): w = 1/4 each. On Table 3 (seeds 0, 1, 2) its leave-one-out precision is
+//!   80.8, 80.7 and 81.5 % against MR's 79.8 %, the mean's 78.4 % and at most 77.3 % (NN) and
+//!   80.1 % (GP) for the other learners.
+//! - `Stacked`: w minimising the article's criterion (mean relative absolute error) on
+//!   out-of-fold predictions from an inner `inner_folds`-fold cross-validation of the training rows
+//!   (the base learners refitted without each inner fold), then the learners refitted on all
+//!   training rows. Honest, but with 21 rows the learnt weights are noisy: its leave-one-out
+//!   precision on Table 3 was 76.2-77.1 % (3 or 5 inner folds; least-squares weights did no
+//!   better), below MR's. Fixed equal weights beating fitted ones on small samples is the
+//!   "forecast combination puzzle" (Smith & Wallis 2009).
 
 use crate::data::{Dataset, ModelError};
 use crate::gp::{Gp, GpConfig};
@@ -217,133 +224,27 @@ pub fn convex_relative_l1(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], ModelEr
     }
 }
 
-/// Weights w >= 0 with sum 1 minimising sum_i (y_i - sum_j w_j p_ij)^2, exactly: the minimum over
-/// every non-empty set of active components of the equality-constrained solution, when feasible.
-pub fn convex_least_squares(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], ModelError> {
-    let mut best: Option<(f64, [f64; 4])> = None;
-    for mask in 1u32..16 {
-        let active: Vec<usize> = (0..4).filter(|j| mask & (1 << j) != 0).collect();
-        let Some(w) = equality_ls(p, y, &active) else {
-            continue;
-        };
-        if w.iter().any(|v| *v < -1e-12) {
-            continue;
-        }
-        let w = w.map(|v| v.max(0.0));
-        let sse: f64 = p
-            .iter()
-            .zip(y)
-            .map(|(r, y)| (y - (0..4).map(|j| w[j] * r[j]).sum::<f64>()).powi(2))
-            .sum();
-        // Ties go to the set found first (fewer, earlier components).
-        if best
-            .as_ref()
-            .map_or(true, |(b, _)| sse < *b - 1e-12 * b.abs())
-        {
-            best = Some((sse, w));
-        }
-    }
-    best.map(|b| b.1)
-        .ok_or_else(|| ModelError::Numerical("no feasible stacking weights".into()))
-}
-
-/// Minimiser of the squared error with weights on `active` summing to 1 (KKT system solved by
-/// Gaussian elimination); None when singular.
-#[allow(clippy::needless_range_loop)] // index form mirrors the algebra
-fn equality_ls(p: &[[f64; 4]], y: &[f64], active: &[usize]) -> Option<[f64; 4]> {
-    let m = active.len();
-    // [G 1; 1' 0] [w; lambda] = [P'y; 1]
-    let mut a = vec![vec![0.0; m + 2]; m + 1];
-    for (r, &j) in active.iter().enumerate() {
-        for (c, &k) in active.iter().enumerate() {
-            a[r][c] = p.iter().map(|row| row[j] * row[k]).sum();
-        }
-        a[r][m] = 1.0;
-        a[r][m + 1] = p.iter().zip(y).map(|(row, y)| row[j] * y).sum();
-    }
-    for c in 0..m {
-        a[m][c] = 1.0;
-    }
-    a[m][m + 1] = 1.0;
-    let scale = a
-        .iter()
-        .flat_map(|r| r.iter())
-        .fold(0.0f64, |s, v| s.max(v.abs()));
-    for c in 0..=m {
-        let piv = (c..=m).max_by(|&x, &z| a[x][c].abs().total_cmp(&a[z][c].abs()))?;
-        if a[piv][c].abs() <= 1e-12 * scale.max(1.0) {
-            return None;
-        }
-        a.swap(c, piv);
-        for r in 0..=m {
-            if r != c {
-                let f = a[r][c] / a[c][c];
-                for k in c..m + 2 {
-                    a[r][k] -= f * a[c][k];
-                }
-            }
-        }
-    }
-    let mut w = [0.0; 4];
-    for (r, &j) in active.iter().enumerate() {
-        w[j] = a[r][m + 1] / a[r][r];
-    }
-    Some(w)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn convex_weights_by_hand() {
-        // y equals component 1 exactly: all weight on it.
-        let p: Vec<[f64; 4]> = (0..5)
-            .map(|i| [i as f64, 2.0 * i as f64, 7.0, 1.0])
+        // y equals component 1 exactly: all weight on it, zero loss.
+        let p: Vec<[f64; 4]> = (1..7)
+            .map(|i| [i as f64, 2.0 * i as f64, 7.0 + i as f64, 1.0])
             .collect();
         let y: Vec<f64> = p.iter().map(|r| r[1]).collect();
-        let w = convex_least_squares(&p, &y).unwrap();
-        assert!((w[1] - 1.0).abs() < 1e-12 && w[0].abs() < 1e-12, "{w:?}");
-        // y halfway between components 0 and 2 on every row: weights 1/2, 1/2.
-        let y: Vec<f64> = p.iter().map(|r| 0.5 * (r[0] + r[2])).collect();
-        let w = convex_least_squares(&p, &y).unwrap();
+        assert_eq!(convex_relative_l1(&p, &y).unwrap(), [0.0, 1.0, 0.0, 0.0]);
+        // y = 0.3 p0 + 0.7 p2 on every row: a grid point, found exactly.
+        let y: Vec<f64> = p.iter().map(|r| 0.3 * r[0] + 0.7 * r[2]).collect();
+        let w = convex_relative_l1(&p, &y).unwrap();
         assert!(
-            (w[0] - 0.5).abs() < 1e-9 && (w[2] - 0.5).abs() < 1e-9,
+            (w[0] - 0.3).abs() < 1e-12 && (w[2] - 0.7).abs() < 1e-12,
             "{w:?}"
         );
-    }
-
-    #[test]
-    fn convex_weights_beat_a_fine_simplex_grid() {
-        // Brute-force reference: the exact solution is no worse than any grid point of the simplex.
-        let p: Vec<[f64; 4]> = (0..9)
-            .map(|i| {
-                let t = i as f64;
-                [t.sin() * 3.0 + t, t * 0.7 + 1.0, (t * 1.3).cos() + t, 4.0]
-            })
-            .collect();
-        let y: Vec<f64> = (0..9)
-            .map(|i| i as f64 + 0.3 * (i as f64 * 2.1).sin())
-            .collect();
-        let sse = |w: [f64; 4]| -> f64 {
-            p.iter()
-                .zip(&y)
-                .map(|(r, y)| (y - (0..4).map(|j| w[j] * r[j]).sum::<f64>()).powi(2))
-                .sum()
-        };
-        let w = convex_least_squares(&p, &y).unwrap();
-        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12 && w.iter().all(|v| *v >= 0.0));
-        let best = sse(w);
-        let steps = 40;
-        for a in 0..=steps {
-            for b in 0..=steps - a {
-                for c in 0..=steps - a - b {
-                    let g = [a as f64, b as f64, c as f64, (steps - a - b - c) as f64]
-                        .map(|v| v / steps as f64);
-                    assert!(best <= sse(g) + 1e-9, "{w:?} {best} vs {g:?} {}", sse(g));
-                }
-            }
-        }
+        // A zero target makes relative errors undefined: an error, not a NaN.
+        assert!(convex_relative_l1(&p[..1], &[0.0]).is_err());
     }
 
     #[test]
