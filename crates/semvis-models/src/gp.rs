@@ -1,4 +1,4 @@
-//! Genetic programming: symbolic regression in the sense of Koza (1992), the article's reference [9].
+//! Genetic programming: symbolic regression in the sense of Koza (1992), the article's reference \[9\].
 //!
 //! Programs are expression trees over `+ - × /` (protected division: `a / b = 1` when `|b| < 1e-9`,
 //! as Koza's) with the features `x1..xp` and ephemeral random constants in [-1, 1] (3 decimals) as
