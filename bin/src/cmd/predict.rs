@@ -19,11 +19,43 @@ pub struct Args {
     /// Write the predictions CSV here instead of standard output.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// features.csv of `semvis analyze`: sets x3_complexity_2d (= d2_box), x4_complexity_3d (= d3)
+    /// and x5_density_3d_vn (= density) of each --csv specimen to the mean over its images. An
+    /// image belongs to a specimen by its `specimen` cell if the file has that column, else by its
+    /// file name up to the first `_`, `-`, `.` or space (S1_01.tif -> S1). Unmatched specimens
+    /// (left out) and images are listed on stderr.
+    #[arg(long, value_name = "FILE")]
+    pub features: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let trained = Trained::load(&args.model)?;
-    let table = Table::read(&args.csv)?;
+    let mut table = Table::read(&args.csv)?;
+    if let Some(f) = &args.features {
+        let joined = semvis::pipeline::join_features(
+            &table,
+            &Table::read(f)?,
+            "specimen",
+            &semvis::pipeline::DEFAULT_JOIN_MAP,
+        )?;
+        if !joined.unmatched_specimens.is_empty() {
+            eprintln!(
+                "semvis predict: {} specimens without an image in {}, left out: {}",
+                joined.unmatched_specimens.len(),
+                f.display(),
+                joined.unmatched_specimens.join(", ")
+            );
+        }
+        if !joined.unmatched_images.is_empty() {
+            eprintln!(
+                "semvis predict: {} images of no specimen in {}: {}",
+                joined.unmatched_images.len(),
+                args.csv.display(),
+                joined.unmatched_images.join(", ")
+            );
+        }
+        table = joined.table;
+    }
     let rows = feature_rows(&table, &trained.features)?;
     let ids = specimen_ids(&table);
     let mut csv = String::new();

@@ -39,6 +39,9 @@ pub struct Args {
     /// Print one JSON object instead of a text table.
     #[arg(long)]
     pub json: bool,
+    /// Write a PNG of measured against in-sample predicted values, one panel per model (Fig. 9).
+    #[arg(long, value_name = "PNG")]
+    pub figure: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -66,6 +69,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "semvis: models saved in {}",
             dir.join("model.json").display()
         );
+    }
+    if let Some(path) = &args.figure {
+        let preds: Vec<(&str, &[f64])> = MODEL_NAMES[..4]
+            .iter()
+            .zip(&trained.in_sample)
+            .map(|(n, p)| (*n, p.as_slice()))
+            .collect();
+        let title = format!("{}: measured vs predicted (in-sample)", data.target);
+        semvis::figures::measured_vs_predicted(&trained.measured, &preds, path, &title)?;
+        eprintln!("semvis: figure written to {}", path.display());
     }
     let report = train_json(&trained, &args.models)?;
     if args.json {
