@@ -147,6 +147,23 @@ fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(text.contains("36 of 36 values match"), "{text}");
+    // The models section: one row per model, the article's precision beside ours.
+    let models = text
+        .split("Our models on Table 3")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no models section: {text}"));
+    for (model, article) in [
+        ("mr", "80.87"),
+        ("nn", "90.57"),
+        ("gp", "85.57"),
+        ("hybrid", "62.98"),
+    ] {
+        let row = models
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("{model} ")))
+            .unwrap_or_else(|| panic!("no row for {model}: {text}"));
+        assert!(row.trim_end().ends_with(article), "{row}");
+    }
     let dir = tempfile::tempdir().unwrap();
     for f in ["table3.csv", "table4.csv", "table5.csv", "table6.csv"] {
         std::fs::copy(root().join("data").join(f), dir.path().join(f)).unwrap();
@@ -158,7 +175,12 @@ fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
         t4.replace("S14,19,", "S14,29,"),
     )
     .unwrap();
-    let out = semvis(&["reproduce", "--data", dir.path().to_str().unwrap()]);
+    let out = semvis(&[
+        "reproduce",
+        "--no-models",
+        "--data",
+        dir.path().to_str().unwrap(),
+    ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("NO"));
 }

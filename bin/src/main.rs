@@ -50,6 +50,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Rust ignores SIGPIPE, which turns a closed pipe (`semvis ... | head`) into a panic in println!;
+    // a command-line filter should just stop, as other Unix tools do.
+    #[cfg(unix)]
+    // SAFETY: called before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Usage errors exit 1, not clap's 2: `analyze` uses 2 for "some images failed".
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
