@@ -1,17 +1,17 @@
 //! One module per subcommand.
 
-pub mod summary;
+pub mod analyze;
 pub mod correlate;
-pub mod heightfield;
-pub mod precision;
-pub mod reproduce;
-pub mod stats;
-pub mod triads;
 pub mod fractal;
+pub mod heightfield;
 pub mod hurst;
 pub mod network;
-pub mod vg1d;
-pub mod analyze;
+pub mod precision;
+pub mod predict;
+pub mod reproduce;
+pub mod stats;
+pub mod summary;
 pub mod synth;
 pub mod train;
-pub mod predict;
+pub mod triads;
+pub mod vg1d;
