@@ -1,17 +1,33 @@
-//! Benchmarks of the pipeline's library calls. Run with `cargo bench --bench pipeline`.
+//! Benchmarks of the whole per-image pipeline (`semvis analyze` on one micrograph) and of its
+//! default options against the article's node set. Run with `cargo bench --bench pipeline`.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use semvis::stats::describe;
+use criterion::{criterion_group, criterion_main, Criterion};
+use semvis::pipeline::{analyze_image, write_synthetic_set, AnalyzeOptions};
 
-fn summary_of_a_large_sample(c: &mut Criterion) {
-    // A deterministic, unsorted sample: a Weyl sequence.
-    let values: Vec<f64> = (0..100_000u64)
-        .map(|i| ((i as f64) * 0.618_033_988_75).fract())
-        .collect();
-    c.bench_function("describe 1e5 values", |b| {
-        b.iter(|| describe(black_box(&values)))
+fn analyze_one_micrograph(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    // Synthetic fBm micrographs with databars, as `semvis synth` writes them.
+    let files = write_synthetic_set(dir.path(), 256, 192).expect("synthetic micrographs");
+    let image = files
+        .iter()
+        .find(|p| p.extension().is_some_and(|e| e == "tif"))
+        .expect("a TIFF among the synthetic set")
+        .clone();
+    let mut group = c.benchmark_group("analyze 256x192 micrograph");
+    group.sample_size(10);
+    let defaults = AnalyzeOptions::default();
+    group.bench_function("default options", |b| {
+        b.iter(|| analyze_image(&image, &defaults).expect("analysis succeeds"))
     });
+    let extrema = AnalyzeOptions {
+        nodes: "extrema".to_owned(),
+        ..AnalyzeOptions::default()
+    };
+    group.bench_function("extrema as nodes", |b| {
+        b.iter(|| analyze_image(&image, &extrema).expect("analysis succeeds"))
+    });
+    group.finish();
 }
 
-criterion_group!(benches, summary_of_a_large_sample);
+criterion_group!(benches, analyze_one_micrograph);
 criterion_main!(benches);
