@@ -1,13 +1,19 @@
 //! Stage 2 of semvis: visibility networks of series and height fields.
 //!
+//! - [`series`]: 1D natural and horizontal visibility graphs (NVG, HVG) of a series.
+//! - [`ivg`]: image visibility graphs IVG/IHVG with 4 or 8 directions (Lacasa & Iacovacci 2017).
+//! - [`network`]: the exact 3D visibility network of a height field; its definition (segment above
+//!   the linearly interpolated terrain at every grid-line crossing strictly between the ends, ties
+//!   block) and the argument for its exactness are in that module's docs.
 //! - [`nodes`]: node sets (all grid points, lattices, random points, strict local extrema).
-//! - [`series`]: 1D natural and horizontal visibility graphs (NVG, HVG).
-//! - [`ivg`]: image visibility graphs IVG/IHVG with 4 or 8 directions.
-//! - [`network`]: the exact 3D visibility network of a height field (definition there).
-//! - [`export`]: edge lists and GraphML.
-//! - [`input`]: reading series and node lists (.npy, text).
 //! - [`graph`]: the results: [`graph::Csr`] adjacency (u32 ids), its orientation
-//!   [`graph::DirectedCsr`], and [`graph::Counts`] (degrees and edge count only).
+//!   [`graph::DirectedCsr`], and [`graph::Counts`] (degrees and edge count only, O(n) memory).
+//! - [`export`]: edge lists and GraphML; [`input`]: reading series and node lists (.npy, text).
+//!
+//! Every visibility decision is exact: each test is a comparison of integer-weighted sums of
+//! heights, decided by plain f64 arithmetic where the data provably leave no room for rounding
+//! (all 8- and 16-bit micrographs) and by filtered exact expansion arithmetic otherwise. Node ids
+//! are positions in the node list (row-major for all grid points; the series index in 1D).
 
 pub mod export;
 pub mod graph;

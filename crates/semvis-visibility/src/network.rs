@@ -28,14 +28,19 @@
 //! filtered exact expansion arithmetic otherwise. Heights must be finite.
 //!
 //! # Algorithm
-//! Every unordered pair is tested once, in parallel (rayon), walking from `a` to `b` along the
-//! dominant axis (a transposed copy of the field serves steep segments) and stopping at the first
-//! blocking crossing. The strip next to `b` is tested first too, since random terrain blocks near
-//! either end. A max-pyramid accelerates visible pairs: level `k` stores the maximum of `Z` over
-//! `(2^k + 1) x (2^k + 1)` blocks overlapping by one row and column, so a run of `2^k` column steps
-//! whose rows fall in at most two blocks is skipped when the segment's lowest point over the run is
-//! strictly above those blocks' maximum. Every interpolated height in the run is at most that maximum,
-//! so skipping never changes the result; the comparison is exact as above.
+//! Every unordered pair is tested once, in parallel (rayon; node `u` is paired with node `n - 1 - u`
+//! in one task so the tasks are of equal size). A test walks from the lower end (where the segment
+//! is lowest and rough terrain blocks soonest) along the dominant axis (a transposed copy of the
+//! field serves steep segments), one column step at a time with an incremental, division-free
+//! state, and stops at the first blocking crossing. Before the walk, the strip next to each end and
+//! the middle (and quarters) of long segments are probed, since rough terrain blocks near the ends
+//! and smooth terrain with broad hills blocks in the middle. A min/max pyramid accelerates long
+//! walks: level `k` stores the maximum and minimum of `Z` over `(2^k + 1) x (2^k + 1)` blocks
+//! overlapping by one row and column, so every interpolated height of a run of `2^k` column steps
+//! lies between the extremes of the (at most two) blocks holding the run. The run is skipped when
+//! the segment's lowest point over it is strictly above their maximum, and the pair is blocked when
+//! its highest point is at or below their minimum; both comparisons are exact as above, so the
+//! pyramid never changes an answer.
 
 use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
 use crate::graph::{Counts, Csr};
