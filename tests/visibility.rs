@@ -66,6 +66,24 @@ fn network_of_the_hand_worked_3x3_field() {
     assert!((j["density"].as_f64().unwrap() - 24.0 / 36.0).abs() < 1e-12);
     assert!((j["mean_degree"].as_f64().unwrap() - 48.0 / 9.0).abs() < 1e-12);
     assert_eq!(j["max_degree"], 8); // the centre
+                                    // Census by hand: the centre sees all 8, so 16 triangles through it plus 8 among the ring
+                                    // (0-1-2, 0-1-3, 0-3-6, 1-2-5, 2-5-8, 3-6-7, 5-7-8, 6-7-8); degrees 8 and eight 5s give
+                                    // 108 wedges = 3*24 + 36; edges x (n - 2) = 168 = 3*24 + 2*36 + 24; C(9,3) = 84 leaves 0.
+    let census = &j["triad_census"];
+    assert_eq!(
+        (
+            &census["300"],
+            &census["201"],
+            &census["102"],
+            &census["003"]
+        ),
+        (&24.into(), &36.into(), &24.into(), &0.into())
+    );
+    assert_eq!(j["triangles"], 24);
+    // The only interior pixel, the centre, is a strict maximum.
+    assert_eq!(j["extreme_number"]["maxima"], 1);
+    assert_eq!(j["extreme_number"]["minima"], 0);
+    assert_eq!(j["extreme_number"]["total"], 1);
     let text = std::fs::read_to_string(&edges).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 24);
@@ -75,6 +93,10 @@ fn network_of_the_hand_worked_3x3_field() {
         r#"<node id="4"><data key="x">1</data><data key="y">1</data><data key="z">5</data></node>"#
     ));
     assert_eq!(g.matches("<edge ").count(), 24);
+    // Counts only: the same edges, no adjacency kept and so no census.
+    let j = run_json(&["network", z.to_str().unwrap(), "--json", "--counts-only"]);
+    assert_eq!(j["edges"], 24);
+    assert!(j["triad_census"].is_null());
     // Horizontal: the same 24 here (0 < min of the corners).
     let j = run_json(&["network", z.to_str().unwrap(), "--json", "--horizontal"]);
     assert_eq!(

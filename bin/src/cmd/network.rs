@@ -40,6 +40,9 @@ pub struct Args {
     /// Write GraphML with node attributes x (column), y (row), z (height) to this file.
     #[arg(long, value_name = "FILE")]
     pub graphml: Option<PathBuf>,
+    /// Count degrees and edges only (O(n) memory): no adjacency is kept, so no triadic census.
+    #[arg(long, conflicts_with_all = ["edges", "graphml"])]
+    pub counts_only: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -71,7 +74,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
         (None, _) => semvis::visibility::nodes::all(rows, cols)?,
     };
-    let want_graph = args.edges.is_some() || args.graphml.is_some();
+    // The adjacency is needed for the triadic census and the exports; --counts-only skips both.
+    let want_graph = !args.counts_only;
     let start = Instant::now();
     let (counts, graph): (Counts, Option<Csr>) = match (args.kind, want_graph) {
         (Kind::ThreeD, true) => {
@@ -94,6 +98,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     };
     let seconds = start.elapsed().as_secs_f64();
+    let census = graph
+        .as_ref()
+        .map(semvis::measures::triads::undirected_census);
+    let extremes = semvis::measures::extrema::extreme_number(z);
     if let Some(g) = &graph {
         if let Some(path) = &args.edges {
             let mut buf = Vec::new();
@@ -126,6 +134,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "density": counts.density(),
             "mean_degree": counts.mean_degree(),
             "max_degree": counts.max_degree(),
+            "triad_census": census,
+            "triangles": census.map(|c| c.get("300")),
+            "extreme_number": extremes,
             "seconds": seconds,
             "edges_file": args.edges.as_ref().map(|p| p.display().to_string()),
             "graphml_file": args.graphml.as_ref().map(|p| p.display().to_string()),
@@ -148,6 +159,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 counts.max_degree()
             );
         }
+        if let Some(c) = &census {
+            let line: Vec<String> = c.iter().map(|(name, k)| format!("{name}: {k}")).collect();
+            println!("triadic census (undirected): {}", line.join(", "));
+        }
+        println!(
+            "extreme number {} ({} maxima, {} minima)",
+            extremes.total, extremes.maxima, extremes.minima
+        );
         println!("built in {seconds:.3} s");
     }
     Ok(ExitCode::SUCCESS)
