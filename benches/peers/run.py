@@ -159,6 +159,12 @@ def fmt_s(s):
     return f"{s:.3g} s" if s >= 0.001 else f"{s * 1e3:.3g} ms"
 
 
+def cli_flag(cmd, flag):
+    """Whether `semvis cmd --help` lists flag (options land while the project grows)."""
+    p = subprocess.run([SEMVIS, cmd, "--help"], capture_output=True, text=True)
+    return p.returncode == 0 and flag in p.stdout
+
+
 def cli_has(cmd):
     return SEMVIS.exists() and subprocess.run([SEMVIS, cmd, "--help"], capture_output=True).returncode == 0
 
@@ -535,8 +541,9 @@ def bench_terrain(cfg, gdal_py):
         if cli and s > cfg["terrain_lib_max"]:
             sides = []  # the CLI alone: a second semvis of a minute would not fit the budget
         if cli:
-            sides.append(Side("semvis CLI", [SEMVIS, "network", f, "--nodes", "all", "--json"],
-                              lambda o: o["edges"], compute_key="-"))
+            co = ["--counts-only"] if cli_flag("network", "--counts-only") else []
+            sides.append(Side("semvis CLI", [SEMVIS, "network", f, "--nodes", "all", *co, "--json"],
+                              lambda o: o["edges"], compute_key="seconds"))
         g = None
         if gdal_py:
             g = Side("GDAL viewshed from every cell", peer("gdal_vis", f, py=gdal_py),
@@ -602,11 +609,12 @@ def bench_network(cfg):
         if cli and spec == "extrema":  # minutes each: the CLI alone
             sides = []
         if cli:
-            cmd = [SEMVIS, "network", path, "--nodes", spec, "--seed", 1, "--json"]
+            co = ["--counts-only"] if cli_flag("network", "--counts-only") else []
+            cmd = [SEMVIS, "network", path, "--nodes", spec, "--seed", 1, *co, "--json"]
             if resample:
                 cmd[3:3] = ["--resample", resample]
-            sides.append(Side("semvis CLI", cmd, lambda o: (o["nodes"], o["edges"]), compute_key="-",
-                              timeout=tmo))
+            sides.append(Side("semvis CLI", cmd, lambda o: (o["nodes"], o["edges"]),
+                              compute_key="seconds", timeout=tmo))
         # the slow cases run once: each is minutes of a 2-core machine
         first = alternate(sides, 1)
         slow = any((x["median_wall_s"] or 1e9) > 30 for x in first)
