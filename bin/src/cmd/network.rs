@@ -12,6 +12,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// Node count above which the 3D network warns that it may be slow (about 2*10^8 pairs).
+const LARGE_NODE_SET: usize = 20_000;
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
@@ -74,6 +77,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
         (None, _) => semvis::visibility::nodes::all(rows, cols)?,
     };
+    if args.kind == Kind::ThreeD && nodes.len() > LARGE_NODE_SET {
+        let pairs = nodes.len() as u128 * (nodes.len() as u128 - 1) / 2;
+        eprintln!(
+            "semvis: note: {}: {} nodes, {pairs} line-of-sight tests; this can take minutes \
+             (smaller: --nodes random:N, --nodes lattice:RxC or --resample N)",
+            args.image.display(),
+            nodes.len()
+        );
+    }
     // The adjacency is needed for the triadic census and the exports; --counts-only skips both.
     let want_graph = !args.counts_only;
     let start = Instant::now();
