@@ -31,7 +31,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let mut results: Vec<(String, Descriptive)> = Vec::new();
     for name in &names {
-        if !table.is_numeric(table.column_index(name)?) {
+        // A column asked for by name must be numeric; without --columns only a text column
+        // (at most half its cells parse as numbers, e.g. `specimen`) is skipped: a mostly numeric
+        // column with a NaN or blank cell is a data error, reported by numeric_column.
+        if args.columns.is_none() && !mostly_numeric(&table, table.column_index(name)?) {
             eprintln!(
                 "semvis: note: {}: column {name:?} is not numeric; skipped",
                 args.csv.display()
@@ -42,6 +45,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let d = descriptive(&values)
             .with_context(|| format!("{}: column {name:?}", args.csv.display()))?;
         results.push((name.clone(), d));
+    }
+    if results.is_empty() {
+        anyhow::bail!(
+            "{}: no numeric column to describe (columns: {})",
+            args.csv.display(),
+            table.headers.join(", ")
+        );
     }
     if args.json {
         let map: serde_json::Map<String, serde_json::Value> = results
@@ -72,4 +82,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Whether more than half of column `c`'s cells parse as numbers (NaN and infinities count, so a
+/// numeric column with a bad cell is not mistaken for a text column).
+fn mostly_numeric(table: &Table, c: usize) -> bool {
+    let n = table
+        .rows
+        .iter()
+        .filter(|r| r[c].trim().parse::<f64>().is_ok())
+        .count();
+    2 * n > table.rows.len()
 }
