@@ -655,7 +655,7 @@ fn analyze_stages(
         pixel_size_m: options.pixel_size_m,
     };
     let field = read_height_field(path, &read_opts).map_err(|e| fail(Stage::Read, path, e))?;
-    let image = image_info(&field);
+    let mut image = image_info(&field);
     timings.read_s = t.elapsed().as_secs_f64();
 
     // network (parallel: integer results only)
@@ -665,9 +665,16 @@ fn analyze_stages(
     if let Some(target) = options.resample {
         small.resample(target);
     }
-    let spec = options
+    let mut spec = options
         .node_spec()
         .map_err(|m| fail(Stage::Network, path, m))?;
+    // A fixed default such as random:1000 must not fail on a small image: with fewer pixels than
+    // asked for, every pixel is a node (the count used is the network's `nodes`).
+    if let NodeSpec::Random { count } = spec {
+        if count >= small.heights.len() {
+            spec = NodeSpec::All;
+        }
+    }
     let node_list = spec
         .build(&small.heights, seed)
         .map_err(|e| fail(Stage::Network, path, e))?;
@@ -747,6 +754,14 @@ fn analyze_stages(
         (h, b, d)
     });
     let hurst = hurst.map_err(|e| fail(Stage::Fractal, path, e))?;
+    // Out-of-range H values are reported as they are, with a warning beside them.
+    for (dir, d) in [("rows", &hurst.rows), ("columns", &hurst.columns)] {
+        if let Some(d) = d {
+            for w in d.concatenated.range_warnings() {
+                image.warnings.push(format!("hurst ({dir}): {w}"));
+            }
+        }
+    }
     let boxes: BoxDimension = boxes.map_err(|e| fail(Stage::Fractal, path, e))?;
     let rows = hurst
         .rows

@@ -83,3 +83,127 @@ fn stats_file_without_numeric_column_is_an_error() {
     );
     assert!(stderr(&o).contains("no numeric column"), "{}", stderr(&o));
 }
+
+/// Deterministic pseudo-random values in [0, 1) (64-bit LCG, top 53 bits).
+fn lcg(n: usize, seed: u64) -> Vec<f64> {
+    let mut x = seed;
+    (0..n)
+        .map(|_| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect()
+}
+
+/// Writes a little-endian f64 .npy (format 1.0) of shape `rows x cols`.
+fn write_npy(name: &str, rows: usize, cols: usize, v: &[f64]) -> PathBuf {
+    let mut header =
+        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    b.extend_from_slice(header.as_bytes());
+    for x in v {
+        b.extend_from_slice(&x.to_le_bytes());
+    }
+    let p = tmp(name);
+    std::fs::write(&p, b).unwrap();
+    p
+}
+
+fn json_file(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+#[test]
+fn analyze_random_nodes_beyond_pixel_count_uses_every_pixel() {
+    let img = write_npy("small16.npy", 16, 16, &lcg(256, 7));
+    let out = tmp("an16");
+    let o = semvis(&["analyze", s(&img), "--out", s(&out), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json_file(&out.join("small16.npy.json"));
+    let net = &v["result"]["network"];
+    assert_eq!(net["node_set"], "random:1000");
+    assert_eq!(net["nodes"], 256, "{net}");
+    // 8 x 8: the network stage no longer fails (the series is then too short for R/S).
+    let img8 = write_npy("small8.npy", 8, 8, &lcg(64, 8));
+    let out8 = tmp("an8");
+    let _ = semvis(&["analyze", s(&img8), "--out", s(&out8), "-q"]);
+    let v = json_file(&out8.join("small8.npy.json"));
+    assert_ne!(v["error"]["stage"], "network", "{v}");
+}
+
+fn fbm_png() -> Option<PathBuf> {
+    let p =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/micrographs/fbm_h050_256x192_8bit.png");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} absent", p.display());
+        None
+    }
+}
+
+#[test]
+fn hurst_out_of_range_is_warned_not_clamped() {
+    let Some(p) = fbm_png() else { return };
+    let o = semvis(&["hurst", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h = v["hurst_rs"].as_f64().unwrap();
+    assert!(h > 1.0, "this fBm path read as a noise gives H > 1: {h}");
+    assert!((v["d3"].as_f64().unwrap() - (3.0 - h)).abs() < 1e-12);
+    let w = v["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("outside (0, 1)")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("calibration table")),
+        "{w:?}"
+    );
+    // Text mode: the same warnings on stderr, plain words on stdout.
+    let o = semvis(&["hurst", s(&p)]);
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("outside (0, 1)"), "{}", stderr(&o));
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        t.contains("read as a noise") && t.contains("(H by R/S)"),
+        "{t}"
+    );
+    let o = semvis(&["hurst", s(&p), "--as", "path", "--estimator", "dfa"]);
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        t.contains("read as a path") && t.contains("(H by DFA)"),
+        "{t}"
+    );
+    // analyze carries the warning in the image's warnings.
+    let out = tmp("anfbm");
+    let o = semvis(&["analyze", s(&p), "--out", s(&out), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json_file(&out.join("fbm_h050_256x192_8bit.png.json"));
+    let w = v["result"]["image"]["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("outside (0, 1)")),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn hurst_of_white_noise_has_no_warnings() {
+    let text: String = lcg(4096, 3).iter().map(|x| format!("{x}\n")).collect();
+    let p = write("noise.txt", &text);
+    let o = semvis(&["hurst", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["warnings"], serde_json::json!([]), "{v}");
+    assert!((v["hurst_rs"].as_f64().unwrap() - 0.5).abs() < 0.1);
+}

@@ -83,10 +83,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
+        for w in &summary.warnings {
+            eprintln!("semvis: warning: {name}: {w}");
+        }
         let s = &summary;
+        let kind_word = match args.kind {
+            As::Noise => "noise",
+            As::Path => "path",
+        };
         match (s.rows, s.cols) {
-            (Some(r), Some(c)) => println!("{name}: {r} x {c} surface, read as a {:?}", s.kind),
-            _ => println!("{name}: series of {} values, read as a {:?}", s.len, s.kind),
+            (Some(r), Some(c)) => println!("{name}: {r} x {c} surface, read as a {kind_word}"),
+            _ => println!("{name}: series of {} values, read as a {kind_word}", s.len),
         }
         println!(
             "H (R/S, calibrated)  {:.4}   raw {:.4}, Anis-Lloyd-Peters {:.4}, R^2 {:.4}",
@@ -108,10 +115,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         } else if let Some(e) = &s.per_line_error {
             println!("per-line mean H      none: {e}");
         }
-        println!(
-            "D3 = 3 - H           {:.4}   (H by {:?})",
-            s.d3, s.estimator
-        );
+        let est_word = match args.estimator {
+            Est::Rs => "R/S",
+            Est::Dfa => "DFA",
+            Est::Variogram => "variogram",
+        };
+        println!("D3 = 3 - H           {:.4}   (H by {est_word})", s.d3);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -149,6 +149,35 @@ pub struct HurstReport {
     pub variogram: HurstEstimate,
 }
 
+impl HurstReport {
+    /// Plain-language warnings for estimates outside `(0, 1)` (no fGn/fBm has such an H, so the
+    /// surface dimension `3 - H` leaves `(2, 3)`) and for an R/S slope outside the calibration
+    /// table (the calibrated H is then a linear extrapolation). Empty when all is in range. The
+    /// numbers themselves are reported unchanged.
+    pub fn range_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if !self.rs.calibrated_in_range {
+            w.push(format!(
+                "R/S raw slope {:.4} lies outside the calibration table; calibrated H {:.4} is extrapolated",
+                self.rs.hurst_raw, self.rs.hurst
+            ));
+        }
+        for (name, h) in [
+            ("R/S", self.rs.hurst),
+            ("DFA", self.dfa.hurst),
+            ("variogram", self.variogram.hurst),
+        ] {
+            if !(h > 0.0 && h < 1.0) {
+                w.push(format!(
+                    "H by {name} = {h:.4} is outside (0, 1); 3 - H = {:.4} is not a surface dimension in (2, 3)",
+                    3.0 - h
+                ));
+            }
+        }
+        w
+    }
+}
+
 /// Options of all three estimators.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HurstOptions {

@@ -201,6 +201,9 @@ pub struct HurstSummary {
     pub per_line_error: Option<String>,
     /// Every detail of the surface method (surfaces only).
     pub surface: Option<SurfaceHurst>,
+    /// Estimates outside `(0, 1)` or an R/S slope outside the calibration table, in words (see
+    /// [`HurstReport::range_warnings`]); empty when all is in range.
+    pub warnings: Vec<String>,
 }
 
 fn from_report(r: &HurstReport) -> (Fits, R2) {
@@ -248,6 +251,7 @@ pub fn summarise_series(
         per_line_mean: None,
         per_line_error: None,
         surface: None,
+        warnings: r.range_warnings(),
     })
 }
 
@@ -267,6 +271,16 @@ pub fn summarise_surface(
         dirs.iter().map(|d| f(&d.concatenated)).sum::<f64>() / dirs.len() as f64
     };
     let (fit, r2) = from_report(&first.concatenated);
+    let warnings = [("rows", &s.rows), ("columns", &s.columns)]
+        .into_iter()
+        .filter_map(|(n, d)| d.as_ref().map(|d| (n, d)))
+        .flat_map(|(n, d)| {
+            d.concatenated
+                .range_warnings()
+                .into_iter()
+                .map(move |w| format!("{n}: {w}"))
+        })
+        .collect();
     Ok(HurstSummary {
         kind,
         input: "surface",
@@ -287,6 +301,7 @@ pub fn summarise_surface(
         per_line_mean: first.per_line.clone(),
         per_line_error: first.per_line_error.clone(),
         surface: Some(s),
+        warnings,
     })
 }
 
