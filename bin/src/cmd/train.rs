@@ -1,6 +1,6 @@
 //! `semvis train`: fit MR, NN, GP and the hybrid on a table, cross-validate them, save the models.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use semvis::models::eval::{train, Cv, MODEL_NAMES};
 use semvis::models::hybrid::Settings;
 use semvis::models::report::train_json;
@@ -50,19 +50,26 @@ pub fn run(args: Args) -> Result<ExitCode> {
             bail!("--models: unknown model {m:?} (expected mr, nn, gp, hybrid)");
         }
     }
+    for (j, f) in args.features.iter().enumerate() {
+        if args.features[..j].contains(f) {
+            bail!("--features: {f:?} is given twice");
+        }
+    }
     let cv: Cv = args.cv.parse()?;
     if !(args.level > 0.0 && args.level < 100.0) {
         bail!("--level {} is not a percentage in (0, 100)", args.level);
     }
     let table = Table::read(&args.csv)?;
-    let data = Dataset::from_table(&table, &args.features, &args.target)
-        .with_context(|| format!("{}: reading the training data", args.csv.display()))?;
+    // The dataset errors already name the file; a context would print the path twice.
+    let data = Dataset::from_table(&table, &args.features, &args.target)?;
+    // The fits know nothing of the file; name it here.
     let trained = train(
         &data,
         &Settings::with_seed(args.seed),
         cv,
         1.0 - args.level / 100.0,
-    )?;
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
     if let Some(dir) = &args.out {
         trained.save(dir)?;
         eprintln!(

@@ -16,7 +16,8 @@ pub struct Args {
     /// graph is undirected and every edge is a mutual dyad.
     #[arg(long)]
     pub directed: bool,
-    /// Number of nodes, counting isolated ones (default: largest id + 1).
+    /// Number of nodes, counting isolated ones (default: largest id + 1, at most 2^24; give it
+    /// explicitly for a larger graph).
     #[arg(long)]
     pub nodes: Option<usize>,
     /// Print one JSON object (nodes, edges, density, triangles, triad_census).

@@ -19,12 +19,13 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
     /// The file cannot be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
+        /// What the operating system said (in the message, not a chained `source`, so that
+        /// `{err:#}` prints it once).
+        cause: std::io::Error,
     },
     /// A line of a text series is not a number.
     #[error("{}: line {line} is not a number: {text:?}", path.display())]
@@ -48,12 +49,12 @@ pub enum InputError {
         len: usize,
     },
     /// The estimator refused the data.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Fractal {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: FractalError,
+        /// Why (in the message, not a chained `source`).
+        cause: FractalError,
     },
 }
 
@@ -78,9 +79,9 @@ fn is_text(path: &Path) -> bool {
 
 /// Reads a text series: one number per line, `#` comments and blank lines skipped.
 pub fn read_text_series(path: &Path) -> Result<Vec<f64>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| InputError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -102,10 +103,11 @@ pub fn read_text_series(path: &Path) -> Result<Vec<f64>, InputError> {
     Ok(out)
 }
 
-fn read_npy_1d(path: &Path) -> Option<Vec<f64>> {
+fn read_npy_1d(bytes: &[u8]) -> Option<Vec<f64>> {
+    use ndarray_npy::ReadNpyExt;
     macro_rules! try_type {
         ($t:ty) => {
-            if let Ok(a) = ndarray_npy::read_npy::<_, Array1<$t>>(path) {
+            if let Ok(a) = Array1::<$t>::read_npy(std::io::Cursor::new(bytes)) {
                 return Some(a.iter().map(|&v| v as f64).collect());
             }
         };
@@ -130,8 +132,17 @@ pub fn read_input(path: &Path) -> Result<Input, InputError> {
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
     if is_npy {
-        if let Some(v) = read_npy_1d(path) {
-            return Ok(Input::Series(v));
+        let bytes = std::fs::read(path).map_err(|cause| InputError::Io {
+            path: path.to_path_buf(),
+            cause,
+        })?;
+        // Refuses empty files, non-NumPy files and headers declaring more data than the file
+        // holds, before the reader allocates the declared shape.
+        let info = semvis_image::npy_header_check(path, &bytes)?;
+        if info.shape.len() == 1 {
+            if let Some(v) = read_npy_1d(&bytes) {
+                return Ok(Input::Series(v));
+            }
         }
     }
     let hf = read_height_field(path, &ReadOptions::default())?;
@@ -359,4 +370,64 @@ pub fn summarise_fractal(
         d_dbc: dbc.as_ref().map(|d| d.dimension),
         fit_dbc: dbc.map(|d| d.fit),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A version-1 `.npy` file with a hand-written header and 16 data bytes (~80 bytes in all).
+    fn crafted(dict: &str) -> Vec<u8> {
+        let mut h = dict.to_string();
+        while (10 + h.len() + 1) % 64 != 0 {
+            h.push(' ');
+        }
+        h.push('\n');
+        let mut out = b"\x93NUMPY\x01\x00".to_vec();
+        out.extend_from_slice(&(h.len() as u16).to_le_bytes());
+        out.extend_from_slice(h.as_bytes());
+        out.extend_from_slice(&[0u8; 16]);
+        out
+    }
+
+    #[test]
+    fn huge_declared_shapes_are_refused_before_allocation() {
+        // No tempfile dev-dependency here: a per-process directory under the system temp dir.
+        let dir = std::env::temp_dir().join(format!("semvis-fractal-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, shape) in [
+            ("big.npy", "(100000, 100000)"),
+            ("big1d.npy", "(20000000000,)"),
+        ] {
+            let f = dir.join(name);
+            let dict = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}");
+            std::fs::write(&f, crafted(&dict)).unwrap();
+            let err = read_input(&f).unwrap_err().to_string();
+            assert!(
+                err.contains(name) && err.contains("the file has 16"),
+                "{err}"
+            );
+        }
+        // Two f8 values fit the 16 data bytes: read as a series.
+        let f = dir.join("two.npy");
+        std::fs::write(
+            &f,
+            crafted("{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }"),
+        )
+        .unwrap();
+        assert!(matches!(read_input(&f).unwrap(), Input::Series(v) if v == vec![0.0, 0.0]));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn os_error_is_printed_once_in_the_chain() {
+        let e = read_input(Path::new("/nonexistent/s.npy")).unwrap_err();
+        let mut chain = e.to_string();
+        let mut src = std::error::Error::source(&e);
+        while let Some(c) = src {
+            chain += &format!(": {c}");
+            src = c.source();
+        }
+        assert_eq!(chain.matches("os error").count(), 1, "{chain}");
+    }
 }

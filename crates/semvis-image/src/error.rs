@@ -6,12 +6,13 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
     /// The operating system refused to read the file (missing, permission, directory, ...).
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
+        /// What the operating system said (in the message, deliberately not a chained `source`,
+        /// so that `{err:#}` does not print it twice).
+        cause: std::io::Error,
     },
     /// The file has zero bytes.
     #[error("{}: the file is empty (0 bytes)", path.display())]

@@ -43,7 +43,7 @@ mod tiffmeta;
 pub use calibration::{Calibration, CalibrationSource};
 pub use crop::{CropMethod, CropRecord, CropSpec};
 pub use error::ImageError;
-pub use raster::LUMA_WEIGHTS_BT709;
+pub use raster::{npy_header_check, NpyInfo, LUMA_WEIGHTS_BT709};
 
 /// Smallest accepted side length (pixels) of a height field, after cropping.
 pub const MIN_SIDE: usize = 2;
@@ -190,9 +190,9 @@ impl Default for ReadOptions {
 /// Reads a micrograph (TIFF, PNG, JPEG, BMP) or a `.npy` array and lifts it to a calibrated,
 /// cropped height field. See the crate docs for the order of operations.
 pub fn read_height_field(path: &Path, options: &ReadOptions) -> Result<HeightField, ImageError> {
-    let io = |source| ImageError::Io {
+    let io = |cause| ImageError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     };
     // Up to 4 samples of 8 bytes per pixel plus room for metadata: nothing larger can be an image
     // within the limit, so a huge file is refused before it is read into memory.

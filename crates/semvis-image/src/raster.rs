@@ -480,6 +480,64 @@ fn npy_header(bytes: &[u8]) -> Result<NpyHeader, String> {
     })
 }
 
+/// What [`npy_header_check`] learned from a `.npy` header.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyInfo {
+    /// The dtype string as written, e.g. `"<f8"`.
+    pub descr: String,
+    /// The declared shape (elements per axis).
+    pub shape: Vec<u64>,
+    /// Bytes per element, from the dtype (0 if the dtype names none).
+    pub item_bytes: u64,
+}
+
+/// Parses the header of a `.npy` file held in `bytes` and refuses it, before any array is
+/// allocated, when the declared element count times the item size exceeds the data bytes the file
+/// actually has (a crafted or truncated header). An empty file gives [`ImageError::Empty`], a file
+/// that is not NumPy gives [`ImageError::Format`].
+pub fn npy_header_check(path: &Path, bytes: &[u8]) -> Result<NpyInfo, ImageError> {
+    if bytes.is_empty() {
+        return Err(ImageError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    if !bytes.starts_with(b"\x93NUMPY") {
+        return Err(fmt_err(path, "not a NumPy .npy file (no \\x93NUMPY magic)"));
+    }
+    let hdr = npy_header(bytes).map_err(|d| {
+        if d.starts_with("truncated") {
+            ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: d.trim_start_matches("truncated: ").to_string(),
+            }
+        } else {
+            fmt_err(path, d)
+        }
+    })?;
+    let kind = hdr.descr.trim_start_matches(['<', '>', '|', '=']);
+    let item_bytes: u64 = kind.get(1..).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let data = (bytes.len() as u64).saturating_sub(hdr.data_start as u64);
+    // u128 so that no declared shape can overflow the product.
+    let need = hdr
+        .shape
+        .iter()
+        .fold(item_bytes as u128, |acc, &d| acc.saturating_mul(d as u128));
+    if need > data as u128 {
+        return Err(ImageError::Truncated {
+            path: path.to_path_buf(),
+            detail: format!(
+                "the NumPy header declares shape {:?} of '{}' = {need} data bytes, the file has {data}",
+                hdr.shape, hdr.descr
+            ),
+        });
+    }
+    Ok(NpyInfo {
+        descr: hdr.descr,
+        shape: hdr.shape,
+        item_bytes,
+    })
+}
+
 fn decode_npy(path: &Path, bytes: &[u8], max_pixels: u64) -> Result<Decoded, ImageError> {
     use ndarray_npy::ReadNpyExt;
     let hdr = npy_header(bytes).map_err(|d| {

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum EdgeListError {
     /// The file could not be read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        /// In the message, not a chained `source`, so `{err:#}` prints it once.
+        cause: std::io::Error,
     },
     /// A line is not two node ids.
     #[error("{path}: line {line}: {message}")]
@@ -28,7 +28,26 @@ pub enum EdgeListError {
         id: u32,
         nodes: usize,
     },
+    /// Without a declared node count, an id would make the graph larger than
+    /// [`MAX_IMPLICIT_NODES`]; refused before anything of that size is allocated.
+    #[error(
+        "{path}: line {line}: node id {id} would make a graph of {} nodes, more than the {limit} \
+         allowed without an explicit node count (pass --nodes N if this is intended)",
+        *id as u64 + 1
+    )]
+    ImplicitTooLarge {
+        path: PathBuf,
+        line: usize,
+        id: u32,
+        limit: usize,
+    },
 }
+
+/// The largest node count (2^24 = 16,777,216) taken from the ids alone, when no node count is
+/// declared. The graph builders allocate per node (about 8 bytes each in the CSR offsets, more in
+/// the census), so one stray line like "0 4000000000" would otherwise ask for tens of GB. A larger
+/// graph is read when its node count is declared explicitly.
+pub const MAX_IMPLICIT_NODES: usize = 1 << 24;
 
 /// An edge list as read: the node count and the pairs in file order (duplicates and loops kept; the
 /// graph builders drop them).
@@ -41,7 +60,8 @@ pub struct EdgeList {
 }
 
 /// Parses edge-list text; `source` names it in errors. `nodes`: the node count (to include isolated
-/// nodes); every id must be below it. Without it, the count is the largest id + 1.
+/// nodes); every id must be below it. Without it, the count is the largest id + 1, which must not
+/// exceed [`MAX_IMPLICIT_NODES`].
 pub fn parse_edge_list(
     source: impl AsRef<Path>,
     text: &str,
@@ -86,6 +106,13 @@ pub fn parse_edge_list(
                         nodes: n,
                     });
                 }
+            } else if ids[k] as usize >= MAX_IMPLICIT_NODES {
+                return Err(EdgeListError::ImplicitTooLarge {
+                    path: path.to_path_buf(),
+                    line,
+                    id: ids[k],
+                    limit: MAX_IMPLICIT_NODES,
+                });
             }
             max_id = max_id.max(Some(ids[k]));
         }
@@ -101,9 +128,9 @@ pub fn read_edge_list(
     nodes: Option<usize>,
 ) -> Result<EdgeList, EdgeListError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| EdgeListError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| EdgeListError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     parse_edge_list(path, &text, nodes)
 }
@@ -120,6 +147,33 @@ mod tests {
         assert_eq!(e.edges, vec![(0, 1), (1, 2), (2, 0)]);
         assert_eq!(parse_edge_list("g.txt", t, Some(10)).unwrap().nodes, 10);
         assert_eq!(parse_edge_list("g.txt", "# none\n", None).unwrap().nodes, 0);
+    }
+
+    #[test]
+    fn huge_ids_need_an_explicit_node_count() {
+        let t = "0 1\n0 4000000000\n";
+        let err = parse_edge_list("g.txt", t, None).unwrap_err().to_string();
+        assert!(
+            err.contains("g.txt: line 2") && err.contains("4000000001") && err.contains("--nodes"),
+            "{err}"
+        );
+        // The largest id accepted implicitly, and the first refused.
+        let last = format!("0 {}\n", MAX_IMPLICIT_NODES - 1);
+        assert_eq!(
+            parse_edge_list("g.txt", &last, None).unwrap().nodes,
+            MAX_IMPLICIT_NODES
+        );
+        let first = format!("{} 0\n", MAX_IMPLICIT_NODES);
+        assert!(matches!(
+            parse_edge_list("g.txt", &first, None),
+            Err(EdgeListError::ImplicitTooLarge { line: 1, .. })
+        ));
+        // Declared explicitly, the same id is read (the caller asked for that size).
+        let big = MAX_IMPLICIT_NODES + 1;
+        assert_eq!(
+            parse_edge_list("g.txt", &first, Some(big)).unwrap().nodes,
+            big
+        );
     }
 
     #[test]
@@ -146,5 +200,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("/nonexistent/e.txt"), "{err}");
+    }
+
+    #[test]
+    fn os_error_is_printed_once_in_the_chain() {
+        // What `{err:#}` prints: the message, then each source after ": ".
+        let e = read_edge_list("/nonexistent/e.txt", None).unwrap_err();
+        let mut chain = e.to_string();
+        let mut src = std::error::Error::source(&e);
+        while let Some(c) = src {
+            chain += &format!(": {c}");
+            src = c.source();
+        }
+        assert_eq!(chain.matches("os error").count(), 1, "{chain}");
     }
 }

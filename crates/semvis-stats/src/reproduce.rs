@@ -59,12 +59,12 @@ pub enum ReproduceError {
     #[error(transparent)]
     Table(#[from] TableError),
     /// A statistic is undefined on a table's column.
-    #[error("{path}: {what}: {source}")]
+    #[error("{path}: {what}: {cause}")]
     Stats {
         path: PathBuf,
         what: String,
-        #[source]
-        source: StatsError,
+        /// In the message, not a chained `source`, so `{err:#}` prints it once.
+        cause: StatsError,
     },
     /// A table's content does not have the expected shape.
     #[error("{path}: {message}")]
@@ -96,10 +96,10 @@ pub fn article_checks(data_dir: &Path) -> Result<Vec<Check>, ReproduceError> {
 }
 
 fn stats_err(path: &Path, what: String) -> impl FnOnce(StatsError) -> ReproduceError + '_ {
-    move |source| ReproduceError::Stats {
+    move |cause| ReproduceError::Stats {
         path: path.to_path_buf(),
         what,
-        source,
+        cause,
     }
 }
 

@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
     /// The file could not be opened or read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        /// In the message, not a chained `source`, so `{err:#}` prints it once.
+        cause: std::io::Error,
     },
     /// The CSV text is malformed (ragged rows, bad quoting, invalid UTF-8).
     #[error("{path}: malformed CSV: {message}")]
@@ -51,9 +51,9 @@ impl Table {
     /// Reads a CSV file whose first row names the columns.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, TableError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| TableError::Io {
+        let bytes = std::fs::read(path).map_err(|cause| TableError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         Self::from_bytes(path, &bytes)
     }

@@ -3,8 +3,22 @@
 use crate::nodes::Node;
 use crate::VisibilityError;
 use ndarray::{Array1, Array2};
-use ndarray_npy::read_npy;
+use ndarray_npy::ReadNpyExt;
+use std::io::Cursor;
 use std::path::Path;
+
+/// Reads a `.npy` file whole and checks its header with [`semvis_image::npy_header_check`], so
+/// that a header declaring more data than the file holds is refused before anything is allocated.
+fn checked_npy_bytes(path: &Path) -> Result<Vec<u8>, VisibilityError> {
+    let bytes = std::fs::read(path).map_err(|e| file_error(path, format!("cannot read: {e}")))?;
+    semvis_image::npy_header_check(path, &bytes).map_err(|e| {
+        // The image error starts with the path; VisibilityError::File adds it again.
+        let text = e.to_string();
+        let prefix = format!("{}: ", path.display());
+        file_error(path, text.strip_prefix(&prefix).unwrap_or(&text))
+    })?;
+    Ok(bytes)
+}
 
 fn file_error(path: &Path, reason: impl Into<String>) -> VisibilityError {
     VisibilityError::File {
@@ -48,12 +62,13 @@ pub fn read_series(path: &Path) -> Result<Vec<f64>, VisibilityError> {
 }
 
 fn read_npy_values(path: &Path) -> Result<Vec<f64>, VisibilityError> {
+    let bytes = checked_npy_bytes(path)?;
     macro_rules! try_types {
         ($($t:ty),*) => {$(
-            if let Ok(a) = read_npy::<_, Array1<$t>>(path) {
+            if let Ok(a) = Array1::<$t>::read_npy(Cursor::new(&bytes[..])) {
                 return Ok(a.iter().map(|&x| x as f64).collect());
             }
-            if let Ok(a) = read_npy::<_, Array2<$t>>(path) {
+            if let Ok(a) = Array2::<$t>::read_npy(Cursor::new(&bytes[..])) {
                 if a.nrows() == 1 || a.ncols() == 1 {
                     return Ok(a.iter().map(|&x| x as f64).collect());
                 }
@@ -63,7 +78,7 @@ fn read_npy_values(path: &Path) -> Result<Vec<f64>, VisibilityError> {
     }
     try_types!(f64, f32, i64, i32, i16, u16, u8, i8, u32);
     // Report the reader's own message for the most common type.
-    match read_npy::<_, Array1<f64>>(path) {
+    match Array1::<f64>::read_npy(Cursor::new(&bytes[..])) {
         Err(e) => Err(file_error(
             path,
             format!("not a readable 1D .npy array: {e}"),
@@ -74,9 +89,10 @@ fn read_npy_values(path: &Path) -> Result<Vec<f64>, VisibilityError> {
 
 /// Reads a node list from a `.npy` file holding an (N, 2) integer array of `(row, col)`.
 pub fn read_nodes_npy(path: &Path) -> Result<Vec<Node>, VisibilityError> {
+    let bytes = checked_npy_bytes(path)?;
     macro_rules! try_types {
         ($($t:ty),*) => {$(
-            if let Ok(a) = read_npy::<_, Array2<$t>>(path) {
+            if let Ok(a) = Array2::<$t>::read_npy(Cursor::new(&bytes[..])) {
                 if a.ncols() != 2 {
                     return Err(file_error(path, format!("a node list must be (N, 2) (row, col), not ({}, {})", a.nrows(), a.ncols())));
                 }
@@ -93,7 +109,7 @@ pub fn read_nodes_npy(path: &Path) -> Result<Vec<Node>, VisibilityError> {
         )*};
     }
     try_types!(i64, i32, u32, u64, i16, u16, u8, i8);
-    match read_npy::<_, Array2<i64>>(path) {
+    match Array2::<i64>::read_npy(Cursor::new(&bytes[..])) {
         Err(e) => Err(file_error(
             path,
             format!("not an (N, 2) integer .npy array: {e}"),
@@ -106,6 +122,53 @@ pub fn read_nodes_npy(path: &Path) -> Result<Vec<Node>, VisibilityError> {
 mod tests {
     use super::*;
     use ndarray_npy::write_npy;
+
+    /// A version-1 `.npy` file with a hand-written header and 16 data bytes (~80 bytes in all).
+    fn crafted(dict: &str) -> Vec<u8> {
+        let mut h = dict.to_string();
+        while (10 + h.len() + 1) % 64 != 0 {
+            h.push(' ');
+        }
+        h.push('\n');
+        let mut out = b"\x93NUMPY\x01\x00".to_vec();
+        out.extend_from_slice(&(h.len() as u16).to_le_bytes());
+        out.extend_from_slice(h.as_bytes());
+        out.extend_from_slice(&[0u8; 16]);
+        out
+    }
+
+    #[test]
+    fn huge_declared_shapes_and_empty_files_are_refused_cleanly() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = dir.path().join("big1d.npy");
+        std::fs::write(
+            &s,
+            crafted("{'descr': '<f8', 'fortran_order': False, 'shape': (20000000000,), }"),
+        )
+        .unwrap();
+        let err = read_series(&s).unwrap_err().to_string();
+        assert!(err.starts_with(&format!("{}: ", s.display())), "{err}");
+        assert!(
+            err.contains("20000000000") && err.contains("the file has 16"),
+            "{err}"
+        );
+        assert_eq!(err.matches("big1d.npy").count(), 1, "path once: {err}");
+        let n = dir.path().join("bignodes.npy");
+        std::fs::write(
+            &n,
+            crafted("{'descr': '<i8', 'fortran_order': False, 'shape': (10000000000, 2), }"),
+        )
+        .unwrap();
+        let err = read_nodes_npy(&n).unwrap_err().to_string();
+        assert!(
+            err.contains("bignodes.npy") && err.contains("the file has 16"),
+            "{err}"
+        );
+        let z = dir.path().join("zero.npy");
+        std::fs::write(&z, b"").unwrap();
+        let err = read_series(&z).unwrap_err().to_string();
+        assert!(err.contains("zero.npy") && err.contains("empty"), "{err}");
+    }
 
     #[test]
     fn reads_text_and_npy_series_and_node_lists() {
