@@ -53,9 +53,16 @@ def ts2vg_arbitrate(path, semvis_edges):
     b = set(zip(np.minimum(e[:, 0], e[:, 1]).tolist(), np.maximum(e[:, 0], e[:, 1]).tolist()))
 
     def visible(i, j):
+        # float slack first; exact fractions only where the float answer is within rounding
+        k = np.arange(i + 1, j)
+        line = y[j] + (y[i] - y[j]) * (j - k) / (j - i)
+        slack = line - y[k]
+        tol = 1e-9 * (np.abs(line) + np.abs(y[k]) + 1e-300)
+        if np.any(slack < -tol):
+            return False
         yi, yj = Fraction(float(y[i])), Fraction(float(y[j]))
-        return all(Fraction(float(y[k])) < yj + (yi - yj) * Fraction(j - k, j - i)
-                   for k in range(i + 1, j))
+        return all(Fraction(float(y[kk])) < yj + (yi - yj) * Fraction(j - kk, j - i)
+                   for kk in k[slack <= tol].tolist())
 
     only_t, only_s = sorted(a - b), sorted(b - a)
     semvis_right = sum(not visible(*p) for p in only_t[:100]) + sum(visible(*p) for p in only_s[:100])

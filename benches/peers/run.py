@@ -863,7 +863,35 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
          "config": {k: v for k, v in cfg.items()}, "total_s": total_s}, indent=1, default=str))
 
 
+def rewrite_report():
+    """Re-decides the NVG rows whose edge counts differ from ts2vg's by more than the tolerance by
+    exact arbitration of every disagreeing pair, then rewrites RESULTS.md from results.json."""
+    d = json.loads((HERE / "results.json").read_text())
+    ROWS[:] = d["rows"]
+    ARBITRATION[:] = d.get("nvg_arbitration", [])
+    done = {}
+    for r in ROWS:
+        if r["group"] == "vg1d" and r["case"].startswith("NVG") and r.get("check_ok") is False:
+            kind, n = r["case"].split()[1], int(r["case"].split()[2][2:])
+            if (kind, n) not in done:
+                before = len(ARBITRATION)
+                arbitrate(series(kind, n), kind, n)
+                done[(kind, n)] = ARBITRATION[before] if len(ARBITRATION) > before else None
+            txt = done[(kind, n)]
+            if txt:
+                nums = [int(t) for t in txt.replace(",", " ").replace(";", " ").split() if t.isdigit()]
+                # nums: n, only_ts2vg, only_semvis, decided, semvis_right
+                ok = nums[-1] == nums[-2]
+                r["check_ok"] = ok
+                r["check"] += f"; exact arbitration: {txt.split(': ', 1)[1]}"
+    cfg = d["config"]
+    write_report(cfg, d["machine"], d["versions"], d["scaling"], cfg.get("gdal_note", ""), d["total_s"])
+    print("rewrote RESULTS.md")
+
+
 def main():
+    if "--rewrite-report" in sys.argv:
+        return rewrite_report()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
