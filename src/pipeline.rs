@@ -978,7 +978,25 @@ fn sniff_file(path: &Path) -> std::io::Result<Option<&'static str>> {
         }
         n += k;
     }
+    if n == 0 {
+        // A zero-byte file named like a micrograph is a broken micrograph, not some other file:
+        // it goes to the reader, which records "the file is empty" as a read failure.
+        return Ok(image_extension(path));
+    }
     Ok(sniff(&head[..n]))
+}
+
+/// The format a micrograph file name promises by its extension (case-insensitive), if any.
+fn image_extension(path: &Path) -> Option<&'static str> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    match ext.as_str() {
+        "tif" | "tiff" => Some("tiff"),
+        "png" => Some("png"),
+        "jpg" | "jpeg" => Some("jpeg"),
+        "bmp" => Some("bmp"),
+        "npy" => Some("npy"),
+        _ => None,
+    }
 }
 
 /// A file found in the inputs.
@@ -1017,13 +1035,12 @@ pub enum BatchError {
         name: String,
     },
     /// The output folder cannot be written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Output {
         /// The file or folder.
         path: PathBuf,
-        /// The error.
-        #[source]
-        source: std::io::Error,
+        /// The error (in the message, not a chained `source`, so `{err:#}` prints it once).
+        cause: std::io::Error,
     },
 }
 
@@ -1233,9 +1250,9 @@ pub fn analyze_batch(
 ) -> Result<BatchSummary, BatchError> {
     let start = Instant::now();
     options.validate().map_err(BatchError::Options)?;
-    std::fs::create_dir_all(out_dir).map_err(|source| BatchError::Output {
+    std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
         path: out_dir.to_path_buf(),
-        source,
+        cause,
     })?;
     let mut notes = Vec::new();
     let found = discover(inputs, batch.recursive, Some(out_dir), &mut notes)?;
@@ -1338,9 +1355,9 @@ fn run_one(
         error: error.clone(),
     };
     let json = serde_json::to_vec_pretty(&record).expect("records serialise");
-    crate::output::write_atomic(&json_path, &json).map_err(|source| BatchError::Output {
+    crate::output::write_atomic(&json_path, &json).map_err(|cause| BatchError::Output {
         path: json_path.clone(),
-        source,
+        cause,
     })?;
     Ok(match error {
         Some(e) => Outcome::Failed(e),
@@ -1406,9 +1423,9 @@ fn write_tables(
     let fp = out_dir.join("features.csv");
     let ep = out_dir.join("errors.csv");
     let w = |p: &Path, b: Vec<u8>| {
-        crate::output::write_atomic(p, &b).map_err(|source| BatchError::Output {
+        crate::output::write_atomic(p, &b).map_err(|cause| BatchError::Output {
             path: p.to_path_buf(),
-            source,
+            cause,
         })
     };
     w(&fp, csv_bytes(&FEATURE_COLUMNS, &features))?;

@@ -59,6 +59,9 @@ pub struct Args {
     /// Pixel size in metres for every image, overriding the metadata.
     #[arg(long, value_name = "M")]
     pub pixel_size: Option<f64>,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
     /// How the Hurst estimators read the grey levels: noise (the article) or path (a topography).
     #[arg(long = "as", default_value = "noise", value_name = "KIND")]
     pub hurst_as: String,
@@ -95,6 +98,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         seed: args.seed,
         page: args.page,
         pixel_size_m: args.pixel_size,
+        max_pixels: args.max_pixels,
         hurst_as: args.hurst_as.clone(),
         threshold: args.threshold,
         invert: args.invert,

@@ -3,7 +3,7 @@
 
 use anyhow::{bail, Context, Result};
 use semvis::fractal::input::{summarise_fractal, Input};
-use semvis::fractal::{read_input, BoxOptions, InputError, IMAGEJ_BOX_SIZES};
+use semvis::fractal::{BoxOptions, InputError, IMAGEJ_BOX_SIZES};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,11 +26,20 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let name = args.image.display().to_string();
-    let hf = match read_input(&args.image)? {
+    let hf = match semvis::fractal::input::read_input_with(
+        &args.image,
+        &semvis::image::ReadOptions {
+            max_pixels: args.max_pixels,
+            ..Default::default()
+        },
+    )? {
         Input::Surface(hf) => hf,
         Input::Series(x) => bail!(InputError::NotASurface {
             path: args.image.clone(),

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use semvis::fractal::input::{summarise_series, summarise_surface, HurstSummary, Input};
-use semvis::fractal::{read_input, Estimator, HurstOptions, Order, SeriesKind};
+use semvis::fractal::{Estimator, HurstOptions, Order, SeriesKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -51,6 +51,9 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -70,7 +73,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let opt = HurstOptions::default();
     let name = args.input.display().to_string();
-    let summary: HurstSummary = match read_input(&args.input)? {
+    let summary: HurstSummary = match semvis::fractal::input::read_input_with(
+        &args.input,
+        &semvis::image::ReadOptions {
+            max_pixels: args.max_pixels,
+            ..Default::default()
+        },
+    )? {
         Input::Series(x) => summarise_series(&x, kind, estimator, &opt),
         Input::Surface(hf) => {
             for w in &hf.warnings {

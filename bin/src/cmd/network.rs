@@ -49,11 +49,15 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let options = ReadOptions {
         resample: args.resample,
+        max_pixels: args.max_pixels,
         ..ReadOptions::default()
     };
     let field = read_height_field(&args.image, &options)?;

@@ -60,8 +60,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
         bail!("--level {} is not a percentage in (0, 100)", args.level);
     }
     let table = Table::read(&args.csv)?;
-    // The dataset errors already name the file; a context would print the path twice.
-    let data = Dataset::from_table(&table, &args.features, &args.target)?;
+    // The dataset errors name the file already (a context would print it twice); the few that
+    // cannot (row-shape checks) get it here.
+    let data = Dataset::from_table(&table, &args.features, &args.target).map_err(|e| {
+        let (msg, file) = (e.to_string(), args.csv.display().to_string());
+        if msg.contains(&file) {
+            anyhow::anyhow!(msg)
+        } else {
+            anyhow::anyhow!("{file}: {msg}")
+        }
+    })?;
     // The fits know nothing of the file; name it here.
     let trained = train(
         &data,

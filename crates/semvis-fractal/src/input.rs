@@ -122,8 +122,14 @@ fn read_npy_1d(bytes: &[u8]) -> Option<Vec<f64>> {
     None
 }
 
-/// Reads a series or a surface (see the module docs).
+/// Reads a series or a surface (see the module docs), micrographs with the default
+/// [`ReadOptions`].
 pub fn read_input(path: &Path) -> Result<Input, InputError> {
+    read_input_with(path, &ReadOptions::default())
+}
+
+/// [`read_input`] with the options used for micrographs and 2D arrays (e.g. `max_pixels`).
+pub fn read_input_with(path: &Path, options: &ReadOptions) -> Result<Input, InputError> {
     if is_text(path) {
         return read_text_series(path).map(Input::Series);
     }
@@ -145,7 +151,7 @@ pub fn read_input(path: &Path) -> Result<Input, InputError> {
             }
         }
     }
-    let hf = read_height_field(path, &ReadOptions::default())?;
+    let hf = read_height_field(path, options)?;
     Ok(Input::Surface(Box::new(hf)))
 }
 
