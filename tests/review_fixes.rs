@@ -207,3 +207,60 @@ fn hurst_of_white_noise_has_no_warnings() {
     assert_eq!(v["warnings"], serde_json::json!([]), "{v}");
     assert!((v["hurst_rs"].as_f64().unwrap() - 0.5).abs() < 0.1);
 }
+
+fn train_err(csv: &Path, features: &str) -> String {
+    let o = semvis(&[
+        "train",
+        "--csv",
+        s(csv),
+        "--target",
+        "y",
+        "--features",
+        features,
+    ]);
+    assert!(
+        !o.status.success(),
+        "stdout {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    stderr(&o)
+}
+
+#[test]
+fn train_errors_name_file_row_and_column() {
+    let few = write("few.csv", "a,b,y\n1,2,5\n2,5,3\n3,1,4\n");
+    let e = train_err(&few, "a,b");
+    assert!(
+        e.contains("few.csv") && e.contains("3 rows are too few"),
+        "{e}"
+    );
+    let zero = write("zero.csv", "a,b,y\n1,2,5\n2,5,3\n3,1,0\n4,4,2\n5,0,6\n");
+    let e = train_err(&zero, "a,b");
+    assert!(
+        e.contains("zero.csv") && e.contains("data row 3") && e.contains("\"y\""),
+        "{e}"
+    );
+    let e = train_err(&zero, "a,a");
+    assert!(
+        e.contains("--features") && e.contains("\"a\" is given twice"),
+        "{e}"
+    );
+    let c = write("const.csv", "a,k,y\n1,9,5\n2,9,3\n3,9,1\n4,9,2\n5,9,6\n");
+    let e = train_err(&c, "a,k");
+    assert!(
+        e.contains("const.csv") && e.contains("\"k\" is constant"),
+        "{e}"
+    );
+}
+
+#[test]
+fn fractal_of_one_bright_pixel_prints_plus_zero() {
+    let mut v = vec![0.0; 64 * 64];
+    v[10 * 64 + 20] = 255.0;
+    let p = write_npy("onepix.npy", 64, 64, &v);
+    let o = semvis(&["fractal", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(t.contains("\"d2_box\": 0.0"), "{t}");
+    assert!(!t.contains("-0.0"), "{t}");
+}

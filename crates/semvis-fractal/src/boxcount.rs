@@ -225,7 +225,8 @@ pub fn box_dimension_of_mask(
     )
     .expect("2 distinct sizes");
     Ok(BoxDimension {
-        dimension: -fit.slope,
+        // `+ 0.0` turns the -0.0 of a flat fit (one box at every size) into 0.0.
+        dimension: -fit.slope + 0.0,
         threshold: None,
         foreground_fraction: on as f64 / mask.len() as f64,
         sizes,
@@ -350,7 +351,8 @@ pub fn differential_box_counting(
     )
     .expect("2 distinct sizes");
     Ok(DbcDimension {
-        dimension: -fit.slope,
+        // `+ 0.0` turns the -0.0 of a flat fit (one box at every size) into 0.0.
+        dimension: -fit.slope + 0.0,
         sizes,
         counts,
         fit,

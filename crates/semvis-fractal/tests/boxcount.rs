@@ -298,3 +298,14 @@ fn bad_images_give_clear_errors() {
         Err(FractalError::InvalidOption(_))
     ));
 }
+
+#[test]
+fn one_pixel_has_dimension_plus_zero() {
+    // One box at every size: the slope is 0, and the dimension must be +0.0 (not -0.0 in JSON).
+    let mut m = Array2::from_elem((64, 64), false);
+    m[[10, 20]] = true;
+    let d = box_dimension_of_mask(&m, &[2, 4, 8, 16]).unwrap();
+    assert_eq!(d.counts, vec![1, 1, 1, 1]);
+    assert_eq!(d.dimension, 0.0);
+    assert!(d.dimension.is_sign_positive(), "{}", d.dimension);
+}

@@ -86,8 +86,47 @@ impl Dataset {
         features: &[String],
         target: &str,
     ) -> Result<Self, ModelError> {
+        let file = table.source.display();
+        // Checks that name the file and column here, where both are known; the fits would
+        // otherwise fail later with a bare "singular matrix" or "value 1 is zero".
+        for (j, f) in features.iter().enumerate() {
+            if features[..j].contains(f) {
+                return Err(ModelError::Data(format!(
+                    "{file}: feature {f:?} is named twice in the feature list"
+                )));
+            }
+            if f == target {
+                return Err(ModelError::Data(format!(
+                    "{file}: the target column {f:?} is also a feature"
+                )));
+            }
+        }
         let y = table.numeric_column(target)?;
+        if let Some(r) = y.iter().position(|v| *v == 0.0) {
+            return Err(ModelError::Data(format!(
+                "{file}: data row {}, target column {target:?}: the value is zero, so the \
+                 relative error |m - p| / m (the article's precision) is undefined",
+                r + 1
+            )));
+        }
         let x = feature_rows(table, features)?;
+        for (j, f) in features.iter().enumerate() {
+            let col = |k: usize| x.iter().map(move |row| row[k]);
+            if x.len() > 1 && col(j).all(|v| v == x[0][j]) {
+                return Err(ModelError::Data(format!(
+                    "{file}: feature column {f:?} is constant ({}): it is collinear with the \
+                     intercept, so the regression cannot be fitted; leave it out",
+                    x[0][j]
+                )));
+            }
+            if let Some(k) = (0..j).find(|&k| col(k).eq(col(j))) {
+                return Err(ModelError::Data(format!(
+                    "{file}: feature columns {:?} and {f:?} hold the same values, so the \
+                     regression cannot be fitted; leave one out",
+                    features[k]
+                )));
+            }
+        }
         let mut d = Dataset::new(features.to_vec(), target, x, y)?;
         d.ids = specimen_ids(table);
         Ok(d)

@@ -58,7 +58,12 @@ impl Mr {
         let y = Array1::from(data.y.clone());
         let fitted = LinearRegression::new()
             .fit(&linfa::Dataset::new(x, y))
-            .map_err(|e| ModelError::Numerical(format!("least squares: {e}")))?;
+            .map_err(|e| {
+                ModelError::Numerical(format!(
+                    "least squares on {}: {e} (a column is constant or a linear combination of others)",
+                    data.features.join(", ")
+                ))
+            })?;
         let intercept = fitted.intercept();
         let coefficients = fitted.params().to_vec();
         let predict = |row: &[f64]| {
@@ -91,7 +96,11 @@ impl Mr {
                 .collect();
             let xtx = gram(&design);
             let inv = invert(&xtx).ok_or_else(|| {
-                ModelError::Numerical("the features are collinear (X'X is singular)".into())
+                ModelError::Numerical(format!(
+                    "the features {} are collinear (X'X is singular): one is a linear \
+                     combination of the others",
+                    data.features.join(", ")
+                ))
             })?;
             let se: Vec<f64> = (0..=p)
                 .map(|k| (sigma2 * inv[k][k]).max(0.0).sqrt())

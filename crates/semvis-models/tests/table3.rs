@@ -136,3 +136,46 @@ fn in_sample_at_least_the_article_and_hybrid_wins_leave_one_out() {
         "covered {covered} of 22"
     );
 }
+
+mod from_table_checks {
+    use semvis_models::Dataset;
+    use semvis_stats::Table;
+
+    fn table(csv: &str) -> Table {
+        Table::from_bytes("t.csv", csv.as_bytes()).unwrap()
+    }
+
+    fn err(csv: &str, features: &[&str]) -> String {
+        let f: Vec<String> = features.iter().map(|s| s.to_string()).collect();
+        Dataset::from_table(&table(csv), &f, "y")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn zero_target_names_file_column_and_row() {
+        let e = err("a,b,y\n1,2,5\n2,5,0\n3,1,4\n", &["a", "b"]);
+        assert!(e.contains("t.csv") && e.contains("data row 2") && e.contains("\"y\""), "{e}");
+    }
+
+    #[test]
+    fn duplicate_feature_name_is_named() {
+        let e = err("a,b,y\n1,2,5\n2,5,3\n3,1,4\n", &["a", "a"]);
+        assert!(e.contains("\"a\" is named twice"), "{e}");
+    }
+
+    #[test]
+    fn constant_and_identical_columns_are_named() {
+        let e = err("a,b,c,y\n1,7,1,5\n2,7,2,3\n3,7,3,4\n", &["a", "b"]);
+        assert!(e.contains("\"b\" is constant (7)"), "{e}");
+        let e = err("a,b,c,y\n1,7,1,5\n2,8,2,3\n3,6,3,4\n", &["a", "b", "c"]);
+        assert!(e.contains("\"a\" and \"c\" hold the same values"), "{e}");
+    }
+
+    #[test]
+    fn varied_distinct_columns_pass() {
+        let f = vec!["a".to_string(), "b".to_string()];
+        let d = Dataset::from_table(&table("a,b,y\n1,2,5\n2,5,3\n3,1,4\n"), &f, "y").unwrap();
+        assert_eq!(d.len(), 3);
+    }
+}
