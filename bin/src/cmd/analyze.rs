@@ -105,7 +105,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
         figures: args.figures,
         figure_lattice: args.figure_lattice,
         edges: args.edges,
-        ..Default::default()
     };
     if let Err(m) = options.validate() {
         eprintln!("semvis analyze: {m}");
