@@ -8,7 +8,8 @@
 //! - `triads EDGES.txt NODES`
 //! - `network FIELD.npy|IMAGE all|lattice:RxC|random:N|extrema SEED [RESAMPLE]`
 //! - `hurst SERIES.npy rs|dfa`
-//! (the models are in `peers_models.rs`: a binary that links libtorch starts slower.)
+//!
+//! (The models are in `peers_models.rs`: a binary that links libtorch starts slower.)
 use semvis::fractal::hurst::{dfa, rescaled_range, DfaOptions, RsOptions};
 use semvis::image::{read_height_field, ReadOptions};
 use semvis::measures::edgelist::read_edge_list;

@@ -155,7 +155,10 @@ mod from_table_checks {
     #[test]
     fn zero_target_names_file_column_and_row() {
         let e = err("a,b,y\n1,2,5\n2,5,0\n3,1,4\n", &["a", "b"]);
-        assert!(e.contains("t.csv") && e.contains("data row 2") && e.contains("\"y\""), "{e}");
+        assert!(
+            e.contains("t.csv") && e.contains("data row 2") && e.contains("\"y\""),
+            "{e}"
+        );
     }
 
     #[test]
