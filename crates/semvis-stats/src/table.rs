@@ -18,6 +18,9 @@ pub enum TableError {
     /// The file has no header row.
     #[error("{path}: empty file (no header row)")]
     Empty { path: PathBuf },
+    /// Two columns have the same name, so a lookup by name would silently take the first.
+    #[error("{path}: the header names column {column:?} twice")]
+    DuplicateColumn { path: PathBuf, column: String },
     /// A requested column is not in the header.
     #[error("{path}: no column named {column:?} (columns: {available})")]
     MissingColumn {
@@ -75,6 +78,14 @@ impl Table {
             None => return Err(TableError::Empty { path }),
             Some(r) => r.map_err(csv_error)?.iter().map(str::to_owned).collect(),
         };
+        for (i, name) in headers.iter().enumerate() {
+            if headers[..i].contains(name) {
+                return Err(TableError::DuplicateColumn {
+                    path,
+                    column: name.clone(),
+                });
+            }
+        }
         let mut rows = Vec::new();
         for record in records {
             let record = record.map_err(csv_error)?;
@@ -178,5 +189,13 @@ mod tests {
             Table::from_bytes("e.csv", b""),
             Err(TableError::Empty { .. })
         ));
+    }
+
+    #[test]
+    fn a_column_named_twice_is_an_error() {
+        let err = Table::from_bytes("d.csv", b"a,b,a\n1,2,3\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "d.csv: the header names column \"a\" twice");
     }
 }
