@@ -31,6 +31,15 @@ fn luma_int(r: u32, g: u32, b: u32) -> f32 {
     ((wr as f64 * r as f64 + wg as f64 * g as f64 + wb as f64 * b as f64) / 10000.0) as f32
 }
 
+/// BT.709 luma of interleaved colour pixels of `channels` samples each (R, G, B first; alpha and
+/// any further samples ignored).
+fn luma_of_pixels<T: Copy + Into<u32>>(samples: &[T], channels: usize) -> Vec<f32> {
+    samples
+        .chunks_exact(channels)
+        .map(|c| luma_int(c[0].into(), c[1].into(), c[2].into()))
+        .collect()
+}
+
 fn luma_f(r: f32, g: f32, b: f32) -> f32 {
     let [wr, wg, wb] = LUMA_WEIGHTS_BT709;
     ((wr as f64 * r as f64 + wg as f64 * g as f64 + wb as f64 * b as f64) / 10000.0) as f32
@@ -369,34 +378,10 @@ fn decode_with_image_crate(
             b.into_raw().chunks_exact(2).map(|c| c[0] as f32).collect(),
             "16-bit grey+alpha",
         ),
-        D::ImageRgb8(b) => (
-            b.into_raw()
-                .chunks_exact(3)
-                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
-                .collect(),
-            "8-bit RGB",
-        ),
-        D::ImageRgba8(b) => (
-            b.into_raw()
-                .chunks_exact(4)
-                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
-                .collect(),
-            "8-bit RGBA",
-        ),
-        D::ImageRgb16(b) => (
-            b.into_raw()
-                .chunks_exact(3)
-                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
-                .collect(),
-            "16-bit RGB",
-        ),
-        D::ImageRgba16(b) => (
-            b.into_raw()
-                .chunks_exact(4)
-                .map(|c| luma_int(c[0] as u32, c[1] as u32, c[2] as u32))
-                .collect(),
-            "16-bit RGBA",
-        ),
+        D::ImageRgb8(b) => (luma_of_pixels(&b.into_raw(), 3), "8-bit RGB"),
+        D::ImageRgba8(b) => (luma_of_pixels(&b.into_raw(), 4), "8-bit RGBA"),
+        D::ImageRgb16(b) => (luma_of_pixels(&b.into_raw(), 3), "16-bit RGB"),
+        D::ImageRgba16(b) => (luma_of_pixels(&b.into_raw(), 4), "16-bit RGBA"),
         other => (
             other
                 .to_rgb32f()
