@@ -17,7 +17,7 @@ $(LIBTORCH_STAMP): scripts/bootstrap-libtorch.sh
 	PYTHON=$(PYTHON) bash scripts/bootstrap-libtorch.sh
 
 build: bootstrap
-	$(CARGO) build --release --bin semvis
+	$(CARGO) build --release --bin semvis --bin semvis-models
 
 test: bootstrap
 	$(CARGO) test --workspace --release

@@ -505,7 +505,7 @@ def bench_startup(cfg):
             subprocess.run([str(c) for c in sd.cmd], capture_output=True)
             sd.walls.append(time.perf_counter() - t)
     res = [sd.summary() for sd in sides]
-    record("startup", "empty process (semvis links libtorch: it loads at every start)", res[0], res[1],
+    record("startup", "empty process (semvis does not link libtorch; semvis-models does)", res[0], res[1],
            None, None)
 
 
@@ -635,7 +635,7 @@ def bench_network(cfg):
                 + (f" {s['error']}" if s["error"] else "")),
                note=("library in-process " + fmt_s(lib_s["median_compute_s"]) if lib_s else "")
                + ("; 1 run (over 30 s)" if slow else ""))
-        if len(res) > 1:  # the library too: the CLI's start-up (libtorch) is part of its time
+        if len(res) > 1:  # the library too (no process start-up, no image reading in the timed part)
             record("network", f"{spec} over {label} (library)", res[0], None, goal,
                    (agree, "library equals CLI" if agree else "library and CLI DIFFER"))
 

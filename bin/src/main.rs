@@ -1,97 +1,45 @@
-//! The `semvis` command-line program: argument parsing, progress and output files. The science is in
-//! the library crates; every command is a thin call into them.
+//! `semvis`: the command-line program. It does not link libtorch, so it starts in milliseconds;
+//! `train`, `predict` and `reproduce` run in `semvis-models` (see `app`).
 
-use clap::{Parser, Subcommand};
+use anyhow::{Context, Result};
 use std::process::ExitCode;
 
+mod app;
 mod cmd;
 
-/// SEM micrographs to 3D visibility networks, fractal measures and carbide-content predictions.
-#[derive(Parser)]
-#[command(name = "semvis", version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Summarise the numeric columns of a CSV table (count, mean, standard deviation, min, median, max).
-    Summary(cmd::summary::Args),
-    /// Triadic census (16 MAN types), size, density and triangles of a graph given as an edge list.
-    Triads(cmd::triads::Args),
-    /// The ten descriptive statistics of the article's Table 6 for a table's numeric columns.
-    Stats(cmd::stats::Args),
-    /// Kendall's tau-b (with p-value), Pearson's r and Spearman's rho of two columns of a table.
-    Correlate(cmd::correlate::Args),
-    /// The article's precision (%) of predicted columns against a measured column.
-    Precision(cmd::precision::Args),
-    /// Recompute the article's printed numbers from data/ and compare; non-zero exit on a mismatch.
-    Reproduce(cmd::reproduce::Args),
-    /// Read a micrograph (TIFF/PNG/JPEG/BMP/.npy) as a calibrated height field: size, pixel size, databar crop, heights.
-    Heightfield(cmd::heightfield::Args),
-    /// Hurst exponent of a series or micrograph by R/S, DFA and the variogram; the article's D3 = 3 - H.
-    Hurst(cmd::hurst::Args),
-    /// Box-counting dimension of a binarised micrograph (x3) and differential box counting.
-    Fractal(cmd::fractal::Args),
-    /// Visibility network of a height field: exact 3D (any node set) or image visibility graphs IVG_8/IVG_4.
-    Network(cmd::network::Args),
-    /// Natural or horizontal visibility graph of a 1D series (.npy or one number per line).
-    Vg1d(cmd::vg1d::Args),
-    /// Whole pipeline over folders of micrographs: features.csv, per-image JSON, figures (exit 2: some failed).
-    Analyze(cmd::analyze::Args),
-    /// Write synthetic micrographs (fBm surfaces; 8/16-bit and palette TIFF with databars, PNG).
-    Synth(cmd::synth::Args),
-    /// Fit MR, NN, GP and the hybrid on a table, cross-validate them and save them.
-    Train(cmd::train::Args),
-    /// Predict carbide content of new specimens with models saved by `train`.
-    Predict(cmd::predict::Args),
-    // New commands: one variant here, one arm in `main`, one module in cmd/.
-}
-
 fn main() -> ExitCode {
-    // Rust ignores SIGPIPE, which turns a closed pipe (`semvis ... | head`) into a panic in println!;
-    // a command-line filter should just stop, as other Unix tools do.
-    #[cfg(unix)]
-    // SAFETY: called before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    app::main(hand_over_to_models_binary)
+}
+
+/// Runs the same command line in `semvis-models`, which sits beside this executable. The arguments
+/// were already checked by the parse; they are passed on unchanged (as OS strings).
+fn hand_over_to_models_binary(_: app::ModelsCommand) -> Result<ExitCode> {
+    let me = std::env::current_exe().context("cannot locate the semvis executable")?;
+    let models = me.with_file_name(format!("semvis-models{}", std::env::consts::EXE_SUFFIX));
+    if !models.is_file() {
+        anyhow::bail!(
+            "this command fits or loads models and runs in {}, which is missing (build or install \
+             both executables: `cargo build --release` or `cargo install --path .`)",
+            models.display()
+        );
     }
-    // Usage errors exit 1, not clap's 2: `analyze` uses 2 for "some images failed".
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(err) => {
-            let _ = err.print();
-            return if err.use_stderr() {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    let result = match cli.command {
-        Command::Summary(args) => cmd::summary::run(args),
-        Command::Triads(args) => cmd::triads::run(args),
-        Command::Stats(args) => cmd::stats::run(args),
-        Command::Correlate(args) => cmd::correlate::run(args),
-        Command::Precision(args) => cmd::precision::run(args),
-        Command::Reproduce(args) => cmd::reproduce::run(args),
-        Command::Heightfield(args) => cmd::heightfield::run(args),
-        Command::Hurst(args) => cmd::hurst::run(args),
-        Command::Fractal(args) => cmd::fractal::run(args),
-        Command::Network(args) => cmd::network::run(args),
-        Command::Vg1d(args) => cmd::vg1d::run(args),
-        Command::Analyze(args) => cmd::analyze::run(args),
-        Command::Synth(args) => cmd::synth::run(args),
-        Command::Train(args) => cmd::train::run(args),
-        Command::Predict(args) => cmd::predict::run(args),
-        // New command arms above this line.
-    };
-    match result {
-        Ok(code) => code,
-        Err(err) => {
-            eprintln!("semvis: error: {err:#}");
-            ExitCode::FAILURE
-        }
+    let mut command = std::process::Command::new(&models);
+    command.args(std::env::args_os().skip(1));
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        // exec replaces this process: exit status, signals and standard streams stay the user's.
+        let err = command.arg0("semvis").exec();
+        Err(err).with_context(|| format!("cannot run {}", models.display()))
+    }
+    #[cfg(not(unix))]
+    {
+        let status = command
+            .status()
+            .with_context(|| format!("cannot run {}", models.display()))?;
+        Ok(match status.code() {
+            Some(code) => ExitCode::from(code.clamp(0, 255) as u8),
+            None => ExitCode::FAILURE,
+        })
     }
 }

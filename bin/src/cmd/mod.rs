@@ -7,11 +7,17 @@ pub mod heightfield;
 pub mod hurst;
 pub mod network;
 pub mod precision;
+// Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
+#[allow(dead_code)]
 pub mod predict;
+// Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
+#[allow(dead_code)]
 pub mod reproduce;
 pub mod stats;
 pub mod summary;
 pub mod synth;
+// Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
+#[allow(dead_code)]
 pub mod train;
 pub mod triads;
 pub mod vg1d;

@@ -1,0 +1,114 @@
+//! The command line shared by the two executables, `semvis` and `semvis-models`: argument parsing
+//! and dispatch. The science is in the library crates; every command is a thin call into them.
+//!
+//! Why two executables: libtorch's static initialisers cost some 0.2-0.3 s at every process start,
+//! more than most commands take. `semvis` does not link it and hands the three commands that fit or
+//! load models (`train`, `predict`, `reproduce`) to `semvis-models`, installed beside it, which does.
+
+use crate::cmd;
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// SEM micrographs to 3D visibility networks, fractal measures and carbide-content predictions.
+#[derive(Parser)]
+#[command(name = "semvis", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Summarise the numeric columns of a CSV table (count, mean, standard deviation, min, median, max).
+    Summary(cmd::summary::Args),
+    /// Triadic census (16 MAN types), size, density and triangles of a graph given as an edge list.
+    Triads(cmd::triads::Args),
+    /// The ten descriptive statistics of the article's Table 6 for a table's numeric columns.
+    Stats(cmd::stats::Args),
+    /// Kendall's tau-b (with p-value), Pearson's r and Spearman's rho of two columns of a table.
+    Correlate(cmd::correlate::Args),
+    /// The article's precision (%) of predicted columns against a measured column.
+    Precision(cmd::precision::Args),
+    /// Recompute the article's printed numbers from data/ and compare; non-zero exit on a mismatch.
+    Reproduce(cmd::reproduce::Args),
+    /// Read a micrograph (TIFF/PNG/JPEG/BMP/.npy) as a calibrated height field: size, pixel size, databar crop, heights.
+    Heightfield(cmd::heightfield::Args),
+    /// Hurst exponent of a series or micrograph by R/S, DFA and the variogram; the article's D3 = 3 - H.
+    Hurst(cmd::hurst::Args),
+    /// Box-counting dimension of a binarised micrograph (x3) and differential box counting.
+    Fractal(cmd::fractal::Args),
+    /// Visibility network of a height field: exact 3D (any node set) or image visibility graphs IVG_8/IVG_4.
+    Network(cmd::network::Args),
+    /// Natural or horizontal visibility graph of a 1D series (.npy or one number per line).
+    Vg1d(cmd::vg1d::Args),
+    /// Whole pipeline over folders of micrographs: features.csv, per-image JSON, figures (exit 2: some failed).
+    Analyze(cmd::analyze::Args),
+    /// Write synthetic micrographs (fBm surfaces; 8/16-bit and palette TIFF with databars, PNG).
+    Synth(cmd::synth::Args),
+    /// Fit MR, NN, GP and the hybrid on a table, cross-validate them and save them.
+    Train(cmd::train::Args),
+    /// Predict carbide content of new specimens with models saved by `train`.
+    Predict(cmd::predict::Args),
+    // New commands: one variant here, one arm in `main`, one module in cmd/.
+}
+
+/// A command that needs the models crate (and so libtorch).
+// `semvis` reads none of the parsed arguments: it passes the raw command line on.
+#[allow(dead_code)]
+pub enum ModelsCommand {
+    Train(cmd::train::Args),
+    Predict(cmd::predict::Args),
+    Reproduce(cmd::reproduce::Args),
+}
+
+/// Runs a [`ModelsCommand`]: in `semvis-models` the command itself, in `semvis` a hand-over.
+pub type ModelsRunner = fn(ModelsCommand) -> Result<ExitCode>;
+
+/// Parses the command line and runs the command; `run_models` takes the models commands.
+pub fn main(run_models: ModelsRunner) -> ExitCode {
+    // Rust ignores SIGPIPE, which turns a closed pipe (`semvis ... | head`) into a panic in println!;
+    // a command-line filter should just stop, as other Unix tools do.
+    #[cfg(unix)]
+    // SAFETY: called before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    // Usage errors exit 1, not clap's 2: `analyze` uses 2 for "some images failed".
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => {
+            let _ = err.print();
+            return if err.use_stderr() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    let result = match cli.command {
+        Command::Summary(args) => cmd::summary::run(args),
+        Command::Triads(args) => cmd::triads::run(args),
+        Command::Stats(args) => cmd::stats::run(args),
+        Command::Correlate(args) => cmd::correlate::run(args),
+        Command::Precision(args) => cmd::precision::run(args),
+        Command::Reproduce(args) => run_models(ModelsCommand::Reproduce(args)),
+        Command::Heightfield(args) => cmd::heightfield::run(args),
+        Command::Hurst(args) => cmd::hurst::run(args),
+        Command::Fractal(args) => cmd::fractal::run(args),
+        Command::Network(args) => cmd::network::run(args),
+        Command::Vg1d(args) => cmd::vg1d::run(args),
+        Command::Analyze(args) => cmd::analyze::run(args),
+        Command::Synth(args) => cmd::synth::run(args),
+        Command::Train(args) => run_models(ModelsCommand::Train(args)),
+        Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
+        // New command arms above this line.
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("semvis: error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
