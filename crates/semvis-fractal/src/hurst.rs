@@ -19,7 +19,9 @@
 //!   are left out); a least-squares line is removed in each; `F(s)` is the root mean square of the
 //!   residuals over all segments. Scales `s` are `round(2^(k/2))` from [`DfaOptions::min_scale`] (16)
 //!   to [`DfaOptions::max_scale`] (default a quarter of the series). H is the slope of `ln F` on
-//!   `ln s`.
+//!   `ln s`. All scales come from one pass over the profile ([`dfa_fluctuations`]): double-double
+//!   running sums of `y`, of the running sum of `y` and of `y^2` give each segment's fit in O(1);
+//!   they agree with a direct two-pass fit of every segment to about 1e-12 relative (tested to 1e-9).
 //! * Variogram: `V(k) = mean_t (B[t+k] - B[t])^2` of the path `B` at lags `k` that are powers of two
 //!   from 1 to [`VariogramOptions::max_lag`] (default `N/16`, at most 1024); for fBm `V(k) ~ k^2H`,
 //!   so H is half the slope of `ln V` on `ln k`.
@@ -390,22 +392,6 @@ fn dfa_scales(len: usize, opt: &DfaOptions) -> Result<Vec<usize>, FractalError> 
     Ok(scales)
 }
 
-/// Mean squared residual of a least-squares line through `y` against `0, 1, ..., s-1`.
-fn detrended_ms(y: &[f64]) -> f64 {
-    let s = y.len() as f64;
-    let tm = (s - 1.0) / 2.0;
-    let ym = y.iter().sum::<f64>() / s;
-    let (mut stt, mut sty, mut syy) = (0.0, 0.0, 0.0);
-    for (t, &v) in y.iter().enumerate() {
-        let dt = t as f64 - tm;
-        let dy = v - ym;
-        stt += dt * dt;
-        sty += dt * dy;
-        syy += dy * dy;
-    }
-    ((syy - sty * sty / stt) / s).max(0.0)
-}
-
 /// Block length of the parallel sums (values).
 const SUM_BLOCK: usize = 4096;
 
@@ -416,17 +402,208 @@ fn ordered_sum(parts: Vec<f64>) -> f64 {
     parts.iter().sum()
 }
 
+/// A double-double number `hi + lo` (|lo| at most half an ulp of `hi`): about 106 bits, enough that
+/// the prefix sums below lose nothing that the segment fits need.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Dd {
+    hi: f64,
+    lo: f64,
+}
+
+/// `a + b` as the rounded sum and its exact rounding error (Knuth's TwoSum).
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a * b` as the rounded product and its error (Dekker's split; no FMA needed, so it inlines on
+/// any x86-64). Exact for finite products far from overflow and underflow.
+#[inline(always)]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+    let p = a * b;
+    let ca = SPLIT * a;
+    let (ah, cb) = (ca - (ca - a), SPLIT * b);
+    let bh = cb - (cb - b);
+    let (al, bl) = (a - ah, b - bh);
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+impl Dd {
+    #[inline(always)]
+    fn renorm(s: f64, e: f64) -> Dd {
+        let hi = s + e;
+        Dd {
+            hi,
+            lo: e - (hi - s),
+        }
+    }
+    /// `self + (b + e)` for a value given as a sum with a small error term `e`.
+    #[inline(always)]
+    fn add2(self, b: f64, e: f64) -> Dd {
+        let (s, err) = two_sum(self.hi, b);
+        Dd::renorm(s, err + (self.lo + e))
+    }
+    #[inline(always)]
+    fn add(self, o: Dd) -> Dd {
+        self.add2(o.hi, o.lo)
+    }
+    #[inline(always)]
+    fn sub(self, o: Dd) -> Dd {
+        self.add2(-o.hi, -o.lo)
+    }
+    #[inline(always)]
+    fn mul_f64(self, b: f64) -> Dd {
+        let (p, e) = two_prod(self.hi, b);
+        Dd::renorm(p, e + self.lo * b)
+    }
+}
+
+/// Compensated running sums of the profile `y` over `k < i`: `p0 = sum y_k`,
+/// `r = sum (i - 1 - k) y_k` (the running sum of `p0`, which gives the time-weighted sums of any
+/// segment without multiplying by large indices) and `p2 = sum y_k^2`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Prefix {
+    p0: Dd,
+    r: Dd,
+    p2: Dd,
+}
+
+impl Prefix {
+    /// The sums over `k <= i` from those over `k < i` and `y_i`.
+    #[inline(always)]
+    fn push(self, y: f64) -> Prefix {
+        let (sq, sq_err) = two_prod(y, y);
+        Prefix {
+            p0: self.p0.add2(y, 0.0),
+            r: self.r.add(self.p0),
+            p2: self.p2.add2(sq, sq_err),
+        }
+    }
+}
+
+/// Residual sum of squares of the least-squares line through the `s` profile values of the
+/// segment `[a, a + s)`, from the running sums at `a` and at `a + s`: O(1) per segment.
+#[inline]
+fn segment_rss(at_a: &Prefix, at_b: &Prefix, s: usize) -> f64 {
+    if s <= 2 {
+        return 0.0; // a line through one or two points
+    }
+    let sf = s as f64;
+    let s0 = at_b.p0.sub(at_a.p0);
+    // Sum of squared deviations from the mean, centred on m close to the mean: the big terms cancel
+    // in double-double, the remaining s (mean - m)^2 is below 1e-30 relative.
+    let m = s0.hi / sf;
+    let (mm, mm_err) = two_prod(m, m);
+    let syy = at_b
+        .p2
+        .sub(at_a.p2)
+        .sub(s0.mul_f64(2.0 * m))
+        .add(Dd { hi: mm, lo: mm_err }.mul_f64(sf));
+    // w = sum over the segment of (a + s - 1 - k) y_k; with local time t = k - a and its mean
+    // tm = (s - 1)/2: sum (t - tm)(y - mean) = tm * s0 - w.
+    let w = at_b.r.sub(at_a.r).sub(at_a.p0.mul_f64(sf));
+    let sty = s0.mul_f64((sf - 1.0) / 2.0).sub(w).hi;
+    let stt = sf * (sf * sf - 1.0) / 12.0;
+    (syy.hi + syy.lo - sty * sty / stt).max(0.0)
+}
+
+/// Segments of one scale from one origin: boundaries `origin, origin + s, ..`, the last at or
+/// before `end`; residuals summed in segment order (the same bits for any number of threads).
+struct Progression {
+    s: usize,
+    next: usize,
+    end: usize,
+    first: bool,
+    last: Prefix,
+    sum: f64,
+}
+
+impl Progression {
+    fn new(s: usize, origin: usize, n: usize) -> Progression {
+        Progression {
+            s,
+            next: origin,
+            end: origin + (n - origin) / s * s,
+            first: true,
+            last: Prefix::default(),
+            sum: 0.0,
+        }
+    }
+    /// Takes the boundaries in `[c0, c0 + buf.len())`, `buf[j]` being the running sums at `c0 + j`.
+    fn take(&mut self, c0: usize, buf: &[Prefix]) {
+        let c1 = (c0 + buf.len() - 1).min(self.end);
+        while self.next <= c1 {
+            let p = buf[self.next - c0];
+            if !self.first {
+                self.sum += segment_rss(&self.last, &p, self.s);
+            }
+            self.first = false;
+            self.last = p;
+            self.next += self.s;
+        }
+    }
+}
+
+/// Indices per pass over the running sums (48 bytes each: the buffer stays in L2).
+const PREFIX_CHUNK: usize = 4096;
+
+/// Fluctuation functions `F(s)` of DFA-1 on the profile `y` at every scale (forward and backward
+/// segments), in one pass over `y`: running double-double sums, each segment's detrended residual
+/// in O(1) from them (O(N + N sum 1/s) in all). Scales must lie in `1..=y.len()`.
+pub fn dfa_fluctuations(y: &[f64], scales: &[usize]) -> Vec<f64> {
+    let n = y.len();
+    assert!(
+        scales.iter().all(|&s| s >= 1 && s <= n),
+        "DFA scales must lie in 1..=len"
+    );
+    // Forward segments from 0 and backward ones from n % s (the same when s divides n).
+    let mut progs: Vec<Progression> = scales
+        .iter()
+        .flat_map(|&s| {
+            let back = (n % s != 0).then(|| Progression::new(s, n % s, n));
+            std::iter::once(Progression::new(s, 0, n)).chain(back)
+        })
+        .collect();
+    let mut buf = Vec::with_capacity(PREFIX_CHUNK + 1);
+    buf.push(Prefix::default());
+    let mut c0 = 0;
+    loop {
+        progs.iter_mut().for_each(|p| p.take(c0, &buf));
+        if c0 + buf.len() > n {
+            break;
+        }
+        let last = *buf.last().expect("never empty");
+        c0 += buf.len() - 1;
+        buf.clear();
+        buf.push(last);
+        let c1 = (c0 + PREFIX_CHUNK).min(n);
+        let mut acc = last;
+        for &v in &y[c0..c1] {
+            acc = acc.push(v);
+            buf.push(acc);
+        }
+    }
+    let mut out = Vec::with_capacity(scales.len());
+    let mut it = progs.iter().peekable();
+    while let Some(fwd) = it.next() {
+        let s = fwd.s;
+        let back = if n % s != 0 {
+            it.next().expect("backward progression").sum
+        } else {
+            fwd.sum
+        };
+        // The mean over all 2k segments of their mean squared residual (RSS / s).
+        out.push(((fwd.sum + back) / (2 * (n / s)) as f64 / s as f64).sqrt());
+    }
+    out
+}
+
 /// Fluctuation function `F(s)` of DFA-1 on the profile `y` (forward and backward segments).
 pub fn dfa_fluctuation(y: &[f64], s: usize) -> f64 {
-    let n = y.len();
-    let k = n / s;
-    let fwd = ordered_sum(y.par_chunks_exact(s).map(detrended_ms).collect());
-    let back = if n % s == 0 {
-        fwd
-    } else {
-        ordered_sum(y[n % s..].par_chunks_exact(s).map(detrended_ms).collect())
-    };
-    ((fwd + back) / (2 * k) as f64).sqrt()
+    dfa_fluctuations(y, &[s])[0]
 }
 
 /// Hurst exponent by DFA-1 on a noise (see the module docs). Errors for series that are too short,
@@ -436,8 +613,9 @@ pub fn dfa(x: &[f64], opt: &DfaOptions) -> Result<HurstEstimate, FractalError> {
     let scales = dfa_scales(x.len(), opt)?;
     let y = profile(x);
     let f: Vec<(usize, f64)> = scales
-        .par_iter()
-        .map(|&s| (s, dfa_fluctuation(&y, s)))
+        .iter()
+        .copied()
+        .zip(dfa_fluctuations(&y, &scales))
         .filter(|&(_, f)| f > 0.0)
         .collect();
     if f.len() < 3 {
@@ -540,6 +718,147 @@ pub fn estimate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use semvis_image::synth::fractional_gaussian_noise;
+
+    /// The former two-pass fit of one segment (mean first, then centred sums): the reference for
+    /// the O(1) prefix-sum fit.
+    fn detrended_ms_two_pass(y: &[f64]) -> f64 {
+        let s = y.len() as f64;
+        let tm = (s - 1.0) / 2.0;
+        let ym = y.iter().sum::<f64>() / s;
+        let (mut stt, mut sty, mut syy) = (0.0, 0.0, 0.0);
+        for (t, &v) in y.iter().enumerate() {
+            let dt = t as f64 - tm;
+            let dy = v - ym;
+            stt += dt * dt;
+            sty += dt * dy;
+            syy += dy * dy;
+        }
+        if stt == 0.0 {
+            return 0.0;
+        }
+        ((syy - sty * sty / stt) / s).max(0.0)
+    }
+
+    /// The former `dfa_fluctuation`: every forward and backward segment fitted in two passes.
+    fn dfa_fluctuation_two_pass(y: &[f64], s: usize) -> f64 {
+        let n = y.len();
+        let fwd: f64 = y.chunks_exact(s).map(detrended_ms_two_pass).sum();
+        let back: f64 = if n % s == 0 {
+            fwd
+        } else {
+            y[n % s..].chunks_exact(s).map(detrended_ms_two_pass).sum()
+        };
+        ((fwd + back) / (2 * (n / s)) as f64).sqrt()
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+    }
+
+    #[test]
+    fn double_double_pieces_are_exact() {
+        // 0.1 * 0.1 and (1 + 2^-30)^2 have known rounding errors: the pair sums back exactly.
+        let a = 1.0 + 2f64.powi(-30);
+        let (p, e) = two_prod(a, a);
+        assert_eq!(p, 1.0 + 2f64.powi(-29));
+        assert_eq!(e, 2f64.powi(-60));
+        let (s, e) = two_sum(1.0, 2f64.powi(-60));
+        assert_eq!((s, e), (1.0, 2f64.powi(-60)));
+        let d = Dd { hi: 1e16, lo: 0.0 }
+            .add2(1.0, 0.0)
+            .sub(Dd { hi: 1e16, lo: 0.0 });
+        assert_eq!(d.hi + d.lo, 1.0);
+    }
+
+    #[test]
+    fn prefix_fit_agrees_with_the_two_pass_fit() {
+        // Profiles of noises with H from anti-persistent to strongly persistent, far from zero
+        // (an offset of 1e6 stresses cancellation) and at every scale type: divisors of n and not,
+        // s = 3 (smallest with a residual), s = n, s close to n.
+        for (n, h, seed, offset, scale) in [
+            (1000usize, 0.3, 1u64, 0.0, 1.0),
+            (4099, 0.5, 2, 1e6, 1.0),
+            (20_000, 0.9, 3, -3e4, 250.0),
+            (65_536, 0.7, 4, 0.0, 1e-3),
+        ] {
+            let x = fractional_gaussian_noise(n, h, seed);
+            let mut y = profile(&x);
+            y.iter_mut().for_each(|v| *v = *v * scale + offset);
+            let mut scales = vec![
+                3,
+                4,
+                5,
+                7,
+                16,
+                23,
+                100,
+                181,
+                256,
+                n / 3,
+                n / 2 + 1,
+                n - 1,
+                n,
+            ];
+            scales.retain(|&s| s >= 3 && s <= n);
+            let got = dfa_fluctuations(&y, &scales);
+            for (&s, &f) in scales.iter().zip(&got) {
+                let want = dfa_fluctuation_two_pass(&y, s);
+                assert!(
+                    rel(f, want) < 1e-9,
+                    "n = {n}, s = {s}: prefix {f}, two-pass {want}"
+                );
+                assert_eq!(f, dfa_fluctuation(&y, s), "one scale alone, s = {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn prefix_fit_edge_cases() {
+        // A straight line has no residual at any scale; a line plus one kink only in the segments
+        // holding the kink.
+        let line: Vec<f64> = (0..50).map(|t| 3.0 - 0.25 * t as f64).collect();
+        for f in dfa_fluctuations(&line, &[1, 2, 3, 4, 7, 25, 50]) {
+            assert!(f < 1e-12, "{f}");
+        }
+        // Constant runs and ties.
+        let steps: Vec<f64> = (0..64).map(|t| (t / 8) as f64).collect();
+        for s in [2usize, 3, 4, 8, 9, 16, 63, 64] {
+            let f = dfa_fluctuations(&steps, &[s])[0];
+            let want = dfa_fluctuation_two_pass(&steps, s);
+            assert!(
+                (f - want).abs() < 1e-12 * want.max(1.0),
+                "s = {s}: {f} vs {want}"
+            );
+        }
+        // n = 2 and n = 3 by hand: the line through 0, 1, 0 is flat at 1/3, residuals -1/3, 2/3,
+        // -1/3 (RSS 2/3), so F(3) = sqrt(RSS / 3) = sqrt(2/9); two points are always on a line.
+        assert_eq!(dfa_fluctuations(&[5.0, -1.0], &[1, 2]), vec![0.0, 0.0]);
+        let f = dfa_fluctuations(&[0.0, 1.0, 0.0], &[3])[0];
+        assert!((f - (2.0f64 / 9.0).sqrt()).abs() < 1e-15, "{f}");
+        // Forward and backward segments differ when s does not divide n: 0,0,0,0,9 at s = 2 has
+        // forward segments [0,0],[0,0] and backward [0,0],[0,9], both lines: F = 0; at s = 3,
+        // forward [0,0,0] (0), backward [0,0,9] (RSS 13.5): F = sqrt(13.5 / (2 * 3)).
+        let y = [0.0, 0.0, 0.0, 0.0, 9.0];
+        let f = dfa_fluctuations(&y, &[2, 3]);
+        assert_eq!(f[0], 0.0);
+        assert!((f[1] - (13.5f64 / 6.0).sqrt()).abs() < 1e-12, "{}", f[1]);
+        assert!((f[1] - dfa_fluctuation_two_pass(&y, 3)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn dfa_estimate_unchanged_to_1e9() {
+        let x = fractional_gaussian_noise(100_000, 0.6, 9);
+        let est = dfa(&x, &DfaOptions::default()).unwrap();
+        let y = profile(&x);
+        let scales = dfa_scales(x.len(), &DfaOptions::default()).unwrap();
+        let ly: Vec<f64> = scales
+            .iter()
+            .map(|&s| dfa_fluctuation_two_pass(&y, s).ln())
+            .collect();
+        let lx: Vec<f64> = scales.iter().map(|&s| (s as f64).ln()).collect();
+        assert!((est.hurst - ols_slope(&lx, &ly)).abs() < 1e-9);
+    }
 
     #[test]
     fn calibration_reproduces_its_table() {
