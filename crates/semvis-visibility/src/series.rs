@@ -104,6 +104,73 @@ fn hvg(y: &[f64], sink: &mut impl FnMut(u32, u32)) {
     }
 }
 
+/// The HVG of `y` straight into CSR form, without an edge vector or any sort: one stack pass counts
+/// the degrees, a second writes every list in place. At step `j` the stack yields the left
+/// neighbours of `j` nearest first (they are reversed into ascending order), and each node's right
+/// neighbours arrive in ascending order of `j`, so every list comes out sorted.
+fn hvg_csr(y: &[f64]) -> Csr {
+    let n = y.len();
+    // An HVG has at most 2n - 3 edges (n >= 2), so the neighbour array can be allocated before
+    // the degrees are known: its pages are touched on another thread while pass 1 runs (fresh
+    // pages cost as much as the passes themselves here).
+    let cap = 2 * (2 * n).saturating_sub(3);
+    let (mut offsets, mut nb) = rayon::join(
+        || {
+            // Pass 1: the degree of u in offsets[u + 1].
+            let mut offsets = vec![0u64; n + 1];
+            hvg(y, &mut |t, j| {
+                offsets[t as usize + 1] += 1;
+                offsets[j as usize + 1] += 1;
+            });
+            offsets
+        },
+        || {
+            let mut nb = vec![0u32; cap];
+            // One store per 4 KiB page faults it in; black_box keeps the store of a zero into
+            // zeroed memory from being optimised away.
+            for page in nb.chunks_mut(1024) {
+                page[0] = std::hint::black_box(0);
+            }
+            nb
+        },
+    );
+    // Pass 2. `start` is where the list of the current node begins; once its left neighbours are
+    // written, offsets[j + 1] becomes the write cursor of its right neighbours, which has
+    // advanced to the end of the list (the final offsets[j + 1]) when the pass is over.
+    let mut start = 0u64;
+    let mut lefts: Vec<u32> = Vec::new();
+    let mut step = 0u32;
+    let mut flush = |j: u32, lefts: &mut Vec<u32>, offsets: &mut [u64], nb: &mut [u32]| {
+        let s = start as usize;
+        for (slot, &t) in nb[s..s + lefts.len()].iter_mut().zip(lefts.iter().rev()) {
+            *slot = t;
+        }
+        let degree = offsets[j as usize + 1];
+        offsets[j as usize + 1] = start + lefts.len() as u64;
+        start += degree;
+        lefts.clear();
+    };
+    hvg(y, &mut |t, j| {
+        while step < j {
+            flush(step, &mut lefts, &mut offsets, &mut nb);
+            step += 1;
+        }
+        lefts.push(t);
+        let c = &mut offsets[t as usize + 1];
+        nb[*c as usize] = j;
+        *c += 1;
+    });
+    while (step as usize) < n {
+        flush(step, &mut lefts, &mut offsets, &mut nb);
+        step += 1;
+    }
+    nb.truncate(start as usize);
+    Csr {
+        offsets,
+        neighbours: nb,
+    }
+}
+
 /// Maxima of aligned blocks: `levels[s - 1][b]` is the index of the (leftmost) maximum of
 /// `y[b 2^s .. (b + 1) 2^s]` (clipped to the series).
 struct MaxPyramid {
@@ -287,6 +354,9 @@ fn nvg<C: Cmp>(y: &[f64], sink: &mut impl FnMut(u32, u32)) {
 /// The visibility graph of the series `y` (node `i` = `y[i]`).
 pub fn visibility_graph(y: &[f64], criterion: Criterion) -> Result<Csr, VisibilityError> {
     check_series(y)?;
+    if criterion == Criterion::Horizontal {
+        return Ok(hvg_csr(y));
+    }
     let mut edges = Vec::with_capacity(y.len() * 3);
     for_each_edge(y, criterion, &mut |i, j| edges.push((i, j)));
     Ok(Csr::from_edges(y.len(), &edges))
@@ -417,6 +487,47 @@ mod tests {
                 let g = visibility_graph(&y, c).unwrap();
                 assert!(g.edges().collect::<Vec<_>>() == brute(&y, c), "{c:?} n={n}");
             }
+        }
+    }
+
+    #[test]
+    fn direct_hvg_csr_equals_the_sorted_edge_list_build() {
+        // Against the generic build (edge vector, per-node sort, dedup) on short series, long
+        // walks with plateaus and ties, i.i.d. noise, and monotone runs (one long stack).
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let mut cases: Vec<Vec<f64>> = vec![
+            vec![],
+            vec![1.0],
+            vec![1.0, 1.0],
+            vec![2.0, 1.0, 2.0],
+            vec![1.0, 2.0, 3.0],
+            vec![3.0, 3.0, 3.0, 3.0],
+            (0..500).map(|i| -(i as f64)).collect(),
+            (0..500).map(|i| (i / 7) as f64).collect(),
+        ];
+        for trial in 0..40 {
+            let n = rng.gen_range(2..3000);
+            let mut v = 0i64;
+            cases.push(
+                (0..n)
+                    .map(|_| {
+                        if trial % 2 == 0 {
+                            v += rng.gen_range(-2..=2);
+                            v as f64
+                        } else {
+                            rng.gen::<f64>()
+                        }
+                    })
+                    .collect(),
+            );
+        }
+        for y in &cases {
+            let mut edges = Vec::new();
+            for_each_edge(y, Criterion::Horizontal, &mut |i, j| edges.push((i, j)));
+            let want = Csr::from_edges(y.len(), &edges);
+            let got = hvg_csr(y);
+            assert_eq!(got, want, "n = {}", y.len());
+            assert_eq!(visibility_graph(y, Criterion::Horizontal).unwrap(), want);
         }
     }
 
