@@ -16,6 +16,7 @@
 use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
 use crate::graph::{Counts, Csr};
 use crate::VisibilityError;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Which visibility criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -240,113 +241,229 @@ fn nvg<C: Cmp>(y: &[f64], sink: &mut impl FnMut(u32, u32)) {
         return;
     }
     let pyr = MaxPyramid::new(y);
+    nvg_interval::<C>(y, &pyr, 0, n - 1, sink);
+}
+
+/// Every NVG edge with both ends in `y[l..=r]`, sequentially.
+fn nvg_interval<C: Cmp>(
+    y: &[f64],
+    pyr: &MaxPyramid,
+    l: usize,
+    r: usize,
+    sink: &mut impl FnMut(u32, u32),
+) {
     // Explicit stack of inclusive intervals: recursion depth would be n on a monotone series.
-    let mut todo: Vec<(usize, usize)> = vec![(0, n - 1)];
+    let mut todo: Vec<(usize, usize)> = vec![(l, r)];
     while let Some((l, r)) = todo.pop() {
         if r <= l {
             continue;
         }
         let k = pyr.argmax(y, l, r);
-        let yk = y[k];
+        sweep::<C>(y, pyr, l, r, k, sink);
         if k > l {
-            sink((k - 1) as u32, k as u32);
-            // Scan left from k keeping the horizon m, the steepest point seen so far. Point j sees
-            // k iff NOT y_m (k - j) >= y_j (k - m) + y_k (m - j). A block whose maximum Y fails
-            // at its leftmost point p0 fails everywhere (the test is monotone in j since y_m <= y_k)
-            // and is skipped whole.
-            let mut m = k - 1;
-            let mut j = m; // next candidate is j - 1
-            while j > l {
-                let p = j - 1;
-                // Largest aligned block ending at p and starting at or after l.
-                let mut sz = pyr.fit(0, p + 1 - l).min((p + 1).trailing_zeros());
-                let mut skipped = false;
-                while sz > 0 {
-                    let p0 = p + 1 - (1 << sz);
-                    let big = y[pyr.block(sz, p0)];
-                    if C::ge(
-                        y[m],
-                        (k - p0) as f64,
-                        0.0,
-                        0.0,
-                        big,
-                        (k - m) as f64,
-                        yk,
-                        (m - p0) as f64,
-                    ) {
-                        j = p0;
-                        skipped = true;
-                        break;
-                    }
-                    sz -= 1;
-                }
-                if skipped {
-                    continue;
-                }
-                if !C::ge(
-                    y[m],
-                    (k - p) as f64,
-                    0.0,
-                    0.0,
-                    y[p],
-                    (k - m) as f64,
-                    yk,
-                    (m - p) as f64,
-                ) {
-                    sink(p as u32, k as u32);
-                    m = p;
-                }
-                j = p;
-            }
             todo.push((l, k - 1));
         }
         if k < r {
-            sink(k as u32, (k + 1) as u32);
-            // Mirror image: j > m sees k iff NOT y_m (j - k) >= y_k (j - m) + y_j (m - k); a block
-            // is tested at its rightmost point p1.
-            let mut m = k + 1;
-            let mut p = m + 1; // next candidate
-            while p <= r {
-                let mut sz = pyr.fit(p, r + 1 - p);
-                let mut skipped = false;
-                while sz > 0 {
-                    let p1 = p + (1 << sz) - 1;
-                    let big = y[pyr.block(sz, p)];
-                    if C::ge(
-                        y[m],
-                        (p1 - k) as f64,
-                        0.0,
-                        0.0,
-                        yk,
-                        (p1 - m) as f64,
-                        big,
-                        (m - k) as f64,
-                    ) {
-                        p = p1 + 1;
-                        skipped = true;
-                        break;
-                    }
-                    sz -= 1;
-                }
-                if skipped {
-                    continue;
-                }
-                if !C::ge(
+            todo.push((k + 1, r));
+        }
+    }
+}
+
+/// Intervals shorter than this are done on one thread (a rayon task costs about a microsecond).
+const PAR_MIN: usize = 1 << 13;
+
+/// NVG degrees and edge count of `y[l..=r]` into `deg` (the degrees of `l..=r`), on all threads:
+/// after the sweep of an interval's maximum, the smaller side is spawned as a task (or done here
+/// if short) and the loop goes on with the larger, so every task writes only its own part of
+/// `deg`, the stack depth stays O(log n) and counts do not depend on the number of threads.
+fn nvg_counts_par<'s, C: Cmp>(
+    scope: &rayon::Scope<'s>,
+    ctx: NvgShared<'s>,
+    mut l: usize,
+    mut r: usize,
+    mut deg: &'s mut [u32],
+) {
+    let NvgShared { y, pyr, .. } = ctx;
+    let mut edges = 0u64;
+    let seq = |l: usize, r: usize, deg: &mut [u32], edges: &mut u64| {
+        nvg_interval::<C>(y, pyr, l, r, &mut |i, j| {
+            deg[i as usize - l] += 1;
+            deg[j as usize - l] += 1;
+            *edges += 1;
+        });
+    };
+    loop {
+        debug_assert_eq!(deg.len(), r + 1 - l);
+        if r + 1 - l < 2 * ctx.par_min {
+            seq(l, r, deg, &mut edges);
+            break;
+        }
+        let k = pyr.argmax(y, l, r);
+        sweep::<C>(y, pyr, l, r, k, &mut |i, j| {
+            deg[i as usize - l] += 1;
+            deg[j as usize - l] += 1;
+            edges += 1;
+        });
+        let (left, rest) = std::mem::take(&mut deg).split_at_mut(k - l);
+        let right = &mut rest[1..];
+        // Small side: (first, last, degrees); the loop continues on the large side.
+        let small = if k - l <= r - k {
+            let s = (l, k.wrapping_sub(1), left);
+            (l, deg) = (k + 1, right);
+            s
+        } else {
+            let s = (k + 1, r, right);
+            (r, deg) = (k - 1, left);
+            s
+        };
+        let (sl, sr, sdeg) = small;
+        if sdeg.len() >= ctx.par_min {
+            scope.spawn(move |sc| nvg_counts_par::<C>(sc, ctx, sl, sr, sdeg));
+        } else if !sdeg.is_empty() {
+            seq(sl, sr, sdeg, &mut edges);
+        }
+    }
+    ctx.total.fetch_add(edges, Ordering::Relaxed);
+}
+
+/// What every task of [`nvg_counts_par`] shares.
+#[derive(Clone, Copy)]
+struct NvgShared<'s> {
+    y: &'s [f64],
+    pyr: &'s MaxPyramid,
+    /// Edges found by all tasks.
+    total: &'s AtomicU64,
+    /// Intervals shorter than this are not split into tasks.
+    par_min: usize,
+}
+
+/// NVG degrees (into `degrees`, zeroed, one per point) and edge count of `y`, on all threads;
+/// intervals shorter than `par_min` points are not split into tasks.
+fn nvg_counts<C: Cmp>(y: &[f64], degrees: &mut [u32], par_min: usize) -> u64 {
+    let n = y.len();
+    if n < 2 {
+        return 0;
+    }
+    let pyr = MaxPyramid::new(y);
+    let total = AtomicU64::new(0);
+    let ctx = NvgShared {
+        y,
+        pyr: &pyr,
+        total: &total,
+        par_min: par_min.max(1),
+    };
+    rayon::scope(|s| nvg_counts_par::<C>(s, ctx, 0, n - 1, degrees));
+    total.into_inner()
+}
+
+/// The edges of the maximum `k` of `y[l..=r]` to the points of `l..=r` that see it. The maximum
+/// blocks every pair across it, so the rest of the interval's edges lie in `l..k` and `k+1..=r`.
+#[inline]
+fn sweep<C: Cmp>(
+    y: &[f64],
+    pyr: &MaxPyramid,
+    l: usize,
+    r: usize,
+    k: usize,
+    sink: &mut impl FnMut(u32, u32),
+) {
+    let yk = y[k];
+    if k > l {
+        sink((k - 1) as u32, k as u32);
+        // Scan left from k keeping the horizon m, the steepest point seen so far. Point j sees
+        // k iff NOT y_m (k - j) >= y_j (k - m) + y_k (m - j). A block whose maximum Y fails
+        // at its leftmost point p0 fails everywhere (the test is monotone in j since y_m <= y_k)
+        // and is skipped whole.
+        let mut m = k - 1;
+        let mut j = m; // next candidate is j - 1
+        while j > l {
+            let p = j - 1;
+            // Largest aligned block ending at p and starting at or after l.
+            let mut sz = pyr.fit(0, p + 1 - l).min((p + 1).trailing_zeros());
+            let mut skipped = false;
+            while sz > 0 {
+                let p0 = p + 1 - (1 << sz);
+                let big = y[pyr.block(sz, p0)];
+                if C::ge(
                     y[m],
-                    (p - k) as f64,
+                    (k - p0) as f64,
+                    0.0,
+                    0.0,
+                    big,
+                    (k - m) as f64,
+                    yk,
+                    (m - p0) as f64,
+                ) {
+                    j = p0;
+                    skipped = true;
+                    break;
+                }
+                sz -= 1;
+            }
+            if skipped {
+                continue;
+            }
+            if !C::ge(
+                y[m],
+                (k - p) as f64,
+                0.0,
+                0.0,
+                y[p],
+                (k - m) as f64,
+                yk,
+                (m - p) as f64,
+            ) {
+                sink(p as u32, k as u32);
+                m = p;
+            }
+            j = p;
+        }
+    }
+    if k < r {
+        sink(k as u32, (k + 1) as u32);
+        // Mirror image: j > m sees k iff NOT y_m (j - k) >= y_k (j - m) + y_j (m - k); a block
+        // is tested at its rightmost point p1.
+        let mut m = k + 1;
+        let mut p = m + 1; // next candidate
+        while p <= r {
+            let mut sz = pyr.fit(p, r + 1 - p);
+            let mut skipped = false;
+            while sz > 0 {
+                let p1 = p + (1 << sz) - 1;
+                let big = y[pyr.block(sz, p)];
+                if C::ge(
+                    y[m],
+                    (p1 - k) as f64,
                     0.0,
                     0.0,
                     yk,
-                    (p - m) as f64,
-                    y[p],
+                    (p1 - m) as f64,
+                    big,
                     (m - k) as f64,
                 ) {
-                    sink(k as u32, p as u32);
-                    m = p;
+                    p = p1 + 1;
+                    skipped = true;
+                    break;
                 }
-                p += 1;
+                sz -= 1;
             }
-            todo.push((k + 1, r));
+            if skipped {
+                continue;
+            }
+            if !C::ge(
+                y[m],
+                (p - k) as f64,
+                0.0,
+                0.0,
+                yk,
+                (p - m) as f64,
+                y[p],
+                (m - k) as f64,
+            ) {
+                sink(k as u32, p as u32);
+                m = p;
+            }
+            p += 1;
         }
     }
 }
@@ -366,6 +483,14 @@ pub fn visibility_graph(y: &[f64], criterion: Criterion) -> Result<Csr, Visibili
 pub fn visibility_counts(y: &[f64], criterion: Criterion) -> Result<Counts, VisibilityError> {
     check_series(y)?;
     let mut degrees = vec![0u32; y.len()];
+    if criterion == Criterion::Natural {
+        let edges = if plain_is_exact(y.iter().copied(), y.len() as u64) {
+            nvg_counts::<Plain>(y, &mut degrees, PAR_MIN)
+        } else {
+            nvg_counts::<Robust>(y, &mut degrees, PAR_MIN)
+        };
+        return Ok(Counts { degrees, edges });
+    }
     let mut edges = 0u64;
     for_each_edge(y, criterion, &mut |i, j| {
         degrees[i as usize] += 1;
@@ -528,6 +653,102 @@ mod tests {
             let got = hvg_csr(y);
             assert_eq!(got, want, "n = {}", y.len());
             assert_eq!(visibility_graph(y, Criterion::Horizontal).unwrap(), want);
+        }
+    }
+
+    /// NVG degrees and edge count by the sequential driver (one explicit stack).
+    fn sequential_counts(y: &[f64]) -> (Vec<u32>, u64) {
+        let mut deg = vec![0u32; y.len()];
+        let mut e = 0u64;
+        for_each_edge(y, Criterion::Natural, &mut |i, j| {
+            deg[i as usize] += 1;
+            deg[j as usize] += 1;
+            e += 1;
+        });
+        (deg, e)
+    }
+
+    fn parallel_counts(y: &[f64], par_min: usize, threads: usize) -> (Vec<u32>, u64) {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut deg = vec![0u32; y.len()];
+                let e = if plain_is_exact(y.iter().copied(), y.len() as u64) {
+                    nvg_counts::<Plain>(y, &mut deg, par_min)
+                } else {
+                    nvg_counts::<Robust>(y, &mut deg, par_min)
+                };
+                (deg, e)
+            })
+    }
+
+    #[test]
+    fn parallel_nvg_counts_match_the_definition_and_the_sequential_driver() {
+        // Tiny task sizes split every interval into tasks, so the split bookkeeping (which side is
+        // spawned, slices of the degrees) is exercised on series small enough for brute force.
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let mut cases: Vec<Vec<f64>> = vec![
+            vec![],
+            vec![1.0],
+            vec![1.0, 2.0],
+            vec![2.0, 1.0, 2.0],
+            (0..90).map(|i| i as f64).collect(),
+            (0..90).map(|i| -(i as f64) * 0.5).collect(),
+            vec![4.0; 70],
+            (0..120).map(|i| ((i as f64) * 0.7).sin()).collect(),
+        ];
+        for trial in 0..30 {
+            let n = rng.gen_range(2..160);
+            let mut v = 0i64;
+            cases.push(
+                (0..n)
+                    .map(|_| match trial % 3 {
+                        0 => {
+                            v += rng.gen_range(-3..=3);
+                            v as f64
+                        }
+                        1 => rng.gen_range(0..5) as f64,
+                        _ => rng.gen::<f64>(),
+                    })
+                    .collect(),
+            );
+        }
+        for y in &cases {
+            let mut want = vec![0u32; y.len()];
+            let b = brute(y, Criterion::Natural);
+            for &(i, j) in &b {
+                want[i as usize] += 1;
+                want[j as usize] += 1;
+            }
+            for (par_min, threads) in [(1, 1), (1, 3), (2, 2), (5, 2), (64, 2)] {
+                let (deg, e) = parallel_counts(y, par_min, threads);
+                assert_eq!(e, b.len() as u64, "n = {} par_min {par_min}", y.len());
+                assert_eq!(deg, want, "n = {} par_min {par_min}", y.len());
+            }
+        }
+        // Long series with the production task size, on 1, 2 and 4 threads.
+        let mut v = 0.0f64;
+        let walk: Vec<f64> = (0..60_000)
+            .map(|_| {
+                v += rng.gen::<f64>() - 0.5;
+                v
+            })
+            .collect();
+        let noise: Vec<f64> = (0..60_000).map(|_| rng.gen_range(0..1000) as f64).collect();
+        for y in [&walk, &noise] {
+            let want = sequential_counts(y);
+            for threads in [1, 2, 4] {
+                assert!(
+                    parallel_counts(y, PAR_MIN, threads) == want,
+                    "{threads} threads"
+                );
+            }
+            assert_eq!(
+                visibility_counts(y, Criterion::Natural).unwrap().edges,
+                want.1
+            );
         }
     }
 
