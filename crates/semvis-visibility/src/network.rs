@@ -60,8 +60,8 @@ const MIN_LEVEL: u32 = 3;
 /// Direct steps before the pyramid is tried: most pairs over rough terrain are blocked by then.
 const WARMUP: i64 = 6;
 
-/// Segments this long (in column steps) are probed in the middle before the walk.
-const PROBE_MIN: i64 = 8;
+/// Probes before the walk are at least this many column steps apart.
+const PROBE_GAP: i64 = 8;
 
 /// One orientation of the field with its max-pyramid.
 #[derive(Debug, Clone)]
@@ -285,16 +285,18 @@ impl View {
         if self.strip_blocks::<C>(s, &mut wb) {
             return false;
         }
-        // Smooth terrain blocks long segments with broad hills: probe the middle (and quarters).
-        if d >= PROBE_MIN {
-            let probes = [d / 2, d / 4, d - d / 4];
-            let count = if d >= 4 * PROBE_MIN { 3 } else { 1 };
-            for &i in &probes[..count] {
-                let mut p = self.walk_at(s, i);
+        // Smooth terrain blocks long segments with broad hills: probe the middle, then the quarters,
+        // eighths, ... (coarse to fine, so a wide blocking stretch is found after a few probes)
+        // while the probes are at least PROBE_GAP column steps apart.
+        let mut parts = 2;
+        while d >= PROBE_GAP * parts {
+            for j in (1..parts).step_by(2) {
+                let mut p = self.walk_at(s, d * j / parts);
                 if self.strip_blocks::<C>(s, &mut p) {
                     return false;
                 }
             }
+            parts *= 2;
         }
         let top = self.levels.len() as u32;
         // Pyramid budget: the largest level worth trying. A failed try lowers it, a skip or every
@@ -350,6 +352,71 @@ struct Seg {
     row_step: i64,
     za: f64,
     zb: f64,
+}
+
+/// A node prepared for the all-pairs loop: position, height, and per direction octant the minimum of
+/// the two grid heights between which a segment leaving it first crosses a grid line.
+struct End {
+    r: i64,
+    c: i64,
+    z: f64,
+    /// Indexed by [`End::octant`].
+    first: [f32; 8],
+}
+
+impl End {
+    /// The octant of direction `(dx, dy)` (column, row steps; `d >= 2`), as the walk sees it:
+    /// 0-3 when `|dx| >= |dy|` (`2 * (dx < 0) + (dy < 0)`), 4-7 otherwise (`4 + 2 * (dy < 0) +
+    /// (dx < 0)`). A zero component counts as positive, as in the walk.
+    #[inline(always)]
+    fn octant(dx: i64, dy: i64) -> usize {
+        let (nx, ny) = ((dx < 0) as usize, (dy < 0) as usize);
+        if dx.abs() >= dy.abs() {
+            2 * nx + ny
+        } else {
+            4 + 2 * ny + nx
+        }
+    }
+
+    /// A sufficient test for blocking that reads no terrain: the segment's first crossing from
+    /// either end lies between two grid points whose lower height is stored, and the segment is
+    /// blocked there if that height is already at or above it (`t = 1 / d` from that end). Exact
+    /// (the same comparisons as the walk), so it never changes an answer; it saves the walk its
+    /// set-up and a cache miss at the far end for most pairs over rough terrain.
+    #[inline(always)]
+    fn first_crossings_block<C: Cmp>(a: &End, b: &End, horizontal: bool) -> bool {
+        let (dx, dy) = (b.c - a.c, b.r - a.r);
+        let d = dx.abs().max(dy.abs());
+        if d < 2 {
+            return false;
+        }
+        let (za, zb) = if horizontal {
+            let m = a.z.min(b.z);
+            (m, m)
+        } else {
+            (a.z, b.z)
+        };
+        let (df, d1) = (d as f64, (d - 1) as f64);
+        C::ge(
+            a.first[End::octant(dx, dy)] as f64,
+            df,
+            0.0,
+            0.0,
+            za,
+            d1,
+            zb,
+            1.0,
+        ) || C::ge(
+            b.first[End::octant(-dx, -dy)] as f64,
+            df,
+            0.0,
+            0.0,
+            zb,
+            d1,
+            za,
+            1.0,
+        )
+    }
 }
 
 /// A height field prepared for line-of-sight tests: the field, its transpose, their max-pyramids and
@@ -480,6 +547,8 @@ impl Terrain {
         found: &(impl Fn(usize, &[u32]) + Sync),
     ) {
         let n = nodes.len();
+        let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
+        let horizontal = criterion == Criterion::Horizontal;
         // Node u tests n - 1 - u partners: pairing u = p with u = n - 1 - p gives every task about
         // n tests, which balances the threads.
         (0..n.div_ceil(2))
@@ -489,15 +558,55 @@ impl Terrain {
                 for u in if w == p { p..p + 1 } else { p..p + 2 } {
                     let u = if u == p { p } else { w };
                     buf.clear();
-                    let a = nodes[u];
-                    for (v, &b) in nodes.iter().enumerate().skip(u + 1) {
-                        if self.los::<C>(a, b, criterion) {
+                    let a = &ends[u];
+                    for (v, b) in ends.iter().enumerate().skip(u + 1) {
+                        if !End::first_crossings_block::<C>(a, b, horizontal)
+                            && self.los::<C>(nodes[u], nodes[v], criterion)
+                        {
                             buf.push(v as u32);
                         }
                     }
                     found(u, buf);
                 }
             });
+    }
+
+    /// A node with, per direction octant, a lower bound of the terrain at the first crossing.
+    fn end(&self, (r, c): Node) -> End {
+        let (rows, cols) = (self.rows as i64, self.cols as i64);
+        let (r, c) = (r as i64, c as i64);
+        let z = self.height((r as u32, c as u32));
+        let at = |rr: i64, cc: i64| {
+            if (0..rows).contains(&rr) && (0..cols).contains(&cc) {
+                Some(self.height((rr as u32, cc as u32)))
+            } else {
+                None
+            }
+        };
+        let mut first = [z; 8];
+        for (k, slot) in first.iter_mut().enumerate() {
+            let (s1, s2) = (
+                if k & 2 == 0 { 1 } else { -1 },
+                if k & 1 == 0 { 1 } else { -1 },
+            );
+            // Octant k: see End::octant. The first crossing of a segment leaving (r, c) lies
+            // between these two grid points (on the column or row line one step away).
+            let pair = if k < 4 {
+                [at(r, c + s1), at(r + s2, c + s1)]
+            } else {
+                [at(r + s1, c), at(r + s1, c + s2)]
+            };
+            // Both outside: no segment leaves in this octant, the value is never read.
+            if let Some(m) = pair.into_iter().flatten().reduce(f32::min) {
+                *slot = m;
+            }
+        }
+        End {
+            r,
+            c,
+            z: z as f64,
+            first,
+        }
     }
 
     fn dispatch(
