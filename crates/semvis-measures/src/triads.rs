@@ -70,9 +70,15 @@ pub fn triples(n: u64) -> u128 {
 
 /// Census of an undirected graph from its triangle count (computed with `how`), edges and degrees.
 pub fn undirected_census_with(g: &Csr, how: Intersection) -> TriadCensus {
+    undirected_census_from_triangles(g, triangle_count_with(g, how))
+}
+
+/// Census of an undirected graph whose triangle count `triangles` is already known (it must be
+/// that of `g`): the remaining types follow from the edge count and the degrees in O(n).
+pub fn undirected_census_from_triangles(g: &Csr, triangles: u64) -> TriadCensus {
     let n = g.node_count() as u128;
     let m = g.edge_count() as u128;
-    let t = triangle_count_with(g, how) as u128;
+    let t = triangles as u128;
     // Connected triples (paths of length 2, closed or not): sum over nodes of C(d, 2).
     let wedges: u128 = (0..g.node_count() as u32)
         .into_par_iter()
@@ -307,7 +313,8 @@ pub fn census_report(
             edges: undirected.edge_count(),
             density: crate::graph::density(n, undirected.edge_count()),
             triangles,
-            triad_census: undirected_census(&undirected),
+            // The triangles are counted once: the census needs only them, edges and degrees.
+            triad_census: undirected_census_from_triangles(&undirected, triangles),
         })
     }
 }
@@ -414,5 +421,18 @@ mod tests {
         assert_eq!(r.density, Some(4.0 / 12.0));
         assert_eq!(r.triad_census.get("201"), Some(1));
         assert_eq!(r.triad_census.total(), 4);
+        // K4 plus a pendant node 4 on node 0: 4 triangles; the report (triangles counted once)
+        // gives the census computed from scratch, and 300 = triangles.
+        let k4: Vec<(u32, u32)> = vec![(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3), (0, 4)];
+        let r = census_report(5, &k4, false).unwrap();
+        assert_eq!(r.triangles, 4);
+        let scratch = undirected_census(&Csr::from_edges(5, &k4));
+        assert_eq!(census_map(&r.triad_census), census_map(&scratch));
+        // 5 nodes: C(5,3) = 10 triads; 4 closed (K4), the 3 with 4 and two of 1..3 have one
+        // edge, the 3 with 0, 4 and one of 1..3 are paths.
+        assert_eq!(
+            census_map(&r.triad_census),
+            vec![("102", 3), ("201", 3), ("300", 4)]
+        );
     }
 }
