@@ -915,7 +915,9 @@ def main():
         "gdal_timeout": 600,
         "random_nodes": 600 if q else 6000,
         "network_timeout": 100 if q else 120,
-        "extrema_timeouts": (100, 100) if q else (45, 75),
+        # long enough for the full-size extrema runs to finish (minutes each), so their rows hold
+        # a measured time rather than a bound
+        "extrema_timeouts": (100, 100) if q else (900, 2400),
         "terrain_lib_max": 128,
         "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [100, 200, 500, 1000, 2000, 5000, 10000],
         "scale_triads": [30, 60, 120, 300, 600, 1200] if q else [60, 120, 300, 600, 1500, 3000, 6000],
