@@ -31,7 +31,9 @@ LIB = ROOT / "target" / "release" / "examples" / "peers"
 LIB_MODELS = ROOT / "target" / "release" / "examples" / "peers_models"
 PEER = HERE / "peer.py"
 PY = sys.executable
-SEM_DIR = ROOT.parent / "shared" / "data" / "sem"
+# the real micrographs: beside the checkout as in the project layout, or where SEMVIS_SEM_DIR says
+# (a clone elsewhere would otherwise fall back to synthetic images, named so in the rows)
+SEM_DIR = Path(os.environ.get("SEMVIS_SEM_DIR") or ROOT.parent / "shared" / "data" / "sem")
 SEED = 20180609
 SLOW_S = 25.0  # a side whose first run takes longer than this runs only once (the time budget)
 
