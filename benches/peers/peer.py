@@ -88,7 +88,10 @@ def igraph_triangles(path, n):
     triples = float((deg * (deg - 1) / 2).sum())
     # transitivity = 3 T / (connected triples), so T follows (exact to rounding at these sizes)
     tri = int(round(trans * triples / 3)) if triples > 0 else 0
-    out(nodes=g.vcount(), edges=g.ecount(), triangles=tri, compute_s=time.perf_counter() - t)
+    dt = time.perf_counter() - t
+    # exact connected-triple count (Python integers), for checking a census igraph cannot finish
+    exact_triples = sum(d * (d - 1) // 2 for d in g.degree())
+    out(nodes=g.vcount(), edges=g.ecount(), triangles=tri, triples=str(exact_triples), compute_s=dt)
 
 
 CENSUS = ["003", "012", "102", "021D", "021U", "021C", "111D", "111U",

@@ -354,6 +354,24 @@ def census_cmp(sem, other, who):
     return False, f"census differs: {bad}"
 
 
+def undirected_census_from(n, igraph_counts):
+    """The census of an undirected simple graph on n nodes from (triangles, edges, connected
+    triples): 300 = T, 201 = open wedges, 102 = edge-and-outsider triads, 003 the rest."""
+    if not igraph_counts:
+        return None
+    t, m, wedges = igraph_counts
+    c = {k: 0 for k in CENSUS_TYPES}
+    c["300"] = t
+    c["201"] = wedges - 3 * t
+    c["102"] = m * (n - 2) - 2 * c["201"] - 3 * t
+    c["003"] = n * (n - 1) * (n - 2) // 6 - c["102"] - c["201"] - t
+    return c
+
+
+CENSUS_TYPES = ["003", "012", "102", "021D", "021U", "021C", "111D", "111U",
+                "030T", "030C", "201", "120D", "120U", "120C", "210", "300"]
+
+
 def census_of(o):
     return {k: int(v) for k, v in o["triad_census"].items()}
 
@@ -369,9 +387,11 @@ def bench_triads(cfg):
                    lambda o: (o["triangles"], census_of(o)), compute_key="-")
         lb = Side("semvis lib", lib("triads", f, n), lambda o: (o["triangles"], census_of(o)),
                   max_runs=1)
-        it = Side("igraph transitivity", peer("igraph_triangles", f, n), lambda o: o["triangles"])
+        # igraph's triangles, edges and connected triples (the last two for a census check below)
+        it = Side("igraph transitivity", peer("igraph_triangles", f, n),
+                  lambda o: (o["triangles"], o["edges"], int(o["triples"])))
         ic = Side("igraph triad_census", peer("igraph_census", f, n), lambda o: census_of(o),
-                  timeout=cfg["igraph_census_timeout"] if n == cfg["goal_n"] else 150)
+                  timeout=cfg["igraph_census_timeout"] if n == cfg["goal_n"] else cfg["igraph_census_timeout_small"])
         sides = [cli, lb, it, ic]
         nxs = None
         if nx_last and prob >= 0.01:
@@ -403,12 +423,21 @@ def bench_triads(cfg):
         tri, cen = sc["answer"] if sc["answer"] else (None, None)
         lib_ok = sl["answer"] == sc["answer"]
         big = n == cfg["goal_n"]
+        ig_tri = rt["answer"][0] if rt["answer"] else None
         record("triads", f"{case}: census vs igraph triangle count", sc, rt,
                ("ratio", 10, ">= 10x") if big else None,
-               (lib_ok and rt["answer"] == tri, f"triangles semvis {tri} igraph {rt['answer']}"))
+               (lib_ok and ig_tri == tri, f"triangles semvis {tri} igraph {ig_tri}"))
+        if not rc["error"]:
+            census_check = census_cmp(cen, rc["answer"], "igraph")
+        else:
+            # igraph's census did not finish: an undirected graph has only the types 003, 102, 201
+            # and 300, which follow exactly from igraph's triangles, edges and connected triples
+            ok, text = census_cmp(cen, undirected_census_from(n, rt["answer"]), "igraph")
+            census_check = (ok, f"igraph's census did not finish; {text} with the census derived from "
+                                "igraph's triangle count, edge count and degrees")
         record("triads", f"{case}: census vs igraph census", sc, rc,
                ("ratio", 1000, ">= 1000x") if big else None,
-               census_cmp(cen, rc["answer"], "igraph") if not rc["error"] else (None, "igraph did not finish"),
+               census_check,
                note=(rc["error"] or "") + (f"; {rc['estimate_note']}" if rc.get("estimate_note") else ""))
         if nxs is not None:
             rn = res[4]
@@ -910,7 +939,9 @@ def main():
                   [(500, 0.2), (2000, 0.2), (6000, 0.2), (1_000_000, 1e-5)],
         "goal_n": 500 if q else 6000,
         "nx_max_n": 2000, "nx_timeout": 60,
-        "igraph_census_timeout": 60,
+        # at the goal size a timeout of 600 s still proves >= 1000x for a semvis time up to 0.6 s;
+        # below it, long enough for the two sizes the extrapolation needs
+        "igraph_census_timeout": 600, "igraph_census_timeout_small": 300,
         "hurst_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
         "fields": [16, 32] if q else [64, 128, 256],
         "numpy_max": 32 if q else 64, "numpy_timeout": 120,
