@@ -109,6 +109,7 @@ def alternate(sides, reps):
 
 
 ROWS = []
+REWRITTEN = []  # set by --rewrite-report: said after the date of the run
 
 
 def record(group, case, semvis, peer, goal=None, check=None, note=""):
@@ -309,6 +310,12 @@ def bench_vg1d(cfg):
                     chk = (ok, f"edges semvis {a} ts2vg {b}" + (
                         "" if a == b else " (ts2vg compares slopes in floating point with a 1e-14 "
                         "tolerance; semvis decides exactly)"))
+                    if not ok and crit == "natural" and a is not None and b is not None and len(set(agree)) == 1:
+                        # beyond the tolerance: decide the disagreeing pairs by the definition
+                        arb = arbitrate(f, kind, n)
+                        if arb:
+                            chk = (arb["semvis_right"] == arb["decided"],
+                                   chk[1] + f"; exact arbitration: {arb['text']}")
                     g = goals[(crit, kind)]
                     goal = ("ratio", g, f">= {g}x") if n == max(cfg["vg_sizes"]) else None
                     record("vg1d", f"{crit[0].upper()}VG {kind} n={n} {mode}", s, p, goal, chk,
@@ -321,21 +328,29 @@ def bench_vg1d(cfg):
 
 
 def arbitrate(f, kind, n):
-    """Where semvis and ts2vg disagree on NVG edges, which is right, by exact arithmetic."""
+    """Where semvis and ts2vg disagree on NVG edges, which is right, by exact arithmetic: the
+    peer's answer (with "text") or None; once per series (later calls return the first answer)."""
+    if (kind, n) in ARBITRATED:
+        return ARBITRATED[(kind, n)]
     edges = WORK / f"semvis_nvg_{kind}_{n}.txt"
     run([SEMVIS, "vg1d", f, "--edges", edges, "--json"])
     _, o, err = run(peer("ts2vg_arbitrate", f, edges), 600)
     edges.unlink(missing_ok=True)
     if err:
         print(f"  arbitration failed: {err}")
-        return
+        ARBITRATED[(kind, n)] = None
+        return None
     txt = (f"pairs only in ts2vg {o['only_ts2vg']}, only in semvis {o['only_semvis']}; of "
            f"{o['decided']} decided exactly (fractions), semvis is right on {o['semvis_right']}")
     ARBITRATION.append(f"NVG {kind} n={n}: {txt}")
     print(f"  arbitration NVG {kind} n={n}: {txt}", flush=True)
+    o["text"] = txt
+    ARBITRATED[(kind, n)] = o
+    return o
 
 
 ARBITRATION = []
+ARBITRATED = {}  # (kind, n) -> arbitrate()'s answer
 NX_SKIPPED = []
 LOAD_AT_START = []
 
@@ -675,16 +690,22 @@ def bench_network(cfg):
 
 
 FIT_MIN_S = 0.005  # times below this are start-up overhead (thread pool, allocation), not the trend
+FIT_OVER_FIXED = 3.0  # fitted sizes take at least this multiple of the smallest size's time
+FIT_RULE = (f"over the sizes whose time is >= {FIT_MIN_S} s and >= {FIT_OVER_FIXED:g}x the smallest "
+            "size's (below that a fixed set-up cost, e.g. the terrain's pyramids, hides the trend), "
+            "or the three largest sizes if fewer qualify")
 
 
 def fit_line(ns, ts):
-    """Least-squares line of ln t on ln n over the points with t >= FIT_MIN_S (all points when fewer
-    than 3 qualify): (exponent, intercept, sizes used)."""
-    pts = [(n, t) for n, t in zip(ns, ts) if t and t >= FIT_MIN_S]
-    if len(pts) < 3:
-        pts = [(n, t) for n, t in zip(ns, ts) if t and t > 0]
-    if len(pts) < 3:
+    """Least-squares line of ln t on ln n (see FIT_RULE for the sizes used): (exponent, intercept,
+    sizes used)."""
+    valid = [(n, t) for n, t in zip(ns, ts) if t and t > 0]
+    if len(valid) < 3:
         return None, None, []
+    floor = max(FIT_MIN_S, FIT_OVER_FIXED * min(t for _, t in valid))
+    pts = [(n, t) for n, t in valid if t >= floor]
+    if len(pts) < 3:
+        pts = sorted(valid)[-3:]
     x, y = np.log(np.array(pts, dtype=float)).T
     k, c = np.polyfit(x, y, 1)
     return float(k), float(c), [n for n, _ in pts]
@@ -739,10 +760,7 @@ def bench_scaling(cfg, out_docs):
         ts.append(o["compute_s"])
         es.append(o["edges"])
         print(f"  network random:{n}: {fmt_s(o['compute_s'])} ({o['edges']} edges)", flush=True)
-    k = fit_exponent(ns, ts)
-    scaling["network"] = {"over": label, "nodes": ns, "compute_s": ts, "edges": es, "exponent": k}
-    plot(out_docs / "scaling_network.png", f"3D visibility network, random nodes over\n{label}",
-         "nodes n", ns, ts, k, (2.0, "n^2 (all pairs)"))
+    scaling["network"] = {"over": label, "nodes": ns, "compute_s": ts, "edges": es}
     ns, ts = [], []
     for n in cfg["scale_triads"]:
         f = gnp_dense(n, 0.2)
@@ -753,11 +771,22 @@ def bench_scaling(cfg, out_docs):
         ns.append(n)
         ts.append(o["census_s"])
         print(f"  triads G({n}, 0.2): {fmt_s(o['census_s'])}", flush=True)
-    k = fit_exponent(ns, ts)
-    scaling["triads"] = {"graph": "G(n, 0.2)", "nodes": ns, "census_s": ts, "exponent": k}
-    plot(out_docs / "scaling_triads.png", "Triad census of G(n, 0.2) (undirected, via triangles)",
-         "nodes n", ns, ts, k, (3.0, "n^3 (m x mean degree)"))
+    scaling["triads"] = {"graph": "G(n, 0.2)", "nodes": ns, "census_s": ts}
+    fit_and_plot(scaling, out_docs)
     return scaling
+
+
+def fit_and_plot(scaling, out_docs):
+    """Fits the exponents into `scaling` and draws both plots (also used by --rewrite-report)."""
+    sn, st = scaling.get("network"), scaling.get("triads")
+    if sn:
+        sn["exponent"] = fit_exponent(sn["nodes"], sn["compute_s"])
+        plot(out_docs / "scaling_network.png", f"3D visibility network, random nodes over\n{sn['over']}",
+             "nodes n", sn["nodes"], sn["compute_s"], sn["exponent"], (2.0, "n^2 (all pairs)"))
+    if st:
+        st["exponent"] = fit_exponent(st["nodes"], st["census_s"])
+        plot(out_docs / "scaling_triads.png", "Triad census of G(n, 0.2) (undirected, via triangles)",
+             "nodes n", st["nodes"], st["census_s"], st["exponent"], (3.0, "n^3 (m x mean degree)"))
 
 
 # ---------------------------------------------------------------- report
@@ -799,6 +828,7 @@ def machine():
         pass
     return {"nproc": os.cpu_count(), "cpu": model, "os": platform.platform(),
             "load_at_end": [round(x, 2) for x in os.getloadavg()], "load_at_start": LOAD_AT_START,
+            "written": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "memory_gib": round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)}
 
 
@@ -811,7 +841,8 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
 
     lines = ["# semvis against its peers", "",
              f"Written by `make bench-peers`{' --quick (a smoke test: small sizes, 1 repetition)' if cfg['quick'] else ''}"
-             f" on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} in {total_s / 60:.1f} min. "
+             f" on {mach.get('written') or time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} in {total_s / 60:.1f} min"
+             f"{REWRITTEN[0] if REWRITTEN else ''}. "
              f"Machine: {mach['nproc']} cores ({mach['cpu']}), {mach['memory_gib']} GiB, {mach['os']}; "
              f"load average (1, 5, 15 min) {mach['load_at_start']} at the start, {mach['load_at_end']} "
              "at the end (other work on the machine shows here).", "",
@@ -855,12 +886,12 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
     if sn:
         lines.append(f"- 3D network, random nodes over {sn['over']}: n = {sn['nodes']}, compute "
                      f"{[round(t, 4) for t in sn['compute_s']]} s; fitted exponent "
-                     f"{sn['exponent']:.2f} (t ∝ n^k, least squares of ln t on ln n over the sizes with t >= "
-                     f"{FIT_MIN_S} s; all pairs is k = 2). Plot: docs/scaling_network.png")
+                     f"{sn['exponent']:.2f} (t ∝ n^k, least squares of ln t on ln n {FIT_RULE}; "
+                     f"all pairs is k = 2). Plot: docs/scaling_network.png")
     if st:
         lines.append(f"- Triad census of G(n, 0.2): n = {st['nodes']}, census "
                      f"{[round(t, 5) for t in st['census_s']]} s; fitted exponent {st['exponent']:.2f} "
-                     "(triangle listing is O(m * d) = O(n^3) at fixed p). Plot: docs/scaling_triads.png")
+                     "(same fit; triangle listing is O(m * d) = O(n^3) at fixed p). Plot: docs/scaling_triads.png")
     prof = HERE / "PROFILE.md"
     if prof.exists():
         lines += ["", prof.read_text().strip()]
@@ -896,26 +927,26 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
 
 def rewrite_report():
     """Re-decides the NVG rows whose edge counts differ from ts2vg's by more than the tolerance by
-    exact arbitration of every disagreeing pair, then rewrites RESULTS.md from results.json."""
+    exact arbitration of every disagreeing pair, refits and replots the scaling series, then
+    rewrites RESULTS.md and results.json from results.json (no timing is rerun)."""
     d = json.loads((HERE / "results.json").read_text())
     ROWS[:] = d["rows"]
     ARBITRATION[:] = d.get("nvg_arbitration", [])
-    done = {}
     for r in ROWS:
         if r["group"] == "vg1d" and r["case"].startswith("NVG") and r.get("check_ok") is False:
             kind, n = r["case"].split()[1], int(r["case"].split()[2][2:])
-            if (kind, n) not in done:
-                before = len(ARBITRATION)
-                arbitrate(series(kind, n), kind, n)
-                done[(kind, n)] = ARBITRATION[before] if len(ARBITRATION) > before else None
-            txt = done[(kind, n)]
-            if txt:
-                nums = [int(t) for t in txt.replace(",", " ").replace(";", " ").split() if t.isdigit()]
-                # nums: n, only_ts2vg, only_semvis, decided, semvis_right
-                ok = nums[-1] == nums[-2]
-                r["check_ok"] = ok
-                r["check"] += f"; exact arbitration: {txt.split(': ', 1)[1]}"
+            arb = arbitrate(series(kind, n), kind, n)
+            if arb:
+                r["check_ok"] = arb["semvis_right"] == arb["decided"]
+                r["check"] += f"; exact arbitration: {arb['text']}"
     cfg = d["config"]
+    # a results.json from before "written" was stored: its date is in the report's first lines
+    old = (HERE / "RESULTS.md").read_text().split(" on ", 1)[1].split(" in ", 1)[0] \
+        if (HERE / "RESULTS.md").exists() else None
+    d["machine"].setdefault("written", old)
+    REWRITTEN.append(f" (report rewritten from results.json on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
+                     " by `run.py --rewrite-report`: checks, fits and plots re-derived, no timing rerun)")
+    fit_and_plot(d["scaling"], ROOT / "docs")
     write_report(cfg, d["machine"], d["versions"], d["scaling"], cfg.get("gdal_note", ""), d["total_s"])
     print("rewrote RESULTS.md")
 
