@@ -369,22 +369,19 @@ def census_cmp(sem, other, who):
     return False, f"census differs: {bad}"
 
 
-def undirected_census_from(n, igraph_counts):
-    """The census of an undirected simple graph on n nodes from (triangles, edges, connected
-    triples): 300 = T, 201 = open wedges, 102 = edge-and-outsider triads, 003 the rest."""
-    if not igraph_counts:
+def undirected_census_from(n, igraph_counts, types):
+    """The census (over the type names `types`) of an undirected simple graph on n nodes from
+    (triangles, edges, connected triples): 300 = T, 201 = open wedges, 102 = edge-and-outsider
+    triads, 003 the rest, every directed type 0."""
+    if not igraph_counts or not types:
         return None
     t, m, wedges = igraph_counts
-    c = {k: 0 for k in CENSUS_TYPES}
+    c = {k: 0 for k in types}
     c["300"] = t
     c["201"] = wedges - 3 * t
     c["102"] = m * (n - 2) - 2 * c["201"] - 3 * t
     c["003"] = n * (n - 1) * (n - 2) // 6 - c["102"] - c["201"] - t
     return c
-
-
-CENSUS_TYPES = ["003", "012", "102", "021D", "021U", "021C", "111D", "111U",
-                "030T", "030C", "201", "120D", "120U", "120C", "210", "300"]
 
 
 def census_of(o):
@@ -447,7 +444,7 @@ def bench_triads(cfg):
         else:
             # igraph's census did not finish: an undirected graph has only the types 003, 102, 201
             # and 300, which follow exactly from igraph's triangles, edges and connected triples
-            ok, text = census_cmp(cen, undirected_census_from(n, rt["answer"]), "igraph")
+            ok, text = census_cmp(cen, undirected_census_from(n, rt["answer"], cen), "igraph")
             census_check = (ok, f"igraph's census did not finish; {text} with the census derived from "
                                 "igraph's triangle count, edge count and degrees")
         record("triads", f"{case}: census vs igraph census", sc, rc,
@@ -940,10 +937,6 @@ def rewrite_report():
                 r["check_ok"] = arb["semvis_right"] == arb["decided"]
                 r["check"] += f"; exact arbitration: {arb['text']}"
     cfg = d["config"]
-    # a results.json from before "written" was stored: its date is in the report's first lines
-    old = (HERE / "RESULTS.md").read_text().split(" on ", 1)[1].split(" in ", 1)[0] \
-        if (HERE / "RESULTS.md").exists() else None
-    d["machine"].setdefault("written", old)
     REWRITTEN.append(f" (report rewritten from results.json on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
                      " by `run.py --rewrite-report`: checks, fits and plots re-derived, no timing rerun)")
     fit_and_plot(d["scaling"], ROOT / "docs")
