@@ -62,6 +62,7 @@ clippy: bootstrap
 fmt:
 	$(CARGO) fmt --all
 
+# Criterion benchmarks: each stage's in crates/<stage>/benches/, the whole pipeline's in benches/.
 bench: bootstrap
 	$(CARGO) bench --workspace
 

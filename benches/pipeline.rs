@@ -20,7 +20,7 @@ fn analyze_one_micrograph(c: &mut Criterion) {
         b.iter(|| analyze_image(&image, &defaults).expect("analysis succeeds"))
     });
     let extrema = AnalyzeOptions {
-        nodes: "extrema".to_owned(),
+        nodes: semvis::visibility::nodes::NodeSpec::Extrema,
         ..AnalyzeOptions::default()
     };
     group.bench_function("extrema as nodes", |b| {

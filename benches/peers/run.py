@@ -847,8 +847,8 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
              f"{cfg['reps']} runs each, semvis and the peer alternating A B A B); in brackets the "
              "median in-process compute time each side reports (input reading excluded). "
              "Ratio = peer / semvis, whole process. semvis runs on 2 threads (rayon); peers as "
-             "shipped. \"semvis lib\" is the library through `examples/peers.rs`; \"semvis CLI\" the "
-             "`semvis` command.", ""]
+             "shipped. \"semvis lib\" is the library through `benches/peers/peers.rs`; \"semvis CLI\" "
+             "the `semvis` command.", ""]
     lines += ["## Goals of issue 9", "", "| case | semvis | ratio or time | goal | met |",
               "| --- | --- | --- | --- | --- |"]
     for r in ROWS:
@@ -984,7 +984,7 @@ def main():
     docs.mkdir(exist_ok=True)
     for exe in (SEMVIS, LIB, LIB_MODELS):
         if not exe.exists():
-            sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and examples/peers*.rs)")
+            sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and benches/peers/peers*.rs)")
     groups = a.only.split(",")
     LOAD_AT_START[:] = [round(x, 2) for x in os.getloadavg()]
     t0 = time.perf_counter()

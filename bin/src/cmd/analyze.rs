@@ -1,9 +1,13 @@
 //! `semvis analyze`: the whole pipeline over folders of micrographs (see `semvis::pipeline`).
 
 use anyhow::Result;
+use semvis::fractal::SeriesKind;
+use semvis::image::CropSpec;
 use semvis::pipeline::{
-    analyze_batch, AnalyzeOptions, BatchError, BatchOptions, Outcome, Progress,
+    analyze_batch, AnalyzeOptions, BatchError, BatchOptions, OptionError, Outcome, Progress,
 };
+use semvis::visibility::nodes::NodeSpec;
+use semvis::visibility::Criterion;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -34,19 +38,19 @@ pub struct Args {
     #[arg(long, short, default_value_t = 0, value_name = "N")]
     pub jobs: usize,
     /// Base seed (integer); each image's seed is derived from it and the image's file name.
-    #[arg(long, default_value_t = 1, value_name = "S")]
+    #[arg(long, default_value_t = AnalyzeOptions::default().seed, value_name = "S")]
     pub seed: u64,
     /// Node set of the 3D visibility network: random:N (N grid points), lattice:RxC, all, or
     /// extrema (the strict local extrema, the article's choice; slow on large images).
-    #[arg(long, default_value = "random:1000", value_name = "SPEC")]
-    pub nodes: String,
+    #[arg(long, default_value_t = AnalyzeOptions::default().nodes, value_name = "SPEC")]
+    pub nodes: NodeSpec,
     /// Longer side (pixels) of the block-averaged field the network is built on; 0 = full
     /// resolution. Fractal measures and the extreme number always use the full resolution.
-    #[arg(long, default_value_t = 256, value_name = "PX")]
+    #[arg(long, default_value_t = AnalyzeOptions::default().resample.unwrap_or(0), value_name = "PX")]
     pub resample: usize,
     /// Databar removal: auto (metadata, else detection), none, bottom:PX, or x,y,w,h (pixels) to keep.
-    #[arg(long, default_value = "auto", value_name = "SPEC")]
-    pub crop: String,
+    #[arg(long, default_value_t = AnalyzeOptions::default().crop, value_name = "SPEC")]
+    pub crop: CropSpec,
     /// Horizontal visibility (every crossing below both ends) instead of natural visibility.
     #[arg(long)]
     pub horizontal: bool,
@@ -54,17 +58,17 @@ pub struct Args {
     #[arg(long)]
     pub level: bool,
     /// Page of multi-page TIFFs, counted from 1.
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = AnalyzeOptions::default().page, value_name = "N")]
     pub page: usize,
     /// Pixel size in metres for every image, overriding the metadata.
     #[arg(long, value_name = "M")]
     pub pixel_size: Option<f64>,
     /// Refuse images declaring more pixels than this.
-    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    #[arg(long, value_name = "N", default_value_t = AnalyzeOptions::default().max_pixels)]
     pub max_pixels: u64,
     /// How the Hurst estimators read the grey levels: noise (the article) or path (a topography).
-    #[arg(long = "as", default_value = "noise", value_name = "KIND")]
-    pub hurst_as: String,
+    #[arg(long = "as", default_value_t = AnalyzeOptions::default().hurst_as, value_name = "KIND")]
+    pub hurst_as: SeriesKind,
     /// Box-counting threshold in grey levels (default: Otsu's).
     #[arg(long, value_name = "GREY")]
     pub threshold: Option<f64>,
@@ -75,7 +79,7 @@ pub struct Args {
     #[arg(long)]
     pub figures: bool,
     /// Nodes per side of the lattice drawn in the network figure.
-    #[arg(long, default_value_t = 12, value_name = "N")]
+    #[arg(long, default_value_t = AnalyzeOptions::default().figure_lattice, value_name = "N")]
     pub figure_lattice: u32,
     /// Write each network's edge list to OUT/<name>.edges ("u v" per line).
     #[arg(long)]
@@ -88,26 +92,50 @@ pub struct Args {
     pub quiet: bool,
 }
 
+/// The command-line flag of an [`AnalyzeOptions`] field.
+fn flag(option: &str) -> String {
+    match option {
+        "hurst_as" => "--as".into(),
+        "pixel_size_m" => "--pixel-size".into(),
+        other => format!("--{}", other.replace('_', "-")),
+    }
+}
+
+/// An option error in the command line's words.
+fn usage(e: &OptionError) -> String {
+    format!("{} {}: {}", flag(e.option), e.value, e.reason)
+}
+
+impl Args {
+    fn options(&self) -> AnalyzeOptions {
+        AnalyzeOptions {
+            nodes: self.nodes,
+            resample: (self.resample > 0).then_some(self.resample),
+            crop: self.crop,
+            criterion: if self.horizontal {
+                Criterion::Horizontal
+            } else {
+                Criterion::Natural
+            },
+            level: self.level,
+            seed: self.seed,
+            page: self.page,
+            pixel_size_m: self.pixel_size,
+            max_pixels: self.max_pixels,
+            hurst_as: self.hurst_as,
+            threshold: self.threshold,
+            invert: self.invert,
+            figures: self.figures,
+            figure_lattice: self.figure_lattice,
+            edges: self.edges,
+        }
+    }
+}
+
 pub fn run(args: Args) -> Result<ExitCode> {
-    let options = AnalyzeOptions {
-        nodes: args.nodes.clone(),
-        resample: (args.resample > 0).then_some(args.resample),
-        crop: args.crop.clone(),
-        horizontal: args.horizontal,
-        level: args.level,
-        seed: args.seed,
-        page: args.page,
-        pixel_size_m: args.pixel_size,
-        max_pixels: args.max_pixels,
-        hurst_as: args.hurst_as.clone(),
-        threshold: args.threshold,
-        invert: args.invert,
-        figures: args.figures,
-        figure_lattice: args.figure_lattice,
-        edges: args.edges,
-    };
-    if let Err(m) = options.validate() {
-        eprintln!("semvis analyze: {m}");
+    let options = args.options();
+    if let Err(e) = options.validate() {
+        eprintln!("semvis analyze: {}", usage(&e));
         return Ok(ExitCode::from(1));
     }
     let batch = BatchOptions {
@@ -149,10 +177,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let summary = match analyze_batch(&args.inputs, &args.out, &options, &batch, &progress) {
         Ok(s) => s,
-        Err(
-            e @ (BatchError::Options(_) | BatchError::Input { .. } | BatchError::NameClash { .. }),
-        ) => {
-            eprintln!("semvis analyze: {e}");
+        Err(BatchError::Options(e)) => {
+            eprintln!("semvis analyze: {}", usage(&e));
+            return Ok(ExitCode::from(1));
+        }
+        Err(BatchError::Threads { jobs, message }) => {
+            eprintln!("semvis analyze: --jobs {jobs}: {message}");
             return Ok(ExitCode::from(1));
         }
         Err(e) => {

@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use semvis::image::{export, read_height_field, CropSpec, HeightField, ReadOptions};
+use semvis::pipeline::ImageInfo;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,25 +40,16 @@ pub struct Args {
     pub json: bool,
 }
 
-fn opt(v: Option<f64>) -> Value {
-    v.map_or(Value::Null, Value::from)
-}
-
+/// `heightfield --json`: the analyze record's [`ImageInfo`] (one mapping of the provenance for
+/// both), the crop again as the nested object earlier versions printed, and what this command
+/// adds.
 fn report(f: &HeightField, png_range: Option<(f64, f64)>, args: &Args) -> Value {
     let p = &f.provenance;
-    let (min, max, mean) = f.min_max_mean().expect("a read field is never empty");
-    json!({
-        "file": args.image.display().to_string(),
-        "format": p.format,
-        "page": p.page,
-        "page_count": p.page_count,
-        "width": f.width(),
-        "height": f.height(),
-        "original_width": p.original_size.0,
-        "original_height": p.original_size.1,
-        "pixel_size_m": opt(f.pixel_size_m),
-        "calibration_source": p.calibration_source.as_str(),
-        "calibration_detail": p.calibration_detail,
+    let mut out = json!({ "file": args.image.display().to_string() });
+    let map = out.as_object_mut().expect("an object");
+    let info = serde_json::to_value(ImageInfo::from(f)).expect("ImageInfo serialises");
+    map.extend(info.as_object().expect("a struct is an object").clone());
+    let extra = json!({
         "crop": {
             "method": p.crop.method.as_str(),
             "x": p.crop.x,
@@ -67,20 +59,16 @@ fn report(f: &HeightField, png_range: Option<(f64, f64)>, args: &Args) -> Value 
             "removed_bottom_rows": p.crop.removed_bottom_rows,
             "detail": p.crop.detail,
         },
-        "instrument": p.instrument,
-        "scan_height_m": opt(p.scan_height_m),
-        "beam_voltage_v": opt(p.beam_voltage_v),
-        "working_distance_m": opt(p.working_distance_m),
+        "scan_height_m": p.scan_height_m,
+        "beam_voltage_v": p.beam_voltage_v,
+        "working_distance_m": p.working_distance_m,
         "resample_factor": p.resample_factor,
-        "levelled": p.levelled,
-        "min": min,
-        "max": max,
-        "mean": mean,
-        "warnings": f.warnings,
         "saved_npy": args.save_npy.as_ref().map(|p| p.display().to_string()),
         "saved_png": args.save_png.as_ref().map(|p| p.display().to_string()),
         "png_range": png_range.map(|(a, b)| json!([a, b])),
-    })
+    });
+    map.extend(extra.as_object().expect("an object").clone());
+    out
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {

@@ -4,7 +4,6 @@ use anyhow::{Context, Result};
 use semvis::models::data::{feature_rows, specimen_ids};
 use semvis::models::eval::Trained;
 use semvis::stats::Table;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -58,29 +57,31 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let rows = feature_rows(&table, &trained.features)?;
     let ids = specimen_ids(&table);
-    let mut csv = String::new();
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["prediction", "lower", "upper", "mr", "nn", "gp"];
     if ids.is_some() {
-        csv.push_str("specimen,");
+        header.insert(0, "specimen");
     }
-    csv.push_str("prediction,lower,upper,mr,nn,gp\n");
+    w.write_record(&header)?;
     for (r, row) in rows.iter().enumerate() {
         let p = trained
             .predict_row(row)
             .with_context(|| format!("{}: row {}", args.csv.display(), r + 1))?;
-        if let Some(ids) = &ids {
-            write!(csv, "{},", ids[r])?;
-        }
         // Shortest round-trip formatting: the numbers parse back to the same f64.
-        writeln!(
-            csv,
-            "{},{},{},{},{},{}",
-            p.hybrid, p.lower, p.upper, p.mr, p.nn, p.gp
-        )?;
+        let mut record: Vec<String> = [p.hybrid, p.lower, p.upper, p.mr, p.nn, p.gp]
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        if let Some(ids) = &ids {
+            record.insert(0, ids[r].clone());
+        }
+        w.write_record(&record)?;
     }
+    let csv = w.into_inner().context("predictions CSV")?;
     match &args.out {
-        Some(path) => semvis::output::write_atomic(path, csv.as_bytes())
+        Some(path) => semvis::output::write_atomic(path, &csv)
             .with_context(|| format!("{}: cannot write predictions", path.display()))?,
-        None => print!("{csv}"),
+        None => std::io::Write::write_all(&mut std::io::stdout(), &csv)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,7 +1,7 @@
 //! `semvis synth`: write a set of synthetic micrographs (fBm surfaces with databars) for demos and
 //! tests.
 
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,8 +18,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let written = semvis::pipeline::write_synthetic_set(&args.dir, args.cols, args.rows)
-        .map_err(|e| anyhow!(e))?;
+    let written = semvis::pipeline::write_synthetic_set(&args.dir, args.cols, args.rows)?;
     for p in written {
         println!("{}", p.display());
     }

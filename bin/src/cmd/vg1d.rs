@@ -2,14 +2,14 @@
 
 use anyhow::{Context, Result};
 use semvis::visibility::series::{visibility_counts, visibility_graph};
-use semvis::visibility::{export, input, Criterion};
+use semvis::visibility::{export, Criterion};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The series: a 1D NumPy .npy array, or text with one number per line.
+    /// The series: a 1D NumPy .npy array (or (n, 1), (1, n)), or text with one number per line.
     pub series: PathBuf,
     /// Horizontal visibility (every point between strictly below both ends) instead of natural.
     #[arg(long)]
@@ -23,7 +23,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let y = input::read_series(&args.series)?;
+    let y = semvis::image::series::read_series(&args.series)?;
     let criterion = if args.horizontal {
         Criterion::Horizontal
     } else {

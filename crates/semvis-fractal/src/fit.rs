@@ -4,7 +4,7 @@ use serde::Serialize;
 
 /// A straight line `y = intercept + slope * x` fitted by ordinary least squares to the points of a
 /// log-log plot (natural logarithms), with the points kept so a plot can show them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct LogLogFit {
     /// Natural log of the scale (window size, box size, lag) of each point.
     pub log_scale: Vec<f64>,

@@ -48,7 +48,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 /// How a series is read: as a noise (stationary increments) or as a path (their running sum).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum SeriesKind {
     /// Stationary increments (fGn-like); R/S and DFA apply directly. The article's reading of grey
@@ -58,6 +58,35 @@ pub enum SeriesKind {
     /// A path with stationary increments (fBm-like), such as a topography; R/S and DFA are applied
     /// to its increments, the variogram to the path itself.
     Path,
+}
+
+impl SeriesKind {
+    /// `"noise"` or `"path"`, as the CLI and the result files write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SeriesKind::Noise => "noise",
+            SeriesKind::Path => "path",
+        }
+    }
+}
+
+impl std::fmt::Display for SeriesKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for SeriesKind {
+    type Err = String;
+
+    /// Parses `noise` or `path`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "noise" => Ok(SeriesKind::Noise),
+            "path" => Ok(SeriesKind::Path),
+            other => Err(format!("{other:?} is not a series kind (noise or path)")),
+        }
+    }
 }
 
 /// Window sizes of the R/S estimator (powers of two, in samples).

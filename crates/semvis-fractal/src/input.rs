@@ -1,43 +1,24 @@
 //! What the `hurst` and `fractal` commands read, and the flat reports they print.
 //!
-//! Inputs: a text series (`.txt`, `.csv`, `.dat`, `.tsv`: one number per line; blank lines and lines
-//! starting with `#` are skipped), a `.npy` file (a 1D array is a series, a 2D array a surface), or a
-//! micrograph read by [`semvis_image::read_height_field`] with its default options (first page,
-//! databar removed automatically).
+//! Inputs, told apart by content: a series as [`semvis_image::series`] reads it (text with one
+//! number per line, or a 1D `.npy` array), or a surface: a 2D `.npy` array or a micrograph read as
+//! [`semvis_image::read_height_field`] reads it (first page, databar removed automatically).
 
 use crate::boxcount::{box_dimension, differential_box_counting, BoxDimension, BoxOptions};
 use crate::error::FractalError;
 use crate::fit::LogLogFit;
 use crate::hurst::{estimate, HurstOptions, HurstReport, SeriesKind};
 use crate::surface::{pick, surface_hurst, Estimator, Order, PerLineMean, SurfaceHurst};
-use ndarray::{Array1, Array2};
-use semvis_image::{read_height_field, HeightField, ImageError, ReadOptions};
+use ndarray::Array2;
+use semvis_image::series::{self, SeriesOrImage};
+use semvis_image::{height_field_from_bytes, HeightField, ImageError, ReadOptions};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Why an input cannot be read or measured.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
-    /// The file cannot be read.
-    #[error("{}: cannot read: {cause}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What the operating system said (in the message, not a chained `source`, so that
-        /// `{err:#}` prints it once).
-        cause: std::io::Error,
-    },
-    /// A line of a text series is not a number.
-    #[error("{}: line {line} is not a number: {text:?}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// Line number, from 1.
-        line: usize,
-        /// The line.
-        text: String,
-    },
-    /// The micrograph or 2D array cannot be read.
+    /// The file cannot be read as a series, a micrograph or a 2D array.
     #[error(transparent)]
     Image(#[from] ImageError),
     /// The command needs a surface but the file holds a series.
@@ -67,92 +48,23 @@ pub enum Input {
     Surface(Box<HeightField>),
 }
 
-fn is_text(path: &Path) -> bool {
-    matches!(
-        path.extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase())
-            .as_deref(),
-        Some("txt" | "csv" | "dat" | "tsv")
-    )
-}
-
-/// Reads a text series: one number per line, `#` comments and blank lines skipped.
-pub fn read_text_series(path: &Path) -> Result<Vec<f64>, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|cause| InputError::Io {
-        path: path.to_path_buf(),
-        cause,
-    })?;
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        match t.parse::<f64>() {
-            Ok(v) => out.push(v),
-            Err(_) => {
-                return Err(InputError::Parse {
-                    path: path.to_path_buf(),
-                    line: i + 1,
-                    text: t.chars().take(60).collect(),
-                })
-            }
-        }
-    }
-    Ok(out)
-}
-
-fn read_npy_1d(bytes: &[u8]) -> Option<Vec<f64>> {
-    use ndarray_npy::ReadNpyExt;
-    macro_rules! try_type {
-        ($t:ty) => {
-            if let Ok(a) = Array1::<$t>::read_npy(std::io::Cursor::new(bytes)) {
-                return Some(a.iter().map(|&v| v as f64).collect());
-            }
-        };
-    }
-    try_type!(f64);
-    try_type!(f32);
-    try_type!(i64);
-    try_type!(i32);
-    try_type!(i16);
-    try_type!(u16);
-    try_type!(u8);
-    None
-}
-
 /// Reads a series or a surface (see the module docs), micrographs with the default
 /// [`ReadOptions`].
 pub fn read_input(path: &Path) -> Result<Input, InputError> {
     read_input_with(path, &ReadOptions::default())
 }
 
-/// [`read_input`] with the options used for micrographs and 2D arrays (e.g. `max_pixels`).
+/// [`read_input`] with the options used for micrographs and 2D arrays (e.g. `max_pixels`). The
+/// file is told a series or an image by its content ([`semvis_image::series::classify`]), so
+/// this accepts the series files of `semvis vg1d` too.
 pub fn read_input_with(path: &Path, options: &ReadOptions) -> Result<Input, InputError> {
-    if is_text(path) {
-        return read_text_series(path).map(Input::Series);
+    let bytes = semvis_image::read_image_bytes(path, options.max_pixels)?;
+    match series::classify(path, &bytes)? {
+        SeriesOrImage::Series => Ok(Input::Series(series::series_from_bytes(path, &bytes)?)),
+        SeriesOrImage::Image => Ok(Input::Surface(Box::new(height_field_from_bytes(
+            path, &bytes, options,
+        )?))),
     }
-    let is_npy = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
-    if is_npy {
-        let bytes = std::fs::read(path).map_err(|cause| InputError::Io {
-            path: path.to_path_buf(),
-            cause,
-        })?;
-        // Refuses empty files, non-NumPy files and headers declaring more data than the file
-        // holds, before the reader allocates the declared shape.
-        let info = semvis_image::npy_header_check(path, &bytes)?;
-        if info.shape.len() == 1 {
-            if let Some(v) = read_npy_1d(&bytes) {
-                return Ok(Input::Series(v));
-            }
-        }
-    }
-    let hf = read_height_field(path, options)?;
-    Ok(Input::Surface(Box::new(hf)))
 }
 
 /// The three estimates' fits.

@@ -11,6 +11,26 @@
 //! Every estimator returns its log-log fit (points, slope, R^2) so a plot can show it, and refuses
 //! input it cannot measure (too short, constant, too thin, not finite) with a [`FractalError`].
 //!
+//! # Example
+//! A bright 32 x 32 square in the corner of a dark 64 x 64 image: Otsu's threshold splits the two
+//! grey levels, boxes of side `s` cover the square with `(32 / s)^2` boxes, and the dimension is 2.
+//! ```
+//! use semvis_fractal::ndarray::Array2;
+//! use semvis_fractal::{box_dimension, BoxOptions};
+//!
+//! let z = Array2::from_shape_fn((64, 64), |(y, x)| if y < 32 && x < 32 { 1.0f32 } else { 0.0 });
+//! let options = BoxOptions {
+//!     sizes: vec![1, 2, 4, 8, 16, 32],
+//!     ..BoxOptions::default()
+//! };
+//! let d = box_dimension(&z, &options)?;
+//! assert_eq!(d.threshold, Some(0.0));
+//! assert_eq!(d.counts, vec![1024, 256, 64, 16, 4, 1]);
+//! assert_eq!(d.foreground_fraction, 0.25);
+//! assert!((d.dimension - 2.0).abs() < 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # How far off the Hurst estimators are
 //! Exact fGn (Davies-Harte, [`semvis_image::synth::fractional_gaussian_noise`]) of 2^16 points,
 //! seeds 0..10, default options (`examples/hurst_study.rs` prints this table; the test

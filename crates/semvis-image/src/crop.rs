@@ -37,6 +37,18 @@ pub enum CropSpec {
     },
 }
 
+impl std::fmt::Display for CropSpec {
+    /// The text [`CropSpec::from_str`] parses: `auto`, `none`, `bottom:PX`, `x,y,w,h`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CropSpec::Auto => f.write_str("auto"),
+            CropSpec::None => f.write_str("none"),
+            CropSpec::Bottom(px) => write!(f, "bottom:{px}"),
+            CropSpec::Rect { x, y, w, h } => write!(f, "{x},{y},{w},{h}"),
+        }
+    }
+}
+
 impl FromStr for CropSpec {
     type Err = String;
     /// Parses `auto`, `none`, `bottom:PX` or `x,y,w,h`.

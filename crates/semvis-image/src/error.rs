@@ -110,6 +110,14 @@ pub enum ImageError {
         /// Its column (x).
         col: usize,
     },
+    /// A series file (text or 1D `.npy`) cannot be read as a series.
+    #[error("{}: {detail}", path.display())]
+    Series {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        detail: String,
+    },
     /// Encoding an export (`.npy`, PNG, TIFF) failed.
     #[error("{}: cannot encode: {detail}", path.display())]
     Encode {

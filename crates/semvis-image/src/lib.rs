@@ -3,6 +3,24 @@
 //! A micrograph's grey level is read as height (the article's "converted ... by using the colour
 //! depth"); the result is a [`HeightField`], the input of every later stage.
 //!
+//! # Example
+//! One of the shipped synthetic micrographs (`data/micrographs/`): 256 x 192 scanned pixels above a
+//! 24-row Zeiss-like databar, 10 nm pixels in the TIFF resolution tags.
+//! ```
+//! use semvis_image::{read_height_field, CropMethod, ReadOptions};
+//! use std::path::Path;
+//!
+//! let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+//!     .join("../../data/micrographs/fbm_h030_256x192_8bit_zeissbar.tif");
+//! let field = read_height_field(&path, &ReadOptions::default())?;
+//! assert_eq!(field.provenance.original_size, (256, 216)); // columns, rows as stored
+//! assert_eq!((field.width(), field.height()), (256, 192)); // the databar is cut off
+//! assert_eq!(field.provenance.crop.method, CropMethod::Detected);
+//! let pixel = field.pixel_size_m.expect("calibrated");
+//! assert!((pixel - 10e-9).abs() < 1e-6 * 10e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # What is read
 //! - TIFF: 8-, 16- and 32-bit grey (and float), 8- and 16-bit palette (every Zeiss SEM TIFF; read
 //!   as indices through the `tiff` crate, then looked up in the ColorMap), RGB and RGBA,
@@ -34,15 +52,18 @@ pub mod calibration;
 pub mod crop;
 mod error;
 pub mod export;
+mod format;
 pub mod micrograph;
 pub mod ops;
 mod raster;
+pub mod series;
 pub mod synth;
 mod tiffmeta;
 
 pub use calibration::{Calibration, CalibrationSource};
 pub use crop::{CropMethod, CropRecord, CropSpec};
 pub use error::ImageError;
+pub use format::{sniff, sniff_file, Format, SIGNATURES, SNIFF_LEN};
 pub use raster::{npy_header_check, NpyInfo, LUMA_WEIGHTS_BT709};
 
 /// Smallest accepted side length (pixels) of a height field, after cropping.
@@ -190,27 +211,29 @@ impl Default for ReadOptions {
 /// Reads a micrograph (TIFF, PNG, JPEG, BMP) or a `.npy` array and lifts it to a calibrated,
 /// cropped height field. See the crate docs for the order of operations.
 pub fn read_height_field(path: &Path, options: &ReadOptions) -> Result<HeightField, ImageError> {
+    let bytes = read_image_bytes(path, options.max_pixels)?;
+    height_field_from_bytes(path, &bytes, options)
+}
+
+/// Reads a micrograph file's bytes once its size is known to fit `max_pixels`: up to 4 samples of
+/// 8 bytes per pixel plus 64 MiB of metadata, nothing larger can be an image within the limit, so
+/// a huge file is refused before any of it is read.
+pub fn read_image_bytes(path: &Path, max_pixels: u64) -> Result<Vec<u8>, ImageError> {
     let io = |cause| ImageError::Io {
         path: path.to_path_buf(),
         cause,
     };
-    // Up to 4 samples of 8 bytes per pixel plus room for metadata: nothing larger can be an image
-    // within the limit, so a huge file is refused before it is read into memory.
-    let limit = options
-        .max_pixels
-        .saturating_mul(32)
-        .saturating_add(64 << 20);
+    let limit = max_pixels.saturating_mul(32).saturating_add(64 << 20);
     let len = std::fs::metadata(path).map_err(io)?.len();
     if len > limit {
         return Err(ImageError::FileTooLarge {
             path: path.to_path_buf(),
             bytes: len,
             limit,
-            max_pixels: options.max_pixels,
+            max_pixels,
         });
     }
-    let bytes = std::fs::read(path).map_err(io)?;
-    height_field_from_bytes(path, &bytes, options)
+    std::fs::read(path).map_err(io)
 }
 
 /// As [`read_height_field`], from bytes already in memory; `path` names the source in messages

@@ -59,6 +59,10 @@ pub enum FileFormat {
     Tiff,
     /// Grey PNG.
     Png,
+    /// 8-bit palette TIFF (PhotometricInterpretation 3 with a grey ColorMap), as Zeiss
+    /// instruments write; needs [`BitDepth::Eight`] and writes no resolution tags (Zeiss keeps its
+    /// calibration in the CZ_SEM tag).
+    PaletteTiff,
 }
 
 /// Everything that defines a synthetic micrograph.
@@ -207,6 +211,13 @@ pub fn encode_micrograph(
             }
             out.into_inner()
         }
+        FileFormat::PaletteTiff => {
+            if spec.bits != BitDepth::Eight {
+                return Err(spec_err("a palette TIFF holds 8-bit indices".into()));
+            }
+            let indices: Vec<u8> = grey.iter().map(|&v| v.min(255) as u8).collect();
+            palette_tiff_bytes(w, h, &indices)?
+        }
         FileFormat::Png => {
             let mut out = std::io::Cursor::new(Vec::new());
             let perr = |e: image::ImageError| spec_err(format!("PNG: {e}"));
@@ -232,6 +243,104 @@ pub fn encode_micrograph(
         }
     };
     Ok((bytes, grey))
+}
+
+/// An 8-bit palette TIFF of `w x h` indices (row-major) with the grey ColorMap `i -> i * 257`.
+fn palette_tiff_bytes(w: usize, h: usize, indices: &[u8]) -> Result<Vec<u8>, ImageError> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    use tiff::tags::Tag;
+    let grey: Vec<u16> = (0..256u32).map(|i| (i * 257) as u16).collect();
+    let map = [grey.clone(), grey.clone(), grey].concat();
+    let e = |e: tiff::TiffError| spec_err(format!("palette TIFF: {e}"));
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut enc = TiffEncoder::new(&mut out).map_err(e)?;
+    let mut img = enc
+        .new_image::<colortype::Gray8>(w as u32, h as u32)
+        .map_err(e)?;
+    img.encoder()
+        .write_tag(Tag::PhotometricInterpretation, 3u16)
+        .map_err(e)?;
+    img.encoder()
+        .write_tag(Tag::ColorMap, &map[..])
+        .map_err(e)?;
+    img.write_data(indices).map_err(e)?;
+    Ok(out.into_inner())
+}
+
+/// The demo set of `semvis synth` and `make demo`: an 8-bit TIFF with a Zeiss-like databar, a
+/// 16-bit TIFF with an FEI-like databar, an 8-bit PNG, a 16-bit spectral PNG and an 8-bit palette
+/// TIFF with a Zeiss-like databar, each `cols x rows` pixels of scanned area (databar rows extra,
+/// `max(rows / 8, 8)`), 10 nm pixels in the TIFF resolution tags where there are any. Returns file
+/// names and bytes.
+pub fn demo_set(cols: usize, rows: usize) -> Result<Vec<(String, Vec<u8>)>, ImageError> {
+    let bar = (rows / 8).max(8);
+    let base = MicrographSpec {
+        rows,
+        cols,
+        pixel_size_m: Some(10e-9),
+        ..Default::default()
+    };
+    let specs = [
+        (
+            format!("fbm_h030_{cols}x{rows}_8bit_zeissbar.tif"),
+            MicrographSpec {
+                hurst: 0.3,
+                seed: 30,
+                databar_rows: bar,
+                ..base.clone()
+            },
+            FileFormat::Tiff,
+        ),
+        (
+            format!("fbm_h070_{cols}x{rows}_16bit_feibar.tif"),
+            MicrographSpec {
+                hurst: 0.7,
+                seed: 70,
+                bits: BitDepth::Sixteen,
+                databar_rows: bar,
+                databar_style: DatabarStyle::FeiBand,
+                ..base.clone()
+            },
+            FileFormat::Tiff,
+        ),
+        (
+            format!("fbm_h050_{cols}x{rows}_8bit.png"),
+            MicrographSpec {
+                hurst: 0.5,
+                seed: 50,
+                pixel_size_m: None,
+                ..base.clone()
+            },
+            FileFormat::Png,
+        ),
+        (
+            format!("fbm_h080_spectral_{cols}x{rows}_16bit.png"),
+            MicrographSpec {
+                hurst: 0.8,
+                seed: 80,
+                surface: SurfaceKind::Spectral,
+                bits: BitDepth::Sixteen,
+                pixel_size_m: None,
+                ..base.clone()
+            },
+            FileFormat::Png,
+        ),
+        (
+            format!("fbm_h060_{cols}x{rows}_palette_zeissbar.tif"),
+            MicrographSpec {
+                hurst: 0.6,
+                seed: 60,
+                databar_rows: bar,
+                pixel_size_m: None,
+                ..base
+            },
+            FileFormat::PaletteTiff,
+        ),
+    ];
+    specs
+        .into_iter()
+        .map(|(name, spec, format)| Ok((name, encode_micrograph(&spec, format)?.0)))
+        .collect()
 }
 
 /// The synthetic micrographs shipped in `data/micrographs/`: file name, spec and format. The

@@ -5,6 +5,7 @@
 //! declared dimensions first and refuses them against the pixel limit before allocating pixels.
 
 use crate::error::ImageError;
+use crate::format::{sniff, Format, SIGNATURES};
 use crate::tiffmeta::{self, TiffInfo};
 use ndarray::Array2;
 use std::io::Cursor;
@@ -86,48 +87,60 @@ pub(crate) fn decode(
             path: path.to_path_buf(),
         });
     }
-    if tiffmeta::is_tiff(bytes) {
-        return decode_tiff(path, bytes, page, max_pixels);
-    }
-    if bytes.starts_with(b"\x93NUMPY") {
+    let one_page = |page: usize| {
         if page != 1 {
-            return Err(page_err(path, page, 1));
+            Err(page_err(path, page, 1))
+        } else {
+            Ok(())
         }
-        return decode_npy(path, bytes, max_pixels);
-    }
-    match image::guess_format(bytes) {
-        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg | image::ImageFormat::Bmp)) => {
-            if page != 1 {
-                return Err(page_err(path, page, 1));
-            }
+    };
+    match sniff(bytes) {
+        Some(Format::Tiff) => decode_tiff(path, bytes, page, max_pixels),
+        Some(Format::Npy) => {
+            one_page(page)?;
+            decode_npy(path, bytes, max_pixels)
+        }
+        Some(kind @ (Format::Png | Format::Jpeg | Format::Bmp)) => {
+            one_page(page)?;
             // The png crate accepts a file cut inside its end chunk; a cut file is still cut.
             const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xAE, 0x42, 0x60, 0x82];
-            if f == image::ImageFormat::Png && !bytes.windows(12).rev().any(|w| w == IEND) {
+            if kind == Format::Png && !bytes.windows(12).rev().any(|w| w == IEND) {
                 return Err(ImageError::Truncated {
                     path: path.to_path_buf(),
                     detail: "the PNG does not end with its IEND chunk".into(),
                 });
             }
+            let f = match kind {
+                Format::Png => image::ImageFormat::Png,
+                Format::Jpeg => image::ImageFormat::Jpeg,
+                _ => image::ImageFormat::Bmp,
+            };
             decode_with_image_crate(path, bytes, f, max_pixels)
         }
-        Ok(f) => Err(ImageError::Unsupported {
-            path: path.to_path_buf(),
-            detail: format!("{f:?} images are not read (TIFF, PNG, JPEG, BMP and .npy are)"),
-        }),
-        Err(_) => {
-            let text = bytes
-                .iter()
-                .take(512)
-                .all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace());
-            Err(fmt_err(
-                path,
-                if text {
-                    "the file is text, not an image (no TIFF, PNG, JPEG, BMP or NumPy signature)"
-                } else {
-                    "no TIFF, PNG, JPEG, BMP or NumPy signature at the start of the file"
-                },
-            ))
-        }
+        None => match image::guess_format(bytes) {
+            Ok(image::ImageFormat::Bmp) => Err(ImageError::Truncated {
+                path: path.to_path_buf(),
+                detail: format!("a BMP of {} bytes has no complete header", bytes.len()),
+            }),
+            Ok(f) => Err(ImageError::Unsupported {
+                path: path.to_path_buf(),
+                detail: format!("{f:?} images are not read (TIFF, PNG, JPEG, BMP and .npy are)"),
+            }),
+            Err(_) => {
+                let text = bytes
+                    .iter()
+                    .take(512)
+                    .all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace());
+                Err(fmt_err(
+                    path,
+                    if text {
+                        format!("the file is text, not an image (no {SIGNATURES} signature)")
+                    } else {
+                        format!("no {SIGNATURES} signature at the start of the file")
+                    },
+                ))
+            }
+        },
     }
 }
 

@@ -61,11 +61,7 @@ fn type_size(typ: u16) -> Option<u64> {
 
 /// Is this a TIFF at all (either byte order, classic or BigTIFF)?
 pub(crate) fn is_tiff(bytes: &[u8]) -> bool {
-    bytes.len() >= 4
-        && (bytes[..4] == [b'I', b'I', 42, 0]
-            || bytes[..4] == [b'M', b'M', 0, 42]
-            || bytes[..4] == [b'I', b'I', 43, 0]
-            || bytes[..4] == [b'M', b'M', 0, 43])
+    crate::format::sniff(bytes) == Some(crate::format::Format::Tiff)
 }
 
 struct Rd<'a> {

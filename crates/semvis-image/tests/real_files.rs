@@ -1,18 +1,27 @@
-//! Every real micrograph in ../shared/data/sem/ reads with the pixel size its metadata states and
-//! its databar removed. Skips (with a message) when the folder is absent, as in a fresh clone.
+//! Every real micrograph in ../shared/data/sem/ beside the repository (or in the folder named by
+//! SEMVIS_SEM_DIR) reads with the pixel size its metadata states and its databar removed. Skips
+//! (with a message) when the folder is absent, as in a fresh clone.
 
 use semvis_image::{read_height_field, CalibrationSource, CropMethod, CropSpec, ReadOptions};
 use std::path::PathBuf;
 
+/// The folder of the real SEM files: `SEMVIS_SEM_DIR` if set, else `../shared/data/sem` beside the
+/// repository (this crate's manifest folder is `crates/semvis-image`, two levels below it).
+fn sem_dir() -> PathBuf {
+    match std::env::var_os("SEMVIS_SEM_DIR") {
+        Some(d) if !d.is_empty() => PathBuf::from(d),
+        _ => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sem"),
+    }
+}
+
 fn sem(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/sem")
-        .join(name);
+    let p = sem_dir().join(name);
     if p.is_file() {
         Some(p)
     } else {
         eprintln!(
-            "skipped: {} is absent (real SEM files live in ../shared/data/sem)",
+            "skipped: {} is absent (real SEM files live in ../shared/data/sem, or where \
+             SEMVIS_SEM_DIR says)",
             p.display()
         );
         None

@@ -76,7 +76,7 @@ pub fn connected_components(g: &Csr) -> Components {
 }
 
 /// Summary measures of an undirected graph.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GraphMeasures {
     /// Number of nodes n.
     pub nodes: u64,
@@ -93,6 +93,8 @@ pub struct GraphMeasures {
     /// Number of triangles.
     pub triangles: u64,
     /// Connected triples (paths of two edges, closed or open): sum over nodes of C(d, 2).
+    /// Result files written before this count was stored lack it; it reads back as 0 there.
+    #[serde(default, deserialize_with = "count_from_json")]
     pub connected_triples: u128,
     /// Global clustering (transitivity) 3 * triangles / connected triples; `None` without any
     /// connected triple.
@@ -104,6 +106,29 @@ pub struct GraphMeasures {
     pub components: u64,
     /// Size of the largest component, in nodes.
     pub largest_component: u64,
+}
+
+/// Reads a 128-bit count from any integer serde hands over: structs flattened into another are
+/// buffered by serde without 128-bit integers, so there the count arrives as a u64 (exact up to
+/// 1.8e19).
+fn count_from_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u128, D::Error> {
+    struct Count;
+    impl serde::de::Visitor<'_> for Count {
+        type Value = u128;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a non-negative integer")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<u128, E> {
+            Ok(v as u128)
+        }
+        fn visit_u128<E: serde::de::Error>(self, v: u128) -> Result<u128, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<u128, E> {
+            u128::try_from(v).map_err(|_| E::custom(format!("count {v} is negative")))
+        }
+    }
+    d.deserialize_any(Count)
 }
 
 /// All the measures of `g`.

@@ -1,6 +1,6 @@
-//! The measures on real SEM micrographs (read from /work/shared/data/sem; skipped if absent): the
-//! extreme number against a direct count, and the census of a real 3D visibility network against
-//! O(n^3) brute force.
+//! The measures on real SEM micrographs (read from the folder named by SEMVIS_SEM_DIR, else from
+//! ../shared/data/sem beside the repository; skipped if absent): the extreme number against a
+//! direct count, and the census of a real 3D visibility network against O(n^3) brute force.
 
 use ndarray::{s, Array2};
 use semvis_image::{read_height_field, ReadOptions};
@@ -9,17 +9,26 @@ use semvis_measures::graph::measure;
 use semvis_measures::triads::{directed_census, triples, undirected_census};
 use semvis_visibility::network::visibility_network;
 use semvis_visibility::series::Criterion;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-const SEM: &str = "/work/shared/data/sem/test_tiff_Zeiss_SEM_1k.tif";
+/// The 1k Zeiss micrograph in `SEMVIS_SEM_DIR` if set, else in `../shared/data/sem` beside the
+/// repository (this crate's manifest folder is `crates/semvis-measures`, two levels below it).
+fn sem_file() -> PathBuf {
+    let dir = match std::env::var_os("SEMVIS_SEM_DIR") {
+        Some(d) if !d.is_empty() => PathBuf::from(d),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sem"),
+    };
+    dir.join("test_tiff_Zeiss_SEM_1k.tif")
+}
 
 fn heights() -> Option<Array2<f32>> {
-    if !Path::new(SEM).exists() {
-        eprintln!("skipped: {SEM} not found");
+    let sem = sem_file();
+    if !sem.exists() {
+        eprintln!("skipped: {} not found", sem.display());
         return None;
     }
     Some(
-        read_height_field(Path::new(SEM), &ReadOptions::default())
+        read_height_field(&sem, &ReadOptions::default())
             .unwrap()
             .heights,
     )

@@ -11,6 +11,33 @@
 //! - [`report`]: the `train --json` object and the rows of `semvis reproduce`'s models section.
 //!
 //! Every model takes raw feature columns (any scaling happens inside it).
+//!
+//! # Example
+//! Multiple regression recovers an exact linear law, `y = 1 + 2 x1 - 3 x2`, from five rows.
+//! (`no_run`: the doctest is compiled and linked but not run, since a doctest binary lives in a
+//! temporary folder where the rpath to the project's libtorch, which this crate links, does not
+//! resolve; the crate's integration tests run [`mr::Mr::fit`] on Table 3.)
+//! ```no_run
+//! use semvis_models::mr::Mr;
+//! use semvis_models::Dataset;
+//!
+//! let x = vec![
+//!     vec![0.0, 0.0],
+//!     vec![1.0, 0.0],
+//!     vec![0.0, 1.0],
+//!     vec![1.0, 1.0],
+//!     vec![2.0, 1.0],
+//! ];
+//! let y: Vec<f64> = x.iter().map(|r| 1.0 + 2.0 * r[0] - 3.0 * r[1]).collect();
+//! let data = Dataset::new(vec!["x1".to_string(), "x2".to_string()], "y", x, y)?;
+//! let mr = Mr::fit(&data)?;
+//! assert!((mr.intercept - 1.0).abs() < 1e-9);
+//! assert!((mr.coefficients[0] - 2.0).abs() < 1e-9);
+//! assert!((mr.coefficients[1] + 3.0).abs() < 1e-9);
+//! assert!((mr.r_squared - 1.0).abs() < 1e-9);
+//! assert!((mr.predict_row(&[3.0, 2.0]) - 1.0).abs() < 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod data;
 pub mod eval;

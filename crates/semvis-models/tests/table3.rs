@@ -1,4 +1,4 @@
-//! The acceptance checks on the article's Table 3 (data/table3.csv).
+//! Acceptance checks of the models on the article's Table 3 (data/table3.csv).
 
 use semvis_models::eval::{train, Cv, MODEL_NAMES};
 use semvis_models::hybrid::Settings;

@@ -1,4 +1,4 @@
-//! Quick wall-clock timings of the 3D network (criterion benches are in the root package's
+//! Quick wall-clock timings of the 3D network (criterion benches are in this crate's
 //! benches/visibility.rs). Run: cargo run -p semvis-visibility --release --example timing [which]
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};

@@ -16,6 +16,25 @@ pub fn write_edge_list(g: &Csr, out: &mut impl Write) -> io::Result<()> {
     w.flush()
 }
 
+/// [`write_edge_list`] after `#` comment lines: `header`, then `node <id> <row> <col>` per node
+/// (`nodes[id]`), so that the file says where each node lies; readers of edge lists skip `#`
+/// lines (networkx's `read_edgelist` among them).
+pub fn write_edge_list_with_nodes(
+    g: &Csr,
+    nodes: &[Node],
+    header: &str,
+    out: &mut impl Write,
+) -> io::Result<()> {
+    assert_eq!(nodes.len(), g.node_count(), "one grid point per node");
+    let mut w = io::BufWriter::new(out);
+    writeln!(w, "# {header}")?;
+    for (i, (r, c)) in nodes.iter().enumerate() {
+        writeln!(w, "# node {i} {r} {c}")?;
+    }
+    write_edge_list(g, &mut w)?;
+    w.flush()
+}
+
 /// Writes the network as GraphML (undirected) with node attributes `x` (column, pixels), `y` (row,
 /// pixels) and `z` (height, units of the field). Node `id`s are the node ids as decimal strings,
 /// the same numbers as in the edge list. `nodes[u]` and `heights[u]` describe node `u`.
@@ -71,6 +90,12 @@ mod tests {
         let mut buf = Vec::new();
         write_edge_list(&g, &mut buf).unwrap();
         assert_eq!(String::from_utf8(buf).unwrap(), "0 2\n1 2\n");
+        let mut buf = Vec::new();
+        write_edge_list_with_nodes(&g, &[(0, 0), (0, 5), (4, 1)], "three", &mut buf).unwrap();
+        assert_eq!(
+            String::from_utf8(buf).unwrap(),
+            "# three\n# node 0 0 0\n# node 1 0 5\n# node 2 4 1\n0 2\n1 2\n"
+        );
         let mut buf = Vec::new();
         write_graphml(&g, &[(0, 0), (0, 5), (4, 1)], &[1.5, 2.0, -0.25], &mut buf).unwrap();
         let text = String::from_utf8(buf).unwrap();

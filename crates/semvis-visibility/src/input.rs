@@ -1,8 +1,9 @@
-//! Reading the inputs of the CLI that are not height fields: 1D series and node lists.
+//! Reading node lists (the CLI's `--nodes-npy`); 1D series are read by
+//! [`semvis_image::series`].
 
 use crate::nodes::Node;
 use crate::VisibilityError;
-use ndarray::{Array1, Array2};
+use ndarray::Array2;
 use ndarray_npy::ReadNpyExt;
 use std::io::Cursor;
 use std::path::Path;
@@ -24,66 +25,6 @@ fn file_error(path: &Path, reason: impl Into<String>) -> VisibilityError {
     VisibilityError::File {
         path: path.to_path_buf(),
         reason: reason.into(),
-    }
-}
-
-/// Reads a series: a `.npy` file holding a 1D array (float or integer; an (n, 1) or (1, n) array is
-/// accepted too), or text with one number per line (blank lines and lines starting with `#` are
-/// skipped). Values must be finite.
-pub fn read_series(path: &Path) -> Result<Vec<f64>, VisibilityError> {
-    let is_npy = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
-    let values = if is_npy {
-        read_npy_values(path)?
-    } else {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| file_error(path, format!("cannot read as text: {e}")))?;
-        let mut v = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let t = line.trim();
-            if t.is_empty() || t.starts_with('#') {
-                continue;
-            }
-            let x: f64 = t
-                .parse()
-                .map_err(|_| file_error(path, format!("line {}: {t:?} is not a number", i + 1)))?;
-            v.push(x);
-        }
-        v
-    };
-    if values.is_empty() {
-        return Err(file_error(path, "the series is empty"));
-    }
-    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err(file_error(path, format!("value {i} is not finite")));
-    }
-    Ok(values)
-}
-
-fn read_npy_values(path: &Path) -> Result<Vec<f64>, VisibilityError> {
-    let bytes = checked_npy_bytes(path)?;
-    macro_rules! try_types {
-        ($($t:ty),*) => {$(
-            if let Ok(a) = Array1::<$t>::read_npy(Cursor::new(&bytes[..])) {
-                return Ok(a.iter().map(|&x| x as f64).collect());
-            }
-            if let Ok(a) = Array2::<$t>::read_npy(Cursor::new(&bytes[..])) {
-                if a.nrows() == 1 || a.ncols() == 1 {
-                    return Ok(a.iter().map(|&x| x as f64).collect());
-                }
-                return Err(file_error(path, format!("a series must be 1D, not {}x{}", a.nrows(), a.ncols())));
-            }
-        )*};
-    }
-    try_types!(f64, f32, i64, i32, i16, u16, u8, i8, u32);
-    // Report the reader's own message for the most common type.
-    match Array1::<f64>::read_npy(Cursor::new(&bytes[..])) {
-        Err(e) => Err(file_error(
-            path,
-            format!("not a readable 1D .npy array: {e}"),
-        )),
-        Ok(_) => unreachable!("handled above"),
     }
 }
 
@@ -138,21 +79,8 @@ mod tests {
     }
 
     #[test]
-    fn huge_declared_shapes_and_empty_files_are_refused_cleanly() {
+    fn huge_declared_node_lists_and_empty_files_are_refused_cleanly() {
         let dir = tempfile::tempdir().unwrap();
-        let s = dir.path().join("big1d.npy");
-        std::fs::write(
-            &s,
-            crafted("{'descr': '<f8', 'fortran_order': False, 'shape': (20000000000,), }"),
-        )
-        .unwrap();
-        let err = read_series(&s).unwrap_err().to_string();
-        assert!(err.starts_with(&format!("{}: ", s.display())), "{err}");
-        assert!(
-            err.contains("20000000000") && err.contains("the file has 16"),
-            "{err}"
-        );
-        assert_eq!(err.matches("big1d.npy").count(), 1, "path once: {err}");
         let n = dir.path().join("bignodes.npy");
         std::fs::write(
             &n,
@@ -166,22 +94,13 @@ mod tests {
         );
         let z = dir.path().join("zero.npy");
         std::fs::write(&z, b"").unwrap();
-        let err = read_series(&z).unwrap_err().to_string();
+        let err = read_nodes_npy(&z).unwrap_err().to_string();
         assert!(err.contains("zero.npy") && err.contains("empty"), "{err}");
     }
 
     #[test]
-    fn reads_text_and_npy_series_and_node_lists() {
+    fn reads_node_lists_and_refuses_bad_ones() {
         let dir = tempfile::tempdir().unwrap();
-        let t = dir.path().join("s.txt");
-        std::fs::write(&t, "# header\n1\n2.5\n\n-3e1\n").unwrap();
-        assert_eq!(read_series(&t).unwrap(), vec![1.0, 2.5, -30.0]);
-        std::fs::write(&t, "1\nabc\n").unwrap();
-        let err = read_series(&t).unwrap_err().to_string();
-        assert!(err.contains("s.txt") && err.contains("line 2"), "{err}");
-        let n = dir.path().join("s.npy");
-        write_npy(&n, &Array1::from(vec![1.0f32, 2.0])).unwrap();
-        assert_eq!(read_series(&n).unwrap(), vec![1.0, 2.0]);
         let nodes = dir.path().join("n.npy");
         write_npy(
             &nodes,
@@ -200,6 +119,6 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("(N, 2)"));
-        assert!(read_series(&dir.path().join("missing.txt")).is_err());
+        assert!(read_nodes_npy(&dir.path().join("missing.npy")).is_err());
     }
 }

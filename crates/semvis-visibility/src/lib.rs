@@ -14,6 +14,24 @@
 //! heights, decided by plain f64 arithmetic where the data provably leave no room for rounding
 //! (all 8- and 16-bit micrographs) and by filtered exact expansion arithmetic otherwise. Node ids
 //! are positions in the node list (row-major for all grid points; the series index in 1D).
+//!
+//! # Example
+//! The series 3, 1, 2, 4. Naturally every pair sees each other (the lines 3-2, 1-4 and 3-4 pass
+//! above the points between), so the NVG is the complete graph on 4 nodes; horizontally 1 and 4 do
+//! not (2 is not below min(1, 4)), so the HVG has 5 edges.
+//! ```
+//! use semvis_visibility::series::visibility_graph;
+//! use semvis_visibility::Criterion;
+//!
+//! let y = [3.0, 1.0, 2.0, 4.0];
+//! let nvg = visibility_graph(&y, Criterion::Natural)?;
+//! assert_eq!(nvg.edge_count(), 6);
+//! let hvg = visibility_graph(&y, Criterion::Horizontal)?;
+//! assert_eq!(hvg.edge_count(), 5);
+//! assert!(!hvg.has_edge(1, 3));
+//! assert_eq!(hvg.degrees(), vec![3, 2, 3, 2]);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod export;
 pub mod graph;

@@ -124,6 +124,18 @@ impl FromStr for NodeSpec {
     }
 }
 
+impl std::fmt::Display for NodeSpec {
+    /// The text [`NodeSpec::from_str`] parses: `all`, `lattice:RxC`, `random:N`, `extrema`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NodeSpec::All => f.write_str("all"),
+            NodeSpec::Lattice { rows, cols } => write!(f, "lattice:{rows}x{cols}"),
+            NodeSpec::Random { count } => write!(f, "random:{count}"),
+            NodeSpec::Extrema => f.write_str("extrema"),
+        }
+    }
+}
+
 impl NodeSpec {
     /// The node list of this spec over the field `z`; `seed` is used by `Random` only.
     pub fn build(&self, z: &Array2<f32>, seed: u64) -> Result<Vec<Node>, VisibilityError> {

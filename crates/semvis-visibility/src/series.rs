@@ -38,6 +38,27 @@ impl Criterion {
     }
 }
 
+impl std::fmt::Display for Criterion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Criterion {
+    type Err = String;
+
+    /// Parses `natural` or `horizontal`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "natural" => Ok(Criterion::Natural),
+            "horizontal" => Ok(Criterion::Horizontal),
+            other => Err(format!(
+                "{other:?} is not a criterion (natural or horizontal)"
+            )),
+        }
+    }
+}
+
 /// Values beyond this magnitude are refused: the exact arithmetic needs headroom against overflow.
 const MAX_ABS: f64 = 1e270;
 

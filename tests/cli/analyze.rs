@@ -1,23 +1,16 @@
 //! End-to-end tests of `semvis analyze` (and `semvis synth`) through the binary.
 
+use crate::common::{
+    data, json_file, lcg, root, run, s, sem_dir, semvis, stderr, tempdir, write_npy_f64,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-const BIN: &str = env!("CARGO_BIN_EXE_semvis");
-
-fn semvis(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("run semvis")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::process::{Output, Stdio};
 
 /// Writes the synthetic set (8-bit Zeiss-bar TIFF, 16-bit FEI-bar TIFF, palette TIFF, 8- and 16-bit
 /// PNG) of `cols x rows` into `dir`; returns the file names.
 fn synth(dir: &Path, cols: usize, rows: usize) -> Vec<String> {
-    let out = semvis(&[
+    let out = run(&[
         "synth",
         s(dir),
         "--cols",
@@ -78,7 +71,7 @@ fn analyze(inputs: &[&Path], out: &Path, extra: &[&str]) -> Output {
     args.extend(inputs.iter().map(|p| s(p)));
     args.extend(["--out", s(out), "--nodes", "random:150", "--quiet"]);
     args.extend(extra);
-    semvis(&args)
+    run(&args)
 }
 
 fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -94,8 +87,8 @@ fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         .collect()
 }
 
-/// The folder of the end-to-end test: five good micrographs of four kinds, a truncated
-/// TIFF, a text file, a text file named .tif, and a subfolder with one more micrograph.
+/// A mixed input folder: five good micrographs of four kinds, a truncated TIFF, a text file, a
+/// text file named .tif, and a subfolder with one more micrograph.
 fn mixed_folder(root: &Path) -> (PathBuf, Vec<String>) {
     let dir = root.join("in");
     let mut good = synth(&dir, 64, 48);
@@ -113,7 +106,7 @@ fn mixed_folder(root: &Path) -> (PathBuf, Vec<String>) {
 
 #[test]
 fn folder_with_good_and_bad_files_then_a_second_run_does_no_work() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let (dir, good) = mixed_folder(tmp.path());
     let out = tmp.path().join("out");
     let run = analyze(&[&dir], &out, &["--recursive", "--jobs", "2"]);
@@ -229,7 +222,7 @@ fn folder_with_good_and_bad_files_then_a_second_run_does_no_work() {
 
     // Without --recursive the subfolder is skipped with a note.
     let flat = tmp.path().join("flat");
-    let run = semvis(&[
+    let run = crate::common::run(&[
         "analyze",
         s(&dir),
         "--out",
@@ -244,7 +237,7 @@ fn folder_with_good_and_bad_files_then_a_second_run_does_no_work() {
 
 #[test]
 fn a_killed_batch_resumes_to_the_uninterrupted_result() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let dir = tmp.path().join("in");
     let mut names = synth(&dir, 96, 72);
     names.extend(synth(&dir, 80, 64));
@@ -254,16 +247,12 @@ fn a_killed_batch_resumes_to_the_uninterrupted_result() {
     let reference = tmp.path().join("ref");
     let mut args = vec!["analyze", s(&dir), "--out", s(&reference), "--jobs", "2"];
     args.extend(extra);
-    assert!(semvis(&args).status.success());
+    assert!(run(&args).status.success());
 
     let out = tmp.path().join("out");
     let mut args = vec!["analyze", s(&dir), "--out", s(&out), "--jobs", "1"];
     args.extend(extra);
-    let mut child = Command::new(BIN)
-        .args(&args)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = semvis().args(&args).stderr(Stdio::null()).spawn().unwrap();
     let jsons = |d: &Path| -> usize {
         std::fs::read_dir(d)
             .map(|r| {
@@ -302,7 +291,7 @@ fn a_killed_batch_resumes_to_the_uninterrupted_result() {
 
     let mut args = vec!["analyze", s(&dir), "--out", s(&out), "--jobs", "1"];
     args.extend(["--nodes", "random:2000", "--resample", "0"]);
-    let rerun = semvis(&args);
+    let rerun = run(&args);
     assert!(rerun.status.success());
     let msg = String::from_utf8_lossy(&rerun.stderr);
     assert!(
@@ -321,7 +310,7 @@ fn a_killed_batch_resumes_to_the_uninterrupted_result() {
 
 #[test]
 fn figures_and_edge_lists_are_written_and_listed() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let dir = tmp.path().join("in");
     let names = synth(&dir, 64, 48);
     let one = dir.join(&names[3]);
@@ -370,17 +359,17 @@ fn figures_and_edge_lists_are_written_and_listed() {
 
 #[test]
 fn usage_errors_exit_1() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let out = tmp.path().join("o");
-    assert_eq!(semvis(&["analyze"]).status.code(), Some(1));
+    assert_eq!(run(&["analyze"]).status.code(), Some(1));
     assert_eq!(
-        semvis(&["analyze", "--no-such-flag", "x"]).status.code(),
+        run(&["analyze", "--no-such-flag", "x"]).status.code(),
         Some(1)
     );
-    let missing = semvis(&["analyze", s(&tmp.path().join("nope")), "--out", s(&out)]);
+    let missing = run(&["analyze", s(&tmp.path().join("nope")), "--out", s(&out)]);
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope"));
-    let bad = semvis(&[
+    let bad = run(&[
         "analyze",
         s(tmp.path()),
         "--out",
@@ -390,7 +379,7 @@ fn usage_errors_exit_1() {
     ]);
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--nodes"));
-    let help = semvis(&["analyze", "--help"]);
+    let help = run(&["analyze", "--help"]);
     assert_eq!(help.status.code(), Some(0));
     let text = String::from_utf8_lossy(&help.stdout);
     assert!(text.contains("Exit status: 0 all micrographs succeeded, 2 some failed, 1 usage error"));
@@ -399,23 +388,21 @@ fn usage_errors_exit_1() {
 #[test]
 fn the_shipped_and_real_micrographs_analyse() {
     // data/micrographs ships four synthetic files; the real SEM TIFFs are read where present.
-    let tmp = tempfile::tempdir().unwrap();
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/micrographs");
+    let tmp = tempdir();
+    let shipped = root().join("data/micrographs");
     let out = tmp.path().join("shipped");
-    let run = analyze(&[&data], &out, &[]);
+    let run = analyze(&[&shipped], &out, &[]);
     assert!(
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
     assert_eq!(features(&out).1.len(), 4);
-    let sem = Path::new("/work/shared/data/sem");
-    if !sem.exists() {
-        eprintln!("skipping the real SEM files: {} is absent", sem.display());
+    let Some(sem) = sem_dir() else {
         return;
-    }
+    };
     let out = tmp.path().join("sem");
-    let run = analyze(&[sem], &out, &[]);
+    let run = analyze(&[&sem], &out, &[]);
     // The three FEI files are blank (all zeros in the scanned area): a clear fractal-stage error.
     assert_eq!(run.status.code(), Some(2));
     let (_, rows) = features(&out);
@@ -429,11 +416,11 @@ fn the_shipped_and_real_micrographs_analyse() {
 
 #[test]
 fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let t = tmp.path();
-    let table3 = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/table3.csv");
+    let table3 = data("table3.csv");
     let model = t.join("model");
-    let train = semvis(&[
+    let train = run(&[
         "train",
         "--csv",
         s(&table3),
@@ -472,7 +459,7 @@ fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
         "specimen,x1_temperature_c,x2_speed_mm_s,x6_carbides,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn\nS1,1000,2,85,1.93,2.28,0.2\nS2,1000,3,85,1.96,2.26,0.224\n",
     )
     .unwrap();
-    let joined = semvis(&[
+    let joined = run(&[
         "predict",
         "--model",
         s(&model),
@@ -486,7 +473,7 @@ fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
         "{}",
         String::from_utf8_lossy(&joined.stderr)
     );
-    let direct = semvis(&["predict", "--model", s(&model), "--csv", s(&by_hand)]);
+    let direct = run(&["predict", "--model", s(&model), "--csv", s(&by_hand)]);
     assert!(direct.status.success());
     let (a, b) = (
         String::from_utf8(joined.stdout).unwrap(),
@@ -506,4 +493,23 @@ fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
     let notes = String::from_utf8_lossy(&joined.stderr);
     assert!(notes.contains("left out: S3"), "{notes}");
     assert!(notes.contains("Z7_a.tif"), "{notes}");
+}
+
+#[test]
+fn analyze_random_nodes_beyond_pixel_count_uses_every_pixel() {
+    let dir = tempdir();
+    let img = write_npy_f64(dir.path(), "small16.npy", &[16, 16], &lcg(256, 7));
+    let out = dir.path().join("an16");
+    let o = run(&["analyze", s(&img), "--out", s(&out), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json_file(&out.join("small16.npy.json"));
+    let net = &v["result"]["network"];
+    assert_eq!(net["node_set"], "random:1000");
+    assert_eq!(net["nodes"], 256, "{net}");
+    // 8 x 8: the network stage does not fail (the series is then too short for R/S).
+    let img8 = write_npy_f64(dir.path(), "small8.npy", &[8, 8], &lcg(64, 8));
+    let out8 = dir.path().join("an8");
+    let _ = run(&["analyze", s(&img8), "--out", s(&out8), "-q"]);
+    let v = json_file(&out8.join("small8.npy.json"));
+    assert_ne!(v["error"]["stage"], "network", "{v}");
 }

@@ -1,12 +1,12 @@
 //! Criterion benchmarks of the image stage: reading + lifting a 2048x1536 micrograph (decode,
 //! calibrate, databar detection/crop, optional resampling and levelling).
-//! Run with `cargo bench --bench image`.
+//! Run with `cargo bench -p semvis-image --bench image`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use semvis::image::micrograph::{
+use semvis_image::micrograph::{
     encode_micrograph, BitDepth, FileFormat, MicrographSpec, SurfaceKind,
 };
-use semvis::image::{read_height_field, ReadOptions};
+use semvis_image::{read_height_field, ReadOptions};
 use std::path::PathBuf;
 
 fn read_and_lift(c: &mut Criterion) {
@@ -36,7 +36,7 @@ fn read_and_lift(c: &mut Criterion) {
         inputs.push((format!("{bits:?} {format:?}"), p));
     }
     let zeiss = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sem/ZEISS_SEM_multipage.tif");
+        .join("../../../shared/data/sem/ZEISS_SEM_multipage.tif");
     if zeiss.is_file() {
         inputs.push(("Zeiss palette TIFF page 1".into(), zeiss));
     } else {

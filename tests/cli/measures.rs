@@ -1,46 +1,18 @@
-//! End-to-end tests of the measures and statistics commands: triads, stats, correlate, precision,
-//! reproduce.
+//! End-to-end tests of the measures and statistics commands: triads, stats (with its errors for
+//! bad columns), correlate, precision, reproduce.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn semvis(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json_of(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_owned()
-}
+use crate::common::{json_of, root, run, run_in_root, s, stderr, tempdir, write_file};
 
 #[test]
 fn triads_of_a_hand_worked_undirected_graph() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     // Triangle 0-1-2, edge 2-3, node 4 isolated (declared with --nodes 5).
-    let f = write(
+    let f = write_file(
         dir.path(),
         "g.txt",
         "# test graph\n0 1\n1 2\n2 0\n2 3 # pendant\n",
     );
-    let out = semvis(&["triads", "--edges", &f, "--nodes", "5", "--json"]);
+    let out = run_in_root(&["triads", "--edges", s(&f), "--nodes", "5", "--json"]);
     let j = json_of(&out);
     assert_eq!(j["nodes"], 5);
     assert_eq!(j["edges"], 4);
@@ -68,14 +40,20 @@ fn triads_of_a_hand_worked_undirected_graph() {
 
 #[test]
 fn triads_directed_cycle_and_bad_input() {
-    let dir = tempfile::tempdir().unwrap();
-    let f = write(dir.path(), "c.txt", "0 1\n1 2\n2 0\n");
-    let j = json_of(&semvis(&["triads", "--edges", &f, "--directed", "--json"]));
+    let dir = tempdir();
+    let f = write_file(dir.path(), "c.txt", "0 1\n1 2\n2 0\n");
+    let j = json_of(&run_in_root(&[
+        "triads",
+        "--edges",
+        s(&f),
+        "--directed",
+        "--json",
+    ]));
     assert_eq!(j["edges"], 3);
     assert_eq!(j["triad_census"]["030C"], 1);
     assert_eq!(j["triad_census"]["300"], 0);
-    let bad = write(dir.path(), "bad.txt", "0 1\n1 two\n");
-    let out = semvis(&["triads", "--edges", &bad]);
+    let bad = write_file(dir.path(), "bad.txt", "0 1\n1 two\n");
+    let out = run_in_root(&["triads", "--edges", s(&bad)]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.txt") && err.contains("line 2"), "{err}");
@@ -83,7 +61,7 @@ fn triads_directed_cycle_and_bad_input() {
 
 #[test]
 fn stats_of_table5_gives_the_ten_statistics() {
-    let out = semvis(&["stats", "--csv", "data/table5.csv", "--json"]);
+    let out = run_in_root(&["stats", "--csv", "data/table5.csv", "--json"]);
     // The specimen column is text: skipped with a note.
     assert!(String::from_utf8_lossy(&out.stderr).contains("\"specimen\""));
     let j = json_of(&out);
@@ -93,7 +71,7 @@ fn stats_of_table5_gives_the_ten_statistics() {
     assert!((edges["kurtosis"].as_f64().unwrap() - 7.454659).abs() < 1e-6);
     assert!((edges["coefficient_of_dispersion"].as_f64().unwrap() - 0.1024648).abs() < 1e-7);
     assert!(j.get("specimen").is_none());
-    let one = json_of(&semvis(&[
+    let one = json_of(&run_in_root(&[
         "stats",
         "--csv",
         "data/table5.csv",
@@ -103,14 +81,14 @@ fn stats_of_table5_gives_the_ten_statistics() {
     ]));
     assert_eq!(one.as_object().unwrap().len(), 1);
     assert_eq!(one["extreme_number"]["mean"], 121792.0);
-    let out = semvis(&["stats", "--csv", "data/table5.csv", "--columns", "nope"]);
+    let out = run_in_root(&["stats", "--csv", "data/table5.csv", "--columns", "nope"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no column named \"nope\""));
 }
 
 #[test]
 fn correlate_and_precision_on_the_article_tables() {
-    let j = json_of(&semvis(&[
+    let j = json_of(&run_in_root(&[
         "correlate",
         "--csv",
         "data/table3.csv",
@@ -126,7 +104,7 @@ fn correlate_and_precision_on_the_article_tables() {
         let v = j[key].as_f64().unwrap();
         assert!((-1.0..=1.0).contains(&v), "{key} {v}");
     }
-    let j = json_of(&semvis(&[
+    let j = json_of(&run_in_root(&[
         "precision",
         "--csv",
         "data/table4.csv",
@@ -143,7 +121,7 @@ fn correlate_and_precision_on_the_article_tables() {
 
 #[test]
 fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
-    let out = semvis(&["reproduce"]);
+    let out = run_in_root(&["reproduce"]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(text.contains("36 of 36 values match"), "{text}");
@@ -164,7 +142,7 @@ fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
             .unwrap_or_else(|| panic!("no row for {model}: {text}"));
         assert!(row.trim_end().ends_with(article), "{row}");
     }
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     for f in ["table3.csv", "table4.csv", "table5.csv", "table6.csv"] {
         std::fs::copy(root().join("data").join(f), dir.path().join(f)).unwrap();
     }
@@ -175,7 +153,7 @@ fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
         t4.replace("S14,19,", "S14,29,"),
     )
     .unwrap();
-    let out = semvis(&[
+    let out = run_in_root(&[
         "reproduce",
         "--no-models",
         "--data",
@@ -183,4 +161,66 @@ fn reproduce_matches_the_article_and_fails_on_a_changed_table() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("NO"));
+}
+
+const TABLE: &str = "specimen,a,b\nS1,1,2\nS2,NaN,3\nS3,3,4\n";
+
+#[test]
+fn stats_named_column_with_nan_is_an_error_naming_row() {
+    let dir = tempdir();
+    let p = write_file(dir.path(), "nan.csv", TABLE);
+    let o = run(&["stats", "--csv", s(&p), "--columns", "a", "--json"]);
+    assert!(
+        !o.status.success(),
+        "stdout {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let e = stderr(&o);
+    assert!(
+        e.contains("nan.csv") && e.contains("\"a\"") || e.contains("nan.csv") && e.contains(" a"),
+        "{e}"
+    );
+    assert!(e.contains('2'), "row 2 named: {e}");
+}
+
+#[test]
+fn stats_blank_cell_in_mostly_numeric_column_is_an_error_without_columns() {
+    let dir = tempdir();
+    let p = write_file(
+        dir.path(),
+        "blank.csv",
+        "specimen,a,b\nS1,1,2\nS2,,3\nS3,3,4\n",
+    );
+    let o = run(&["stats", "--csv", s(&p), "--json"]);
+    assert!(
+        !o.status.success(),
+        "stdout {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(stderr(&o).contains("blank.csv"), "{}", stderr(&o));
+}
+
+#[test]
+fn stats_skips_a_text_column_and_describes_the_numeric_ones() {
+    let dir = tempdir();
+    let p = write_file(dir.path(), "ok.csv", "specimen,a\nS1,1\nS2,2\nS3,3\n");
+    let o = run(&["stats", "--csv", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("\"specimen\" is not numeric"));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let m = v.as_object().unwrap();
+    assert_eq!(m.keys().collect::<Vec<_>>(), vec!["a"]);
+}
+
+#[test]
+fn stats_file_without_numeric_column_is_an_error() {
+    let dir = tempdir();
+    let p = write_file(dir.path(), "text.csv", "name,colour\nx,red\ny,blue\n");
+    let o = run(&["stats", "--csv", s(&p), "--json"]);
+    assert!(
+        !o.status.success(),
+        "stdout {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(stderr(&o).contains("no numeric column"), "{}", stderr(&o));
 }

@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the measures stage. Run with `cargo bench --bench measures`.
+//! Criterion benchmarks of the measures stage. Run with
+//! `cargo bench -p semvis-measures --bench measures`.
 //!
 //! The triad census at the article's two possible scales (see issue 5): dense, G(n = 6000,
 //! p = 0.2) with about 3.6 million edges, and sparse, n = 10^6 nodes with m = 5 * 10^6 random edges.
@@ -7,8 +8,8 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use semvis::measures::triads::{directed_census, undirected_census};
-use semvis::visibility::graph::Csr;
+use semvis_measures::triads::{directed_census, undirected_census};
+use semvis_visibility::graph::Csr;
 
 /// Erdős-Rényi G(n, p), seeded.
 fn gnp(n: u32, p: f64, seed: u64) -> Csr {

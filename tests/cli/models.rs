@@ -1,22 +1,17 @@
-//! End-to-end tests of `semvis train` and `semvis predict` on the article's Table 3.
+//! End-to-end tests of `semvis train` and `semvis predict` on the article's Table 3, and the
+//! messages of `train` for unusable tables.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn semvis() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-}
+use crate::common::{data, run, s, semvis, stderr, tempdir, write_file};
+use std::path::{Path, PathBuf};
 
 fn table3() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join("table3.csv")
+    data("table3.csv")
 }
 
 const FEATURES: &str =
     "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides";
 
-fn train(dir: &std::path::Path) -> serde_json::Value {
+fn train(dir: &Path) -> serde_json::Value {
     let out = semvis()
         .args(["train", "--csv"])
         .arg(table3())
@@ -45,7 +40,7 @@ fn train(dir: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn train_reports_every_model_and_a_reloaded_model_predicts_bit_identically() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let report = train(dir.path());
     let models = report["models"].as_object().unwrap();
     for name in ["mr", "nn", "gp", "hybrid", "mean"] {
@@ -118,7 +113,7 @@ fn train_reports_every_model_and_a_reloaded_model_predicts_bit_identically() {
 
 #[test]
 fn predict_names_the_missing_column_and_the_bad_cell() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     // A cheap bundle: the point here is the error messages of predict.
     let out = semvis()
         .args(["train", "--csv"])
@@ -229,4 +224,58 @@ fn train_rejects_bad_options_and_names_the_problem() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("k=1"));
+}
+
+fn train_err(csv: &Path, features: &str) -> String {
+    let o = run(&[
+        "train",
+        "--csv",
+        s(csv),
+        "--target",
+        "y",
+        "--features",
+        features,
+    ]);
+    assert!(
+        !o.status.success(),
+        "stdout {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    stderr(&o)
+}
+
+#[test]
+fn train_errors_name_file_row_and_column() {
+    let dir = tempdir();
+    let few = write_file(dir.path(), "few.csv", "a,b,y\n1,2,5\n2,5,3\n3,1,4\n");
+    let e = train_err(&few, "a,b");
+    assert!(
+        e.contains("few.csv") && e.contains("3 rows are too few"),
+        "{e}"
+    );
+    let zero = write_file(
+        dir.path(),
+        "zero.csv",
+        "a,b,y\n1,2,5\n2,5,3\n3,1,0\n4,4,2\n5,0,6\n",
+    );
+    let e = train_err(&zero, "a,b");
+    assert!(
+        e.contains("zero.csv") && e.contains("data row 3") && e.contains("\"y\""),
+        "{e}"
+    );
+    let e = train_err(&zero, "a,a");
+    assert!(
+        e.contains("--features") && e.contains("\"a\" is given twice"),
+        "{e}"
+    );
+    let c = write_file(
+        dir.path(),
+        "const.csv",
+        "a,k,y\n1,9,5\n2,9,3\n3,9,1\n4,9,2\n5,9,6\n",
+    );
+    let e = train_err(&c, "a,k");
+    assert!(
+        e.contains("const.csv") && e.contains("\"k\" is constant"),
+        "{e}"
+    );
 }

@@ -1,12 +1,12 @@
 //! Criterion benchmarks of the fractal stage on a 2048 x 1536 surface (the size of a Zeiss SEM
-//! frame). Run with `cargo bench --bench fractal`.
+//! frame). Run with `cargo bench -p semvis-fractal --bench fractal`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use semvis::fractal::{
+use semvis_fractal::{
     box_dimension, differential_box_counting, surface_hurst, BoxOptions, Estimator, HurstOptions,
     Order, SeriesKind,
 };
-use semvis::image::synth::{fbm_surface, fractional_gaussian_noise};
+use semvis_image::synth::{fbm_surface, fractional_gaussian_noise};
 
 fn fractal_2048x1536(c: &mut Criterion) {
     let z = fbm_surface(1536, 2048, 0.6, 1);
@@ -37,7 +37,7 @@ fn fractal_2048x1536(c: &mut Criterion) {
     let x = fractional_gaussian_noise(1 << 16, 0.7, 2);
     c.bench_function("hurst: R/S + DFA + variogram of 2^16 fGn", |b| {
         b.iter(|| {
-            semvis::fractal::estimate(black_box(&x), SeriesKind::Noise, &HurstOptions::default())
+            semvis_fractal::estimate(black_box(&x), SeriesKind::Noise, &HurstOptions::default())
                 .unwrap()
         })
     });

@@ -1,17 +1,7 @@
-//! End-to-end tests of the `semvis` program.
+//! The program as a whole: `--version`, a first command on a shipped table, and the error for a
+//! missing input.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn semvis() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-}
-
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(name)
-}
+use crate::common::{data, semvis};
 
 #[test]
 fn version_names_the_package_version() {

@@ -1,38 +1,8 @@
 //! End-to-end tests of `semvis heightfield`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn semvis() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-}
-
-fn micrograph(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data/micrographs")
-        .join(name)
-}
-
-fn sem(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sem")
-        .join(name);
-    if p.is_file() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
-    }
-}
-
-fn json_of(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use crate::common::{json_of, micrograph, sem_dir, sem_file, semvis, tempdir};
+use std::path::Path;
+use std::process::Output;
 
 fn heightfield(args: &[&str], image: &Path) -> Output {
     semvis()
@@ -85,7 +55,7 @@ fn uncalibrated_is_null_in_json_and_said_plainly_in_text() {
 
 #[test]
 fn resample_level_and_saved_files() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let p = micrograph("fbm_h070_256x192_16bit_feibar.tif");
     let npy = dir.path().join("h.npy");
     let png = dir.path().join("h.png");
@@ -149,7 +119,10 @@ fn crop_options_none_bottom_and_rectangle() {
 
 #[test]
 fn real_fei_file_reports_pixel_size_databar_and_warnings() {
-    if let Some(p) = sem("FEI-Helios-Ebeam-8bits.tif") {
+    if sem_dir().is_none() {
+        return;
+    }
+    if let Some(p) = sem_file("FEI-Helios-Ebeam-8bits.tif") {
         let j = json_of(&heightfield(&["--json"], &p));
         assert_eq!(j["pixel_size_m"], 3.3724e-6);
         assert_eq!(j["calibration_source"], "fei-metadata");
@@ -159,7 +132,7 @@ fn real_fei_file_reports_pixel_size_databar_and_warnings() {
         );
         assert!(j["instrument"].as_str().unwrap().starts_with("FEI"));
     }
-    if let Some(p) = sem("FEI-Helios-navcam-with-no-IRBeam-bad-floats.tif") {
+    if let Some(p) = sem_file("FEI-Helios-navcam-with-no-IRBeam-bad-floats.tif") {
         let out = heightfield(&["--json"], &p);
         let j = json_of(&out);
         assert!(j["pixel_size_m"].is_null());
@@ -170,7 +143,7 @@ fn real_fei_file_reports_pixel_size_databar_and_warnings() {
             .any(|w| w.as_str().unwrap().contains("notafloat")));
         assert!(String::from_utf8_lossy(&out.stderr).contains("warning"));
     }
-    if let Some(p) = sem("ZEISS_SEM_multipage.tif") {
+    if let Some(p) = sem_file("ZEISS_SEM_multipage.tif") {
         let j = json_of(&heightfield(
             &["--json", "--page", "2", "--resample", "256"],
             &p,
@@ -189,7 +162,7 @@ fn real_fei_file_reports_pixel_size_databar_and_warnings() {
 
 #[test]
 fn bad_input_exits_non_zero_naming_the_file() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let empty = dir.path().join("empty.tif");
     std::fs::write(&empty, b"").unwrap();
     let text = dir.path().join("readme.tif");

@@ -1,12 +1,9 @@
 //! The two executables: `semvis` runs without libtorch and hands the models commands to
 //! `semvis-models`, which sits beside it.
 
+use crate::common::{data, root, semvis, semvis_models, tempdir, SEMVIS};
 use std::path::Path;
 use std::process::Command;
-
-const SEMVIS: &str = env!("CARGO_BIN_EXE_semvis");
-const SEMVIS_MODELS: &str = env!("CARGO_BIN_EXE_semvis-models");
-const TABLE3: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/table3.csv");
 
 /// A copy of `semvis` alone in a fresh folder, where its rpath to the project's libtorch does not
 /// resolve: if it needed libtorch, the dynamic loader would refuse to start it.
@@ -19,10 +16,11 @@ fn lone_copy(dir: &Path) -> std::path::PathBuf {
 
 #[test]
 fn semvis_starts_without_libtorch_and_names_the_missing_models_binary() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = tempdir();
     let lone = lone_copy(tmp.path());
     let out = Command::new(&lone)
-        .args(["summary", TABLE3])
+        .arg("summary")
+        .arg(data("table3.csv"))
         .env_remove("LD_LIBRARY_PATH")
         .output()
         .unwrap();
@@ -47,13 +45,15 @@ fn semvis_starts_without_libtorch_and_names_the_missing_models_binary() {
 
 #[test]
 fn models_commands_run_the_same_through_either_executable() {
-    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
-    let via_semvis = Command::new(SEMVIS)
-        .args(["reproduce", "--no-models", "--json", "--data", data])
+    let data = root().join("data");
+    let via_semvis = semvis()
+        .args(["reproduce", "--no-models", "--json", "--data"])
+        .arg(&data)
         .output()
         .unwrap();
-    let direct = Command::new(SEMVIS_MODELS)
-        .args(["reproduce", "--no-models", "--json", "--data", data])
+    let direct = semvis_models()
+        .args(["reproduce", "--no-models", "--json", "--data"])
+        .arg(&data)
         .output()
         .unwrap();
     assert!(via_semvis.status.success() && direct.status.success());
@@ -61,9 +61,6 @@ fn models_commands_run_the_same_through_either_executable() {
     assert!(String::from_utf8_lossy(&direct.stdout).contains("\"matches\": true"));
 
     // A usage error is reported by the parse in `semvis` itself, with its exit code.
-    let bad = Command::new(SEMVIS)
-        .args(["train", "--no-such-flag"])
-        .output()
-        .unwrap();
+    let bad = semvis().args(["train", "--no-such-flag"]).output().unwrap();
     assert_eq!(bad.status.code(), Some(1));
 }

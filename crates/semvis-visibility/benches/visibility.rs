@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the visibility stage (issue 4). Run with `cargo bench --bench visibility`.
+//! Criterion benchmarks of the visibility stage (issue 4). Run with
+//! `cargo bench -p semvis-visibility --bench visibility`.
 //!
 //! - 1D NVG and HVG of 10^6 points (uniform noise and a random walk), counts only and with edges;
 //! - the exact 3D network: 4096 nodes (64x64 lattice) over a 1024x768 terrain, counts only and with
@@ -13,10 +14,10 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use semvis::visibility::network::Terrain;
-use semvis::visibility::nodes;
-use semvis::visibility::series::{visibility_counts, visibility_graph};
-use semvis::visibility::Criterion as Vis;
+use semvis_visibility::network::Terrain;
+use semvis_visibility::nodes;
+use semvis_visibility::series::{visibility_counts, visibility_graph};
+use semvis_visibility::Criterion as Vis;
 use std::time::Duration;
 
 fn iid_field(rows: usize, cols: usize, seed: u64) -> Array2<f32> {
@@ -88,8 +89,8 @@ fn network_3d(c: &mut Criterion) {
     });
 
     let zeiss = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sem/test_tiff_Zeiss_SEM_1k.tif");
-    match semvis::image::read_height_field(&zeiss, &semvis::image::ReadOptions::default()) {
+        .join("../../../shared/data/sem/test_tiff_Zeiss_SEM_1k.tif");
+    match semvis_image::read_height_field(&zeiss, &semvis_image::ReadOptions::default()) {
         Ok(f) => {
             let (rows, cols) = f.heights.dim();
             let random = nodes::random(rows, cols, 6000, 1).unwrap();

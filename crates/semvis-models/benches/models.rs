@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the models stage. Run with `cargo bench --bench models`.
+//! Criterion benchmarks of the models stage. Run with
+//! `cargo bench -p semvis-models --bench models`.
 //!
 //! One genetic-programming run with the article's Table 2 settings (population 500, 100
 //! generations) on Table 3, and the network's training on Table 3 (Table 1 settings, 6-8-8-1,
@@ -6,15 +7,15 @@
 //! batched in one libtorch run.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use semvis::models::gp::{Gp, GpConfig};
-use semvis::models::nn::{Nn, NnConfig};
-use semvis::models::report::{TABLE3_FEATURES, TABLE3_TARGET};
-use semvis::models::Dataset;
+use semvis_models::gp::{Gp, GpConfig};
+use semvis_models::nn::{Nn, NnConfig};
+use semvis_models::report::{TABLE3_FEATURES, TABLE3_TARGET};
+use semvis_models::Dataset;
 use std::path::PathBuf;
 
 fn table3() -> Dataset {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/table3.csv");
-    let table = semvis::stats::Table::read(path).expect("data/table3.csv");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/table3.csv");
+    let table = semvis_stats::Table::read(path).expect("data/table3.csv");
     let features: Vec<String> = TABLE3_FEATURES.iter().map(|s| s.to_string()).collect();
     Dataset::from_table(&table, &features, TABLE3_TARGET).expect("Table 3 columns")
 }

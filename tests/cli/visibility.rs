@@ -1,54 +1,21 @@
 //! End-to-end tests of `semvis network` and `semvis vg1d`.
 
-use std::path::Path;
-use std::process::Command;
-
-fn semvis() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-}
-
-/// A little-endian NumPy v1.0 file: `descr` such as "<f4", C order.
-fn write_npy(path: &Path, descr: &str, shape: &[usize], data: &[u8]) {
-    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let shape_text = if shape.len() == 1 {
-        format!("({},)", dims[0])
-    } else {
-        format!("({})", dims.join(", "))
-    };
-    let mut header =
-        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    bytes.extend_from_slice(data);
-    std::fs::write(path, bytes).unwrap();
-}
-
-fn f32_field(path: &Path, rows: usize, cols: usize, values: &[f32]) {
-    let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    write_npy(path, "<f4", &[rows, cols], &data);
-}
+use crate::common::{json_of, run, semvis, tempdir, write_npy_f32, write_npy_f64, write_npy_i64};
 
 fn run_json(args: &[&str]) -> serde_json::Value {
-    let out = semvis().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    json_of(&run(args))
 }
 
 #[test]
 fn network_of_the_hand_worked_3x3_field() {
-    let dir = tempfile::tempdir().unwrap();
-    let z = dir.path().join("z.npy");
+    let dir = tempdir();
     // 1 0 1 / 0 5 0 / 1 0 1: the 20 pairs of 8-neighbours plus the 4 corner pairs along the sides.
-    f32_field(&z, 3, 3, &[1., 0., 1., 0., 5., 0., 1., 0., 1.]);
+    let z = write_npy_f32(
+        dir.path(),
+        "z.npy",
+        &[3, 3],
+        &[1., 0., 1., 0., 5., 0., 1., 0., 1.],
+    );
     let (edges, graphml) = (dir.path().join("e.txt"), dir.path().join("g.graphml"));
     let j = run_json(&[
         "network",
@@ -107,14 +74,13 @@ fn network_of_the_hand_worked_3x3_field() {
 
 #[test]
 fn network_matches_the_library_for_node_sets_and_kinds() {
-    let dir = tempfile::tempdir().unwrap();
-    let z_path = dir.path().join("z.npy");
+    let dir = tempdir();
     let (rows, cols) = (30, 41);
     // A deterministic rough field (integer grey levels).
     let values: Vec<f32> = (0..rows * cols)
         .map(|i| ((i * 7919) % 251) as f32)
         .collect();
-    f32_field(&z_path, rows, cols, &values);
+    let z_path = write_npy_f32(dir.path(), "z.npy", &[rows, cols], &values);
     let z = ndarray::Array2::from_shape_vec((rows, cols), values).unwrap();
     let t = semvis::visibility::network::Terrain::new(&z).unwrap();
     let ns = semvis::visibility::nodes::random(rows, cols, 200, 4).unwrap();
@@ -134,12 +100,7 @@ fn network_matches_the_library_for_node_sets_and_kinds() {
     assert_eq!(j["edges"], want.edges);
     assert_eq!(j["max_degree"], want.max_degree());
     // Node list from a file: ids follow its order.
-    let list = dir.path().join("n.npy");
-    let data: Vec<u8> = [0i64, 0, 0, 2, 29, 40]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    write_npy(&list, "<i8", &[3, 2], &data);
+    let list = write_npy_i64(dir.path(), "n.npy", &[3, 2], &[0, 0, 0, 2, 29, 40]);
     let j = run_json(&[
         "network",
         z_path.to_str().unwrap(),
@@ -181,7 +142,7 @@ fn network_matches_the_library_for_node_sets_and_kinds() {
 
 #[test]
 fn vg1d_of_text_and_npy_series() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let txt = dir.path().join("s.txt");
     std::fs::write(&txt, "3\n1\n2\n4\n1\n").unwrap();
     // NVG of 3 1 2 4 1: 01 02 03 12 13 23 34; HVG drops 1-3.
@@ -201,21 +162,15 @@ fn vg1d_of_text_and_npy_series() {
         std::fs::read_to_string(&edges).unwrap(),
         "0 1\n0 2\n0 3\n1 2\n1 3\n2 3\n3 4\n"
     );
-    let npy = dir.path().join("s.npy");
-    let data: Vec<u8> = [3.0f64, 1.0, 2.0, 4.0, 1.0]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    write_npy(&npy, "<f8", &[5], &data);
+    let npy = write_npy_f64(dir.path(), "s.npy", &[5], &[3.0, 1.0, 2.0, 4.0, 1.0]);
     let j = run_json(&["vg1d", npy.to_str().unwrap(), "--horizontal", "--json"]);
     assert_eq!(j["edges"], 6);
 }
 
 #[test]
 fn bad_input_gives_clear_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let z = dir.path().join("z.npy");
-    f32_field(&z, 3, 3, &[0.0; 9]);
+    let dir = tempdir();
+    let z = write_npy_f32(dir.path(), "z.npy", &[3, 3], &[0.0; 9]);
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec![

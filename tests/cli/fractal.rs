@@ -1,15 +1,13 @@
 //! End-to-end tests of `semvis hurst` and `semvis fractal`.
 
+use crate::common::{
+    json_file, lcg, micrograph, run, s, sem_file, semvis, stderr, tempdir, write_file,
+    write_height_field, write_lines, write_npy_f64,
+};
 use semvis::fractal::ndarray;
-use semvis::image::export::to_npy_bytes;
 use semvis::image::synth::{fbm_surface, fractional_gaussian_noise};
-use semvis::image::HeightField;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn semvis() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_semvis"))
-}
+use std::process::Output;
 
 fn run_json(args: &[&str], file: &Path) -> serde_json::Value {
     let out = semvis()
@@ -32,47 +30,13 @@ fn run_fail(args: &[&str], file: &Path) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-fn write_text(dir: &Path, name: &str, x: &[f64]) -> PathBuf {
-    let p = dir.join(name);
-    let text: String = x.iter().map(|v| format!("{v}\n")).collect();
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn write_npy_2d(dir: &Path, name: &str, z: ndarray::Array2<f32>) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, to_npy_bytes(&HeightField::new(z)).unwrap()).unwrap();
-    p
-}
-
-/// A 1D little-endian f64 .npy file (format version 1.0), written by hand.
-fn write_npy_1d(dir: &Path, name: &str, x: &[f64]) -> PathBuf {
-    let mut header = format!(
-        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({},), }}",
-        x.len()
-    );
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    for v in x {
-        bytes.extend_from_slice(&v.to_le_bytes());
-    }
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
-}
-
 #[test]
 fn hurst_of_a_text_series_and_a_1d_npy() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let x = fractional_gaussian_noise(1 << 14, 0.7, 3);
     for file in [
-        write_text(dir.path(), "fgn.txt", &x),
-        write_npy_1d(dir.path(), "fgn.npy", &x),
+        write_lines(dir.path(), "fgn.txt", &x),
+        write_npy_f64(dir.path(), "fgn.npy", &[x.len()], &x),
     ] {
         let j = run_json(&["hurst"], &file);
         assert_eq!(j["input"], "series");
@@ -97,8 +61,8 @@ fn hurst_of_a_text_series_and_a_1d_npy() {
 
 #[test]
 fn hurst_of_an_fbm_surface_read_as_a_path() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = write_npy_2d(dir.path(), "fbm.npy", fbm_surface(128, 512, 0.3, 9));
+    let dir = tempdir();
+    let file = write_height_field(dir.path(), "fbm.npy", fbm_surface(128, 512, 0.3, 9));
     let j = run_json(&["hurst", "--as", "path"], &file);
     assert_eq!(j["input"], "surface");
     assert_eq!(
@@ -123,7 +87,7 @@ fn hurst_of_an_fbm_surface_read_as_a_path() {
 
 #[test]
 fn box_counting_of_a_sierpinski_carpet() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = tempdir();
     let n = 243;
     let carpet = ndarray::Array2::from_shape_fn((n, n), |(mut y, mut x)| {
         for _ in 0..5 {
@@ -135,7 +99,7 @@ fn box_counting_of_a_sierpinski_carpet() {
         }
         1.0
     });
-    let file = write_npy_2d(dir.path(), "carpet.npy", carpet);
+    let file = write_height_field(dir.path(), "carpet.npy", carpet);
     let j = run_json(&["fractal", "--box-sizes", "3,9,27,81"], &file);
     let d = j["d2_box"].as_f64().unwrap();
     assert!((d - 8f64.ln() / 3f64.ln()).abs() < 0.03, "{d}");
@@ -154,11 +118,11 @@ fn box_counting_of_a_sierpinski_carpet() {
 
 #[test]
 fn bad_inputs_give_clear_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let constant = write_text(dir.path(), "flat.txt", &vec![4.0; 5000]);
+    let dir = tempdir();
+    let constant = write_lines(dir.path(), "flat.txt", &vec![4.0; 5000]);
     let e = run_fail(&["hurst"], &constant);
     assert!(e.contains("flat.txt") && e.contains("constant"), "{e}");
-    let short = write_text(
+    let short = write_lines(
         dir.path(),
         "short.txt",
         &fractional_gaussian_noise(100, 0.5, 1),
@@ -171,7 +135,7 @@ fn bad_inputs_give_clear_errors() {
     assert!(e.contains("bad.txt") && e.contains("line 3"), "{e}");
     let e = run_fail(&["fractal"], &short);
     assert!(e.contains("short.txt") && e.contains("1D series"), "{e}");
-    let flat = write_npy_2d(
+    let flat = write_height_field(
         dir.path(),
         "flat.npy",
         ndarray::Array2::from_elem((64, 64), 2.0),
@@ -183,7 +147,7 @@ fn bad_inputs_give_clear_errors() {
             "{cmd}: {e}"
         );
     }
-    let thin = write_npy_2d(
+    let thin = write_height_field(
         dir.path(),
         "thin.npy",
         ndarray::Array2::from_shape_fn((400, 1), |(y, _)| (y % 5) as f32),
@@ -194,25 +158,13 @@ fn bad_inputs_give_clear_errors() {
     }
 }
 
-fn sem(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sem")
-        .join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
-    }
-}
-
 #[test]
 fn real_sem_micrographs() {
     for name in [
         "test_tiff_Zeiss_SEM_512pix.tif",
         "test_tiff_Zeiss_SEM_1k.tif",
     ] {
-        let Some(file) = sem(name) else { return };
+        let Some(file) = sem_file(name) else { return };
         let j = run_json(&["hurst"], &file);
         let h = j["hurst"].as_f64().unwrap();
         assert!(h > 0.0 && h < 1.5, "{name}: {h}");
@@ -236,7 +188,7 @@ fn real_sem_micrographs() {
         );
     }
     // The FEI sample files carry metadata but all-zero pixels: a clear error, not NaN.
-    let Some(file) = sem("FEI-Helios-Ebeam-8bits.tif") else {
+    let Some(file) = sem_file("FEI-Helios-Ebeam-8bits.tif") else {
         return;
     };
     let e = run_fail(&["hurst"], &file);
@@ -244,4 +196,88 @@ fn real_sem_micrographs() {
         e.contains("FEI-Helios-Ebeam-8bits.tif") && e.contains("constant"),
         "{e}"
     );
+}
+
+fn fbm_png() -> Option<PathBuf> {
+    let p = micrograph("fbm_h050_256x192_8bit.png");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} absent", p.display());
+        None
+    }
+}
+
+#[test]
+fn hurst_out_of_range_is_warned_not_clamped() {
+    let Some(p) = fbm_png() else { return };
+    let o = run(&["hurst", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h = v["hurst_rs"].as_f64().unwrap();
+    assert!(h > 1.0, "this fBm path read as a noise gives H > 1: {h}");
+    assert!((v["d3"].as_f64().unwrap() - (3.0 - h)).abs() < 1e-12);
+    let w = v["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("outside (0, 1)")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("calibration table")),
+        "{w:?}"
+    );
+    // Text mode: the same warnings on stderr, plain words on stdout.
+    let o = run(&["hurst", s(&p)]);
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("outside (0, 1)"), "{}", stderr(&o));
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        t.contains("read as a noise") && t.contains("(H by R/S)"),
+        "{t}"
+    );
+    let o = run(&["hurst", s(&p), "--as", "path", "--estimator", "dfa"]);
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        t.contains("read as a path") && t.contains("(H by DFA)"),
+        "{t}"
+    );
+    // analyze carries the warning in the image's warnings.
+    let dir = tempdir();
+    let out = dir.path().join("anfbm");
+    let o = run(&["analyze", s(&p), "--out", s(&out), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json_file(&out.join("fbm_h050_256x192_8bit.png.json"));
+    let w = v["result"]["image"]["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("outside (0, 1)")),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn hurst_of_white_noise_has_no_warnings() {
+    let dir = tempdir();
+    let text: String = lcg(4096, 3).iter().map(|x| format!("{x}\n")).collect();
+    let p = write_file(dir.path(), "noise.txt", &text);
+    let o = run(&["hurst", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["warnings"], serde_json::json!([]), "{v}");
+    assert!((v["hurst_rs"].as_f64().unwrap() - 0.5).abs() < 0.1);
+}
+
+#[test]
+fn fractal_of_one_bright_pixel_prints_plus_zero() {
+    let dir = tempdir();
+    let mut v = vec![0.0; 64 * 64];
+    v[10 * 64 + 20] = 255.0;
+    let p = write_npy_f64(dir.path(), "onepix.npy", &[64, 64], &v);
+    let o = run(&["fractal", s(&p), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = String::from_utf8(o.stdout).unwrap();
+    assert!(t.contains("\"d2_box\": 0.0"), "{t}");
+    assert!(!t.contains("-0.0"), "{t}");
 }

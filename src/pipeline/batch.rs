@@ -1,0 +1,330 @@
+//! Batches over folders: discovery, one read per image (size checked before, hashed and decoded
+//! from the same bytes), parallel analysis, resumable result JSONs and the two tables.
+
+use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found};
+use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
+use super::record::{ImageRecord, InputId, Stage, StageError, FEATURE_COLUMNS};
+use super::stages::{analyze_bytes, OutputPlace};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Options of a batch that do not change any result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BatchOptions {
+    /// Worker threads (images in parallel); 0 = one per core.
+    pub jobs: usize,
+    /// Search subfolders.
+    pub recursive: bool,
+    /// Recompute even when a result for the same parameters and input exists.
+    pub force: bool,
+}
+
+/// How one input ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Analysed now.
+    Done,
+    /// A result for the same parameters and input existed.
+    UpToDate,
+    /// Failed at a stage.
+    Failed(StageError),
+    /// Not a micrograph.
+    NotAnImage,
+}
+
+/// Progress reports of [`analyze_batch`], called from worker threads.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// The inputs were found: this many micrographs will be looked at.
+    Started {
+        /// Micrographs found.
+        total: usize,
+    },
+    /// One micrograph finished.
+    Finished {
+        /// Its name.
+        name: String,
+        /// How.
+        outcome: Outcome,
+    },
+}
+
+/// What a batch did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BatchSummary {
+    /// Micrographs found.
+    pub images: usize,
+    /// Analysed in this run.
+    pub done: usize,
+    /// Reused from an earlier run.
+    pub up_to_date: usize,
+    /// Failed (now or in the reused results).
+    pub failed: usize,
+    /// Files skipped as not micrographs.
+    pub not_images: usize,
+    /// Wall-clock seconds.
+    pub elapsed_s: f64,
+    /// The features table.
+    pub features_csv: PathBuf,
+    /// The errors table.
+    pub errors_csv: PathBuf,
+    /// Skipped files and folders, in words.
+    pub notes: Vec<String>,
+}
+
+/// Why a batch could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    /// An option is out of range.
+    #[error(transparent)]
+    Options(#[from] OptionError),
+    /// The worker threads could not be started.
+    #[error("{jobs} worker threads: {message}")]
+    Threads {
+        /// Threads asked for.
+        jobs: usize,
+        /// What went wrong.
+        message: String,
+    },
+    /// An input path does not exist or cannot be listed.
+    #[error("{path}: {message}")]
+    Input {
+        /// The input.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Two inputs would write the same result file.
+    #[error("{a} and {b} both have the name {name:?}; analyse them in separate runs or folders")]
+    NameClash {
+        /// First path.
+        a: PathBuf,
+        /// Second path.
+        b: PathBuf,
+        /// The shared name.
+        name: String,
+    },
+    /// The output folder cannot be written.
+    #[error("{path}: {cause}")]
+    Output {
+        /// The file or folder.
+        path: PathBuf,
+        /// The error (in the message, not a chained `source`, so `{err:#}` prints it once).
+        cause: std::io::Error,
+    },
+}
+
+/// Analyses every micrograph found in `inputs` into `out_dir` (see the module docs), calling
+/// `progress` as images finish. Per-image failures are recorded, not returned; `Err` only when the
+/// batch cannot start or its tables cannot be written.
+pub fn analyze_batch(
+    inputs: &[PathBuf],
+    out_dir: &Path,
+    options: &AnalyzeOptions,
+    batch: &BatchOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<BatchSummary, BatchError> {
+    let start = Instant::now();
+    options.validate()?;
+    std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
+        path: out_dir.to_path_buf(),
+        cause,
+    })?;
+    let mut notes = Vec::new();
+    let found = discover(inputs, batch.recursive, Some(out_dir), &mut notes)?;
+    let images: Vec<&Found> = found.iter().filter(|f| f.kind.is_some()).collect();
+    let skipped: Vec<&Found> = found.iter().filter(|f| f.kind.is_none()).collect();
+    for s in &skipped {
+        notes.push(format!("{}, skipped", not_a_micrograph(&s.path)));
+    }
+    let hash = parameter_hash(options);
+    progress(Progress::Started {
+        total: images.len(),
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(batch.jobs)
+        .build()
+        .map_err(|e| BatchError::Threads {
+            jobs: batch.jobs,
+            message: e.to_string(),
+        })?;
+    let outcomes: Vec<Result<Outcome, BatchError>> = pool.install(|| {
+        use rayon::prelude::*;
+        images
+            .par_iter()
+            .with_max_len(1)
+            .map(|f| {
+                let o = run_one(f, out_dir, options, &hash, batch.force)?;
+                progress(Progress::Finished {
+                    name: f.name.clone(),
+                    outcome: o.clone(),
+                });
+                Ok(o)
+            })
+            .collect()
+    });
+    let mut summary = BatchSummary {
+        images: images.len(),
+        not_images: skipped.len(),
+        ..Default::default()
+    };
+    for o in outcomes {
+        match o? {
+            Outcome::Done => summary.done += 1,
+            Outcome::UpToDate => summary.up_to_date += 1,
+            Outcome::Failed(_) => summary.failed += 1,
+            Outcome::NotAnImage => {}
+        }
+    }
+    let (features_csv, errors_csv, failed) = write_tables(out_dir, &images, &skipped)?;
+    summary.failed = failed;
+    summary.features_csv = features_csv;
+    summary.errors_csv = errors_csv;
+    summary.notes = notes;
+    summary.elapsed_s = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+/// The input's bytes (read once, after the size check of semvis-image) and its identity; a file
+/// that is too large or unreadable gets an identity saying so, and the read failure.
+fn read_input(f: &Found, max_pixels: u64) -> (InputId, Result<Vec<u8>, StageError>) {
+    match semvis_image::read_image_bytes(&f.path, max_pixels) {
+        Ok(bytes) => (
+            InputId {
+                size_bytes: bytes.len() as u64,
+                sha256: hex(&Sha256::digest(&bytes)),
+            },
+            Ok(bytes),
+        ),
+        Err(e) => {
+            let size_bytes = std::fs::metadata(&f.path).map(|m| m.len()).unwrap_or(0);
+            let id = InputId {
+                size_bytes,
+                sha256: format!("not read: {e}"),
+            };
+            (id, Err(StageError::new(Stage::Read, &f.path, e)))
+        }
+    }
+}
+
+fn read_record(path: &Path) -> Option<ImageRecord> {
+    let bytes = std::fs::read(path).ok()?;
+    serde_json::from_slice(&bytes).ok()
+}
+
+fn run_one(
+    f: &Found,
+    out_dir: &Path,
+    options: &AnalyzeOptions,
+    hash: &str,
+    force: bool,
+) -> Result<Outcome, BatchError> {
+    let json_path = out_dir.join(json_name(&f.name));
+    let (input, bytes) = read_input(f, options.max_pixels);
+    if !force {
+        if let Some(old) = read_record(&json_path) {
+            if old.parameter_hash == hash && old.input == input {
+                return Ok(match old.error {
+                    Some(e) => Outcome::Failed(e),
+                    None => Outcome::UpToDate,
+                });
+            }
+        }
+    }
+    let stem = stem_of(&f.name);
+    let place = OutputPlace {
+        dir: out_dir,
+        stem: &stem,
+    };
+    let result = bytes.and_then(|b| analyze_bytes(&f.path, &b, &f.name, Some(place), options));
+    let (status, result, error) = match result {
+        Ok(r) => ("ok", Some(r), None),
+        Err(e) => ("failed", None, Some(e)),
+    };
+    let record = ImageRecord {
+        semvis_version: crate::VERSION.to_string(),
+        file: f.name.clone(),
+        path: f.path.display().to_string(),
+        status: status.to_string(),
+        input,
+        parameters: options.clone(),
+        parameter_hash: hash.to_string(),
+        result,
+        error: error.clone(),
+    };
+    let json = serde_json::to_vec_pretty(&record).expect("records serialise");
+    crate::output::write_atomic(&json_path, &json).map_err(|cause| BatchError::Output {
+        path: json_path.clone(),
+        cause,
+    })?;
+    Ok(match error {
+        Some(e) => Outcome::Failed(e),
+        None => Outcome::Done,
+    })
+}
+
+fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(headers).expect("in memory");
+    for r in rows {
+        w.write_record(r).expect("in memory");
+    }
+    w.into_inner().expect("in memory")
+}
+
+/// Rebuilds `features.csv` and `errors.csv` from the JSONs of `images`; returns their paths and
+/// the number of failed images.
+fn write_tables(
+    out_dir: &Path,
+    images: &[&Found],
+    skipped: &[&Found],
+) -> Result<(PathBuf, PathBuf, usize), BatchError> {
+    let mut features = Vec::new();
+    let mut errors = Vec::new();
+    for f in images {
+        let p = out_dir.join(json_name(&f.name));
+        match read_record(&p) {
+            Some(ImageRecord {
+                result: Some(r), ..
+            }) => {
+                let mut row = vec![f.name.clone()];
+                row.extend(r.features.cells());
+                features.push(row);
+            }
+            Some(ImageRecord { error: Some(e), .. }) => {
+                errors.push(vec![
+                    f.name.clone(),
+                    e.stage.as_str().to_string(),
+                    e.message.clone(),
+                ]);
+            }
+            _ => errors.push(vec![
+                f.name.clone(),
+                "read".into(),
+                format!("{}: no readable result file", p.display()),
+            ]),
+        }
+    }
+    let failed = errors.len();
+    for s in skipped {
+        errors.push(vec![
+            s.name.clone(),
+            "skipped".into(),
+            not_a_micrograph(&s.path),
+        ]);
+    }
+    features.sort();
+    errors.sort();
+    let fp = out_dir.join("features.csv");
+    let ep = out_dir.join("errors.csv");
+    let w = |p: &Path, b: Vec<u8>| {
+        crate::output::write_atomic(p, &b).map_err(|cause| BatchError::Output {
+            path: p.to_path_buf(),
+            cause,
+        })
+    };
+    w(&fp, csv_bytes(&FEATURE_COLUMNS, &features))?;
+    w(&ep, csv_bytes(&["file", "stage", "message"], &errors))?;
+    Ok((fp, ep, failed))
+}

@@ -1,0 +1,93 @@
+//! The whole pipeline over micrographs: height field -> visibility network -> measures -> fractal
+//! estimators (-> figures), one image at a time ([`analyze_image`]) or over folders in parallel,
+//! resumable, with one JSON per image and a features table ([`analyze_batch`]); and the join of image
+//! features to a specimen table for predictions ([`join_features`]).
+//!
+//! # What is computed per image
+//! 1. **read**: the file's size is checked against the pixel limit, its bytes are read once
+//!    (hashed for the result file, then decoded: [`semvis_image::height_field_from_bytes`]); the
+//!    micrograph is cropped (databar) at full resolution, optionally levelled.
+//! 2. **network**: on a block-mean resampled copy (longer side [`AnalyzeOptions::resample`], default
+//!    256 pixels) the exact 3D visibility network over the node set [`AnalyzeOptions::nodes`]
+//!    (default `random:1000`, a uniform sample of grid points drawn with the image's seed; the
+//!    article's own node set is `extrema`, much slower). Resampling and the node sample keep a
+//!    default run to about a second per image; the terrain is always the whole resampled field.
+//! 3. **measures**: density (eq. 1), degrees, triangles, clustering, components and the undirected
+//!    triadic census of that network (from the same triangle count); the extreme number (strict local extrema) of the
+//!    full-resolution field.
+//! 4. **fractal**: on the full-resolution field, the article's 3D Hurst method (rows laid end to end,
+//!    read as a noise by default) by calibrated R/S, DFA-1 and the variogram, `d3 = 3 - H(R/S)`; the
+//!    box-counting dimension `d2_box` of the Otsu-binarised image (x3) and differential box
+//!    counting `d_dbc`.
+//! 5. **figures** (optional): PNGs, see [`crate::figures`].
+//!
+//! # Determinism
+//! Every image has its own seed, derived from [`AnalyzeOptions::seed`] and the image's name (its
+//! path relative to the input folder), never from the order of processing. The network stage runs
+//! in parallel (its results are integer counts, exact whatever the threads); the measures and the
+//! fractal stages run on one thread per image, because parallel floating-point sums depend on how
+//! the work was split. So results do not depend on `--jobs`.
+//!
+//! # Files written by [`analyze_batch`] into the output folder
+//! - `<name>.json` per input (name: the path relative to the input folder, `/` replaced by `__`,
+//!   plus `.json`): an [`ImageRecord`], written atomically; failed images get one too (status
+//!   `failed`, stage and message). A later run skips an input whose JSON holds the same
+//!   [`parameter_hash`] and the same input SHA-256; `force` recomputes.
+//! - `features.csv`: one row per successful image, sorted by file name, columns [`FEATURE_COLUMNS`].
+//! - `errors.csv`: `file,stage,message`, one row per failed image (stages read, network, measures,
+//!   fractal, figures) and per skipped non-micrograph (stage `skipped`; these do not count as
+//!   failures). Both CSVs are rebuilt atomically from the JSONs at the end of a run.
+//! - with figures: `<name>.surface.png`, `<name>.network.png`, `<name>.hurst.png`; with edges:
+//!   `<name>.edges` (the network's edge list, "u v" per line, node ids as in the JSON's node list
+//!   order).
+//!
+//! # Finding micrographs
+//! By content, not by extension: the magic bytes of TIFF, PNG, JPEG, BMP and NumPy, as
+//! [`semvis_image::sniff`] (the reader's own sniffer) tells them. Other files are skipped with a note. Hidden files (name starting with `.`) and the
+//! output folder are never inputs; subfolders are searched only with `recursive`.
+
+//!
+//! # Modules
+//! [`options`] (typed options, their hash, per-image seeds), [`record`] (the result JSON and the
+//! features row), [`stages`] (one function per stage), [`discover`] (finding micrographs),
+//! [`batch`] (batches, resumable results, the tables), [`join`] (image features to specimens).
+
+pub mod batch;
+pub mod discover;
+pub mod join;
+pub mod options;
+pub mod record;
+pub mod stages;
+
+pub use batch::{analyze_batch, BatchError, BatchOptions, BatchSummary, Outcome, Progress};
+pub use discover::{discover, json_name, Found};
+pub use join::{join_features, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP};
+pub use options::{image_seed, parameter_hash, AnalyzeOptions, OptionError};
+pub use record::{
+    Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId, NetworkInfo, Stage,
+    StageError, Timings, FEATURE_COLUMNS,
+};
+pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};
+
+use std::path::{Path, PathBuf};
+
+/// Writes the synthetic demo micrographs of [`semvis_image::micrograph::demo_set`] (`cols x rows`
+/// pixels of scanned area each) into `dir`, atomically; returns the paths written.
+pub fn write_synthetic_set(
+    dir: &Path,
+    cols: usize,
+    rows: usize,
+) -> Result<Vec<PathBuf>, semvis_image::ImageError> {
+    let io = |p: &Path, cause| semvis_image::ImageError::Io {
+        path: p.to_path_buf(),
+        cause,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let mut written = Vec::new();
+    for (name, bytes) in semvis_image::micrograph::demo_set(cols, rows)? {
+        let p = dir.join(name);
+        crate::output::write_atomic(&p, &bytes).map_err(|e| io(&p, e))?;
+        written.push(p);
+    }
+    Ok(written)
+}

@@ -1,0 +1,300 @@
+//! The options of the per-image analysis: parsed values, checked once, hashed into every result.
+
+use semvis_fractal::SeriesKind;
+use semvis_image::CropSpec;
+use semvis_visibility::nodes::NodeSpec;
+use semvis_visibility::Criterion;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+/// Every option of the per-image analysis, with defaults; written into each result JSON and hashed
+/// into [`parameter_hash`] so a result is reused only for the same options.
+///
+/// The typed values serialise to the strings a user writes (`"random:1000"`, `"auto"`, `"noise"`,
+/// `"horizontal": false`), so result files name their options in the command line's words.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AnalyzeOptions {
+    /// Node set of the 3D visibility network. Default `random:1000`.
+    #[serde(with = "as_text")]
+    pub nodes: NodeSpec,
+    /// Longer side, pixels, of the block-mean resampled field the network is built on; `None`
+    /// builds it on the full-resolution field. Default 256.
+    pub resample: Option<usize>,
+    /// Databar removal. Default `auto`.
+    #[serde(with = "as_text")]
+    pub crop: CropSpec,
+    /// Visibility criterion of the network (stored as `"horizontal": true/false`). Default natural.
+    #[serde(rename = "horizontal", with = "criterion_flag")]
+    pub criterion: Criterion,
+    /// Subtract the least-squares plane from the heights before every stage. Default false.
+    pub level: bool,
+    /// Base seed; each image's seed is derived from it and the image's name. Default 1.
+    pub seed: u64,
+    /// Page of a multi-page TIFF, counted from 1. Default 1.
+    pub page: usize,
+    /// Pixel size override, metres; `None` uses the metadata. Default `None`.
+    pub pixel_size_m: Option<f64>,
+    /// Refuse images declaring more pixels than this. Default 2^27.
+    pub max_pixels: u64,
+    /// How the Hurst estimators read the heights: as a noise (the article) or as a path.
+    /// Default noise.
+    #[serde(with = "as_text")]
+    pub hurst_as: SeriesKind,
+    /// Grey level above which a pixel is foreground for box counting; `None`: Otsu. Default `None`.
+    pub threshold: Option<f64>,
+    /// Dark pixels are the box-counting foreground instead. Default false.
+    pub invert: bool,
+    /// Write the PNG figures. Default false.
+    pub figures: bool,
+    /// Lattice side (nodes per row and column) of the network drawn in the network figure.
+    /// Default 12.
+    pub figure_lattice: u32,
+    /// Write the network's edge list `<name>.edges`. Default false.
+    pub edges: bool,
+}
+
+impl Default for AnalyzeOptions {
+    fn default() -> Self {
+        AnalyzeOptions {
+            nodes: NodeSpec::Random { count: 1000 },
+            resample: Some(256),
+            crop: CropSpec::Auto,
+            criterion: Criterion::Natural,
+            level: false,
+            seed: 1,
+            page: 1,
+            pixel_size_m: None,
+            max_pixels: semvis_image::DEFAULT_MAX_PIXELS,
+            hurst_as: SeriesKind::Noise,
+            threshold: None,
+            invert: false,
+            figures: false,
+            figure_lattice: 12,
+            edges: false,
+        }
+    }
+}
+
+/// An option value outside its range. `option` is the field of [`AnalyzeOptions`]; the command
+/// line adds its own flag name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{option} {value}: {reason}")]
+pub struct OptionError {
+    /// The field, e.g. `page`.
+    pub option: &'static str,
+    /// The value given, as text.
+    pub value: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl AnalyzeOptions {
+    /// Checks the ranges of the values (their syntax was checked when they were parsed). A batch
+    /// checks once before any image is read.
+    pub fn validate(&self) -> Result<(), OptionError> {
+        let bad = |option, value: String, reason: String| {
+            Err(OptionError {
+                option,
+                value,
+                reason,
+            })
+        };
+        if self.page == 0 {
+            return bad("page", "0".into(), "pages count from 1".into());
+        }
+        if let Some(r) = self.resample {
+            if r < semvis_image::MIN_SIDE {
+                return bad(
+                    "resample",
+                    r.to_string(),
+                    format!("below {} pixels", semvis_image::MIN_SIDE),
+                );
+            }
+        }
+        if let Some(p) = self.pixel_size_m {
+            if !(p.is_finite() && p > 0.0) {
+                return bad(
+                    "pixel_size_m",
+                    p.to_string(),
+                    "not a positive length in metres".into(),
+                );
+            }
+        }
+        if let Some(t) = self.threshold {
+            if !t.is_finite() {
+                return bad("threshold", t.to_string(), "not a finite grey level".into());
+            }
+        }
+        if self.figure_lattice < 2 {
+            return bad(
+                "figure_lattice",
+                self.figure_lattice.to_string(),
+                "needs at least 2 nodes per side".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Hex SHA-256 of the options' JSON: equal options, equal hash.
+pub fn parameter_hash(options: &AnalyzeOptions) -> String {
+    let json = serde_json::to_vec(options).expect("options serialise");
+    hex(&Sha256::digest(&json))
+}
+
+/// Lower-case hex of `bytes`.
+pub(crate) fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The seed of one image: the first 8 bytes (little-endian) of SHA-256 over a fixed tag, the base
+/// seed (8 bytes, little-endian) and the image's name (UTF-8).
+pub fn image_seed(base: u64, name: &str) -> u64 {
+    let mut h = Sha256::new();
+    h.update(b"semvis image seed\0");
+    h.update(base.to_le_bytes());
+    h.update(name.as_bytes());
+    let d = h.finalize();
+    u64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
+}
+
+/// Serde through `Display` and `FromStr`: a value is stored as the text a user writes.
+mod as_text {
+    use serde::{de::Error, Deserialize, Deserializer, Serializer};
+    use std::fmt::Display;
+    use std::str::FromStr;
+
+    pub fn serialize<T: Display, S: Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(v)
+    }
+
+    pub fn deserialize<'de, T, D>(d: D) -> Result<T, D::Error>
+    where
+        T: FromStr,
+        T::Err: Display,
+        D: Deserializer<'de>,
+    {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(D::Error::custom)
+    }
+}
+
+/// Serde of the criterion as the flag `horizontal` (true: horizontal, false: natural).
+mod criterion_flag {
+    use semvis_visibility::Criterion;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &Criterion, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bool(*c == Criterion::Horizontal)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Criterion, D::Error> {
+        Ok(if bool::deserialize(d)? {
+            Criterion::Horizontal
+        } else {
+            Criterion::Natural
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hash of the default options as the string-typed options of semvis 0.1.0 made it: result
+    /// folders written then stay resumable.
+    const DEFAULT_HASH: &str = "282cdde606019eeb559d447ce517701001d910f4859df30766c06293b19737c2";
+
+    #[test]
+    fn default_options_keep_their_json_and_hash() {
+        let o = AnalyzeOptions::default();
+        assert_eq!(
+            serde_json::to_string(&o).unwrap(),
+            r#"{"nodes":"random:1000","resample":256,"crop":"auto","horizontal":false,"level":false,"seed":1,"page":1,"pixel_size_m":null,"max_pixels":134217728,"hurst_as":"noise","threshold":null,"invert":false,"figures":false,"figure_lattice":12,"edges":false}"#
+        );
+        assert_eq!(parameter_hash(&o), DEFAULT_HASH);
+    }
+
+    #[test]
+    fn typed_values_round_trip_through_their_text() {
+        let o = AnalyzeOptions {
+            nodes: NodeSpec::Lattice { rows: 3, cols: 7 },
+            crop: CropSpec::Rect {
+                x: 1,
+                y: 2,
+                w: 30,
+                h: 40,
+            },
+            criterion: Criterion::Horizontal,
+            hurst_as: SeriesKind::Path,
+            ..Default::default()
+        };
+        let json = serde_json::to_value(&o).unwrap();
+        assert_eq!(json["nodes"], "lattice:3x7");
+        assert_eq!(json["crop"], "1,2,30,40");
+        assert_eq!(json["horizontal"], true);
+        assert_eq!(json["hurst_as"], "path");
+        let back: AnalyzeOptions = serde_json::from_value(json).unwrap();
+        assert_eq!(back, o);
+        for crop in ["bottom:12", "none", "auto"] {
+            let c: CropSpec = crop.parse().unwrap();
+            assert_eq!(c.to_string(), crop);
+        }
+        for nodes in ["all", "extrema", "random:5", "lattice:2x9"] {
+            let n: NodeSpec = nodes.parse().unwrap();
+            assert_eq!(n.to_string(), nodes);
+        }
+        // A bad stored value is a deserialisation error, not a silent default.
+        assert!(serde_json::from_str::<AnalyzeOptions>(r#"{"nodes":"grid"}"#).is_err());
+    }
+
+    #[test]
+    fn seeds_depend_on_name_and_base_only() {
+        assert_eq!(image_seed(1, "a.tif"), image_seed(1, "a.tif"));
+        assert_ne!(image_seed(1, "a.tif"), image_seed(2, "a.tif"));
+        assert_ne!(image_seed(1, "a.tif"), image_seed(1, "sub/a.tif"));
+    }
+
+    #[test]
+    fn parameter_hash_tracks_every_option() {
+        let a = AnalyzeOptions::default();
+        let mut b = a.clone();
+        assert_eq!(parameter_hash(&a), parameter_hash(&b));
+        b.nodes = NodeSpec::Random { count: 999 };
+        assert_ne!(parameter_hash(&a), parameter_hash(&b));
+        let mut c = a.clone();
+        c.figures = true;
+        assert_ne!(parameter_hash(&a), parameter_hash(&c));
+        // Defaults round-trip through JSON, missing keys taking their defaults.
+        let back: AnalyzeOptions = serde_json::from_str("{}").unwrap();
+        assert_eq!(back, a);
+    }
+
+    #[test]
+    fn out_of_range_values_are_named_without_flags() {
+        let e = AnalyzeOptions {
+            page: 0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!((e.option, e.value.as_str()), ("page", "0"));
+        assert!(!e.to_string().contains("--"), "{e}");
+        let e = AnalyzeOptions {
+            resample: Some(1),
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.option, "resample");
+        let e = AnalyzeOptions {
+            figure_lattice: 1,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.option, "figure_lattice");
+        assert!(AnalyzeOptions::default().validate().is_ok());
+    }
+}

@@ -1,0 +1,522 @@
+//! What the pipeline writes per image: the result JSON's parts and the features.csv row.
+
+use super::options::AnalyzeOptions;
+use semvis_fractal::LogLogFit;
+use semvis_image::HeightField;
+use semvis_measures::{ExtremeNumber, GraphMeasures};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The pipeline stage at which an image failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// Reading, calibrating, cropping.
+    Read,
+    /// Building the visibility network.
+    Network,
+    /// Network measures and the extreme number.
+    Measures,
+    /// Hurst exponents and box counting.
+    Fractal,
+    /// Drawing the figures or writing the edge list.
+    Figures,
+}
+
+impl Stage {
+    /// Lower-case name, as in errors.csv.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Stage::Read => "read",
+            Stage::Network => "network",
+            Stage::Measures => "measures",
+            Stage::Fractal => "fractal",
+            Stage::Figures => "figures",
+        }
+    }
+}
+
+/// An image that could not be analysed: the stage and what went wrong (the message names the file).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error, Serialize, Deserialize)]
+#[error("{stage:?} stage: {message}")]
+pub struct StageError {
+    /// Where it failed.
+    pub stage: Stage,
+    /// Why, in words.
+    pub message: String,
+}
+
+impl StageError {
+    /// A failure at `stage` of the image at `path`; the message names the path once.
+    pub fn new(stage: Stage, path: &Path, e: impl std::fmt::Display) -> Self {
+        let message = e.to_string();
+        let p = path.display().to_string();
+        StageError {
+            stage,
+            message: if message.contains(&p) {
+                message
+            } else {
+                format!("{p}: {message}")
+            },
+        }
+    }
+}
+
+/// Seconds spent in each stage (wall clock). Kept in the JSON only, never in features.csv.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Timings {
+    /// Reading and cropping, s.
+    pub read_s: f64,
+    /// Network, s.
+    pub network_s: f64,
+    /// Measures, s.
+    pub measures_s: f64,
+    /// Fractal estimators, s.
+    pub fractal_s: f64,
+    /// Figures and edge list, s.
+    pub figures_s: f64,
+    /// All of it, s.
+    pub total_s: f64,
+}
+
+/// Calibration and provenance of a height field: the `image` part of the analyze record and the
+/// body of `semvis heightfield --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageInfo {
+    /// Decoded format, e.g. "TIFF 8-bit palette".
+    pub format: String,
+    /// Page read (1-based) and pages in the file.
+    pub page: usize,
+    /// Pages in the file.
+    pub page_count: usize,
+    /// Columns of the stored frame.
+    pub original_width: usize,
+    /// Rows of the stored frame.
+    pub original_height: usize,
+    /// Columns after cropping (and resampling, if any), pixels.
+    pub width: usize,
+    /// Rows after cropping (and resampling, if any), pixels.
+    pub height: usize,
+    /// Metres per pixel of the field; `None`: uncalibrated.
+    pub pixel_size_m: Option<f64>,
+    /// Where the pixel size came from (zeiss, fei, jeol, tiff_resolution, user, uncalibrated).
+    pub calibration_source: String,
+    /// How it was computed.
+    pub calibration_detail: String,
+    /// Vendor and model, if known.
+    pub instrument: Option<String>,
+    /// Crop method: none, metadata, detected, user.
+    pub crop_method: String,
+    /// First kept column and row of the stored frame, kept columns and rows.
+    pub crop_xywh: [usize; 4],
+    /// Rows removed below the kept region (databar).
+    pub crop_removed_bottom_rows: usize,
+    /// The crop in words.
+    pub crop_detail: String,
+    /// Least-squares plane subtracted.
+    pub levelled: bool,
+    /// Minimum height (grey levels).
+    pub min: f64,
+    /// Maximum height (grey levels).
+    pub max: f64,
+    /// Mean height (grey levels).
+    pub mean: f64,
+    /// Metadata problems that did not stop the analysis.
+    pub warnings: Vec<String>,
+}
+
+impl From<&HeightField> for ImageInfo {
+    fn from(f: &HeightField) -> Self {
+        let p = &f.provenance;
+        let (min, max, mean) = f.min_max_mean().unwrap_or((0.0, 0.0, 0.0));
+        ImageInfo {
+            format: p.format.clone(),
+            page: p.page,
+            page_count: p.page_count,
+            original_width: p.original_size.0,
+            original_height: p.original_size.1,
+            width: f.width(),
+            height: f.height(),
+            pixel_size_m: f.pixel_size_m,
+            calibration_source: p.calibration_source.as_str().to_string(),
+            calibration_detail: p.calibration_detail.clone(),
+            instrument: p.instrument.clone(),
+            crop_method: p.crop.method.as_str().to_string(),
+            crop_xywh: [p.crop.x, p.crop.y, p.crop.width, p.crop.height],
+            crop_removed_bottom_rows: p.crop.removed_bottom_rows,
+            crop_detail: p.crop.detail.clone(),
+            levelled: p.levelled,
+            min,
+            max,
+            mean,
+            warnings: f.warnings.clone(),
+        }
+    }
+}
+
+/// The visibility network and its measures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkInfo {
+    /// Node set as given.
+    pub node_set: String,
+    /// `natural` or `horizontal`.
+    pub criterion: String,
+    /// Columns of the field the network is built on.
+    pub field_width: usize,
+    /// Rows of that field.
+    pub field_height: usize,
+    /// Source pixels per field pixel along each axis (1 = full resolution).
+    pub resample_factor: f64,
+    /// Density (eq. 1), degrees, triangles, clustering, components.
+    #[serde(flatten)]
+    pub measures: GraphMeasures,
+    /// Undirected triadic census: 003, 102, 201, 300 (the other 12 types are 0).
+    #[serde(deserialize_with = "census_from_json")]
+    pub triad_census: BTreeMap<String, u128>,
+}
+
+/// Reads the census back. A struct with a flattened part is buffered by serde, whose buffer has
+/// no 128-bit integers, so the counts come back as u64: exact up to 1.8e19 triads (the census of
+/// 4.8 million nodes), beyond any network the exact 3D algorithm can build.
+fn census_from_json<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<String, u128>, D::Error> {
+    let counts = BTreeMap::<String, u64>::deserialize(d)?;
+    Ok(counts.into_iter().map(|(k, v)| (k, v as u128)).collect())
+}
+
+/// The fractal estimates with their log-log fits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FractalInfo {
+    /// `noise` or `path`.
+    pub hurst_as: String,
+    /// Calibrated R/S Hurst exponent of the rows laid end to end.
+    pub hurst_rs: f64,
+    /// Raw R/S slope.
+    pub hurst_rs_raw: f64,
+    /// DFA-1 Hurst exponent.
+    pub hurst_dfa: f64,
+    /// Variogram Hurst exponent.
+    pub hurst_variogram: f64,
+    /// 3 - hurst_rs (the article's x4).
+    pub d3: f64,
+    /// Per-row mean of the calibrated R/S H (no joins), if the rows are long enough.
+    pub hurst_rs_per_row: Option<f64>,
+    /// R/S fit: ln n against ln R/S.
+    pub fit_rs: LogLogFit,
+    /// DFA fit: ln s against ln F(s).
+    pub fit_dfa: LogLogFit,
+    /// Box-counting dimension of the binarised image (the article's x3).
+    pub d2_box: f64,
+    /// Threshold used (grey levels).
+    pub box_threshold: Option<f64>,
+    /// Foreground share.
+    pub box_foreground_fraction: f64,
+    /// Box-counting fit: ln s against ln N(s).
+    pub fit_box: LogLogFit,
+    /// Differential box counting dimension of the grey surface, if measurable.
+    pub d_dbc: Option<f64>,
+}
+
+/// The numbers of one image as written in `features.csv` ([`FEATURE_COLUMNS`] order after `file`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Features {
+    /// Columns after cropping (full resolution), pixels.
+    pub width: usize,
+    /// Rows after cropping, pixels.
+    pub height: usize,
+    /// Metres per pixel; empty when uncalibrated.
+    pub pixel_size_m: Option<f64>,
+    /// Network nodes.
+    pub nodes: u64,
+    /// Network edges.
+    pub edges: u64,
+    /// Network density (eq. 1; the article's x5).
+    pub density: Option<f64>,
+    /// Mean degree.
+    pub mean_degree: Option<f64>,
+    /// Largest degree.
+    pub max_degree: u64,
+    /// Strict local extrema of the full-resolution field.
+    pub extreme_number: u64,
+    /// Of which maxima.
+    pub extrema_maxima: u64,
+    /// Of which minima.
+    pub extrema_minima: u64,
+    /// Triad type 300 (triangles).
+    pub triads_300: u128,
+    /// Triad type 201.
+    pub triads_201: u128,
+    /// Triad type 102.
+    pub triads_102: u128,
+    /// Triad type 003.
+    pub triads_003: u128,
+    /// Transitivity.
+    pub global_clustering: Option<f64>,
+    /// Mean local clustering.
+    pub mean_local_clustering: Option<f64>,
+    /// Connected components.
+    pub components: u64,
+    /// Calibrated R/S Hurst exponent (rows laid end to end).
+    pub hurst_rs: f64,
+    /// DFA-1 Hurst exponent.
+    pub hurst_dfa: f64,
+    /// Variogram Hurst exponent.
+    pub hurst_variogram: f64,
+    /// 3 - hurst_rs (x4).
+    pub d3: f64,
+    /// Box-counting dimension (x3).
+    pub d2_box: f64,
+    /// Differential box counting dimension.
+    pub d_dbc: Option<f64>,
+}
+
+/// The columns of `features.csv`, in order: `file`, then the fields of [`Features`] (a test ties
+/// the two together).
+pub const FEATURE_COLUMNS: [&str; 25] = [
+    "file",
+    "width",
+    "height",
+    "pixel_size_m",
+    "nodes",
+    "edges",
+    "density",
+    "mean_degree",
+    "max_degree",
+    "extreme_number",
+    "extrema_maxima",
+    "extrema_minima",
+    "triads_300",
+    "triads_201",
+    "triads_102",
+    "triads_003",
+    "global_clustering",
+    "mean_local_clustering",
+    "components",
+    "hurst_rs",
+    "hurst_dfa",
+    "hurst_variogram",
+    "d3",
+    "d2_box",
+    "d_dbc",
+];
+
+impl Features {
+    /// Gathers the row from the record's parts.
+    pub fn new(
+        image: &ImageInfo,
+        network: &NetworkInfo,
+        extrema: ExtremeNumber,
+        fractal: &FractalInfo,
+    ) -> Self {
+        let m = &network.measures;
+        let triads = |t: &str| network.triad_census.get(t).copied().unwrap_or(0);
+        Features {
+            width: image.width,
+            height: image.height,
+            pixel_size_m: image.pixel_size_m,
+            nodes: m.nodes,
+            edges: m.edges,
+            density: m.density,
+            mean_degree: m.mean_degree,
+            max_degree: m.max_degree,
+            extreme_number: extrema.total,
+            extrema_maxima: extrema.maxima,
+            extrema_minima: extrema.minima,
+            triads_300: triads("300"),
+            triads_201: triads("201"),
+            triads_102: triads("102"),
+            triads_003: triads("003"),
+            global_clustering: m.global_clustering,
+            mean_local_clustering: m.mean_local_clustering,
+            components: m.components,
+            hurst_rs: fractal.hurst_rs,
+            hurst_dfa: fractal.hurst_dfa,
+            hurst_variogram: fractal.hurst_variogram,
+            d3: fractal.d3,
+            d2_box: fractal.d2_box,
+            d_dbc: fractal.d_dbc,
+        }
+    }
+
+    /// The CSV cells after `file`, in [`FEATURE_COLUMNS`] order (empty for missing values;
+    /// numbers in Rust's shortest round-trip form).
+    pub fn cells(&self) -> Vec<String> {
+        fn opt(v: Option<f64>) -> String {
+            v.map(|x| x.to_string()).unwrap_or_default()
+        }
+        vec![
+            self.width.to_string(),
+            self.height.to_string(),
+            opt(self.pixel_size_m),
+            self.nodes.to_string(),
+            self.edges.to_string(),
+            opt(self.density),
+            opt(self.mean_degree),
+            self.max_degree.to_string(),
+            self.extreme_number.to_string(),
+            self.extrema_maxima.to_string(),
+            self.extrema_minima.to_string(),
+            self.triads_300.to_string(),
+            self.triads_201.to_string(),
+            self.triads_102.to_string(),
+            self.triads_003.to_string(),
+            opt(self.global_clustering),
+            opt(self.mean_local_clustering),
+            self.components.to_string(),
+            self.hurst_rs.to_string(),
+            self.hurst_dfa.to_string(),
+            self.hurst_variogram.to_string(),
+            self.d3.to_string(),
+            self.d2_box.to_string(),
+            opt(self.d_dbc),
+        ]
+    }
+}
+
+/// Everything computed for one image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageResult {
+    /// The image's seed (see [`super::image_seed`]).
+    pub image_seed: u64,
+    /// Calibration, crop and heights.
+    pub image: ImageInfo,
+    /// The network and its measures.
+    pub network: NetworkInfo,
+    /// Hurst exponents and box counting.
+    pub fractal: FractalInfo,
+    /// The features.csv row.
+    pub features: Features,
+    /// Figure files written (names in the output folder).
+    pub figures: Vec<String>,
+    /// Edge-list file written, if any.
+    pub edge_list: Option<String>,
+    /// Seconds per stage.
+    pub timings: Timings,
+}
+
+/// Size and SHA-256 of an input file: what a later run compares to decide whether to reuse.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputId {
+    /// Bytes.
+    pub size_bytes: u64,
+    /// Hex SHA-256 of the content (or why it was not read).
+    pub sha256: String,
+}
+
+/// The JSON written per input (`OUT/<name>.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageRecord {
+    /// semvis version that wrote it.
+    pub semvis_version: String,
+    /// The image's name (path relative to the input folder, `/` separators).
+    pub file: String,
+    /// The path as found.
+    pub path: String,
+    /// `ok` or `failed`.
+    pub status: String,
+    /// The input's identity.
+    pub input: InputId,
+    /// Options used.
+    pub parameters: AnalyzeOptions,
+    /// [`super::parameter_hash`] of them.
+    pub parameter_hash: String,
+    /// The results (status ok).
+    pub result: Option<ImageResult>,
+    /// The failure (status failed).
+    pub error: Option<StageError>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row whose every field differs from the others, so a swapped cell is seen.
+    fn distinct() -> Features {
+        Features {
+            width: 1,
+            height: 2,
+            pixel_size_m: Some(1e-8),
+            nodes: 3,
+            edges: 4,
+            density: None,
+            mean_degree: Some(0.5),
+            max_degree: 5,
+            extreme_number: 6,
+            extrema_maxima: 7,
+            extrema_minima: 8,
+            triads_300: 9,
+            triads_201: 10,
+            triads_102: 11,
+            triads_003: 12,
+            global_clustering: Some(0.25),
+            mean_local_clustering: None,
+            components: 13,
+            hurst_rs: 0.375,
+            hurst_dfa: 0.625,
+            hurst_variogram: 0.75,
+            d3: 2.5,
+            d2_box: 1.75,
+            d_dbc: Some(2.125),
+        }
+    }
+
+    #[test]
+    fn features_header_is_file_then_the_fields_in_order() {
+        // The csv crate writes a struct's field names, in declaration order, as its header.
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(distinct()).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        assert_eq!(header, FEATURE_COLUMNS[1..]);
+        assert_eq!(FEATURE_COLUMNS[0], "file");
+    }
+
+    #[test]
+    fn each_cell_is_the_field_of_its_column() {
+        let f = distinct();
+        let json = serde_json::to_value(&f).unwrap();
+        let cells = f.cells();
+        assert_eq!(cells.len(), FEATURE_COLUMNS.len() - 1);
+        for (column, cell) in FEATURE_COLUMNS[1..].iter().zip(&cells) {
+            let field = &json[*column];
+            let expected = match field {
+                serde_json::Value::Null => String::new(),
+                v if v.is_u64() => v.as_u64().unwrap().to_string(),
+                v => v.as_f64().unwrap().to_string(),
+            };
+            assert_eq!(cell, &expected, "column {column}");
+        }
+        assert_eq!(cells[2], "0.00000001");
+    }
+
+    #[test]
+    fn network_info_round_trips_through_json_with_the_measures_flat() {
+        // A triangle with a pendant: 4 nodes, 4 edges, 1 triangle, 5 connected triples.
+        let g = semvis_visibility::graph::Csr::from_edges(4, &[(0, 1), (1, 2), (0, 2), (2, 3)]);
+        let measures = semvis_measures::measure(&g);
+        let census = semvis_measures::undirected_census(&g);
+        let info = NetworkInfo {
+            node_set: "all".into(),
+            criterion: "natural".into(),
+            field_width: 2,
+            field_height: 2,
+            resample_factor: 1.0,
+            measures,
+            triad_census: census
+                .iter()
+                .filter(|(_, c)| *c > 0)
+                .map(|(n, c)| (n.to_string(), c))
+                .collect(),
+        };
+        let json = serde_json::to_value(&info).unwrap();
+        assert_eq!(json["edges"], 4);
+        assert_eq!(json["triangles"], 1);
+        assert_eq!(json["connected_triples"], 5);
+        assert_eq!(json["triad_census"]["300"], 1);
+        assert!(json.get("measures").is_none(), "flattened: {json}");
+        let back: NetworkInfo = serde_json::from_value(json).unwrap();
+        assert_eq!(back, info);
+    }
+}

@@ -1,0 +1,379 @@
+//! The stages of one image, each a function returning its part of the record: read -> network ->
+//! measures -> fractal -> figures (see the module docs of [`crate::pipeline`]).
+
+use super::options::{image_seed, AnalyzeOptions};
+use super::record::{
+    Features, FractalInfo, ImageInfo, ImageResult, NetworkInfo, Stage, StageError, Timings,
+};
+use crate::figures;
+use semvis_fractal::{
+    box_dimension, differential_box_counting, surface_hurst, BoxOptions, Estimator, HurstOptions,
+    Order,
+};
+use semvis_image::{height_field_from_bytes, read_image_bytes, HeightField, ReadOptions};
+use semvis_measures::triads::undirected_census_from_triangles;
+use semvis_measures::{extreme_number, measure, ExtremeNumber};
+use semvis_visibility::graph::Csr;
+use semvis_visibility::network::Terrain;
+use semvis_visibility::nodes::{Node, NodeSpec};
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+/// Where an image's figures and edge list go: the output folder and the file stem.
+#[derive(Debug, Clone, Copy)]
+pub struct OutputPlace<'a> {
+    /// Output folder.
+    pub dir: &'a Path,
+    /// File stem of this image's files (`<stem>.surface.png`, `<stem>.edges`).
+    pub stem: &'a str,
+}
+
+/// Analyses one micrograph with the seed of its file name (see [`image_seed`]); no files written.
+pub fn analyze_image(path: &Path, options: &AnalyzeOptions) -> Result<ImageResult, StageError> {
+    let name = file_name(path);
+    analyze_image_named(path, &name, None, options)
+}
+
+/// Analyses one micrograph called `name` (which gives its seed); with `out`, writes its figures
+/// and edge list there when the options ask for them.
+pub fn analyze_image_named(
+    path: &Path,
+    name: &str,
+    out: Option<OutputPlace>,
+    options: &AnalyzeOptions,
+) -> Result<ImageResult, StageError> {
+    options
+        .validate()
+        .map_err(|e| StageError::new(Stage::Read, path, e))?;
+    let bytes = read_image_bytes(path, options.max_pixels)
+        .map_err(|e| StageError::new(Stage::Read, path, e))?;
+    analyze_bytes(path, &bytes, name, out, options)
+}
+
+/// Analyses a micrograph already in memory (`path` names it in messages and is where sidecar
+/// metadata is looked for). The options must have passed [`AnalyzeOptions::validate`].
+pub fn analyze_bytes(
+    path: &Path,
+    bytes: &[u8],
+    name: &str,
+    out: Option<OutputPlace>,
+    options: &AnalyzeOptions,
+) -> Result<ImageResult, StageError> {
+    // A panic in a stage (a bug) fails this image at that stage; the batch goes on.
+    let stage = Cell::new(Stage::Read);
+    let run = std::panic::AssertUnwindSafe(|| run_stages(path, bytes, name, out, options, &stage));
+    match std::panic::catch_unwind(run) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(StageError::new(
+                stage.get(),
+                path,
+                format!("internal error (a bug in semvis; please report it): {what}"),
+            ))
+        }
+    }
+}
+
+fn run_stages(
+    path: &Path,
+    bytes: &[u8],
+    name: &str,
+    out: Option<OutputPlace>,
+    options: &AnalyzeOptions,
+    stage: &Cell<Stage>,
+) -> Result<ImageResult, StageError> {
+    let t_all = Instant::now();
+    let seed = image_seed(options.seed, name);
+    let mut timings = Timings::default();
+    // Each stage's errors carry its name.
+    let at = |s: Stage| move |e: String| StageError::new(s, path, e);
+
+    stage.set(Stage::Read);
+    let t = Instant::now();
+    let field = read_stage(path, bytes, options).map_err(at(Stage::Read))?;
+    let mut image = ImageInfo::from(&field);
+    timings.read_s = t.elapsed().as_secs_f64();
+
+    stage.set(Stage::Network);
+    let t = Instant::now();
+    let net = network_stage(&field, options, seed).map_err(at(Stage::Network))?;
+    timings.network_s = t.elapsed().as_secs_f64();
+
+    // The floating-point stages run on one thread, so their sums do not depend on --jobs.
+    let single = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| StageError::new(Stage::Measures, path, e))?;
+
+    stage.set(Stage::Measures);
+    let t = Instant::now();
+    let (network, extrema) = single.install(|| measures_stage(&field, &net, options));
+    timings.measures_s = t.elapsed().as_secs_f64();
+
+    stage.set(Stage::Fractal);
+    let t = Instant::now();
+    let fractal = single
+        .install(|| fractal_stage(&field, options, &mut image.warnings))
+        .map_err(at(Stage::Fractal))?;
+    timings.fractal_s = t.elapsed().as_secs_f64();
+
+    stage.set(Stage::Figures);
+    let t = Instant::now();
+    let (figure_files, edge_list) = match out {
+        Some(place) => {
+            figures_stage(path, place, options, seed, &net, &fractal).map_err(at(Stage::Figures))?
+        }
+        None => (Vec::new(), None),
+    };
+    timings.figures_s = t.elapsed().as_secs_f64();
+    timings.total_s = t_all.elapsed().as_secs_f64();
+
+    let features = Features::new(&image, &network, extrema, &fractal);
+    Ok(ImageResult {
+        image_seed: seed,
+        image,
+        network,
+        fractal,
+        features,
+        figures: figure_files,
+        edge_list,
+        timings,
+    })
+}
+
+/// Read: decodes, calibrates and crops the micrograph at full resolution (optionally levelled).
+pub fn read_stage(
+    path: &Path,
+    bytes: &[u8],
+    options: &AnalyzeOptions,
+) -> Result<HeightField, String> {
+    let read = ReadOptions {
+        page: options.page,
+        crop: options.crop,
+        resample: None,
+        level: options.level,
+        max_pixels: options.max_pixels,
+        pixel_size_m: options.pixel_size_m,
+    };
+    height_field_from_bytes(path, bytes, &read).map_err(|e| e.to_string())
+}
+
+/// What the network stage builds: the field it is built on, its nodes, terrain and graph.
+pub struct NetworkStage {
+    /// The block-mean resampled field (the whole field without resampling).
+    pub field: HeightField,
+    /// The node set as used (a `random:N` asking for every pixel or more becomes `all`).
+    pub spec: NodeSpec,
+    /// Grid points of the nodes, `(row, col)`, in node-id order.
+    pub nodes: Vec<Node>,
+    /// The terrain of `field`, for further line-of-sight tests.
+    pub terrain: Terrain,
+    /// The exact 3D visibility network over `nodes`.
+    pub graph: Csr,
+}
+
+/// Network: the exact 3D visibility network over the node set, on the resampled field (in
+/// parallel: its results are integer counts, exact whatever the threads).
+pub fn network_stage(
+    field: &HeightField,
+    options: &AnalyzeOptions,
+    seed: u64,
+) -> Result<NetworkStage, String> {
+    let mut small = field.clone();
+    if let Some(target) = options.resample {
+        small.resample(target);
+    }
+    let mut spec = options.nodes;
+    // A fixed default such as random:1000 must not fail on a small image: with fewer pixels than
+    // asked for, every pixel is a node (the count used is the network's `nodes`).
+    if let NodeSpec::Random { count } = spec {
+        if count >= small.heights.len() {
+            spec = NodeSpec::All;
+        }
+    }
+    let nodes = spec
+        .build(&small.heights, seed)
+        .map_err(|e| e.to_string())?;
+    let terrain = Terrain::new(&small.heights).map_err(|e| e.to_string())?;
+    let graph = terrain
+        .network(&nodes, options.criterion)
+        .map_err(|e| e.to_string())?;
+    Ok(NetworkStage {
+        field: small,
+        spec,
+        nodes,
+        terrain,
+        graph,
+    })
+}
+
+/// Measures: the network's measures and undirected triadic census (from the same triangle
+/// count), and the extreme number of the full-resolution field.
+pub fn measures_stage(
+    field: &HeightField,
+    net: &NetworkStage,
+    options: &AnalyzeOptions,
+) -> (NetworkInfo, ExtremeNumber) {
+    let measures = measure(&net.graph);
+    let census = undirected_census_from_triangles(&net.graph, measures.triangles);
+    let triad_census: BTreeMap<String, u128> = census
+        .iter()
+        .filter(|(n, _)| ["003", "102", "201", "300"].contains(n))
+        .map(|(n, c)| (n.to_string(), c))
+        .collect();
+    let network = NetworkInfo {
+        node_set: options.nodes.to_string(),
+        criterion: options.criterion.name().to_string(),
+        field_width: net.field.width(),
+        field_height: net.field.height(),
+        resample_factor: net.field.provenance.resample_factor,
+        measures,
+        triad_census,
+    };
+    (network, extreme_number(&field.heights))
+}
+
+/// Fractal: the article's 3D Hurst method on the rows laid end to end (calibrated R/S, DFA-1,
+/// variogram; `d3 = 3 - H(R/S)`), box counting of the binarised image and differential box
+/// counting, on the full-resolution field. Estimates out of range are kept, with a warning
+/// pushed to `warnings`.
+pub fn fractal_stage(
+    field: &HeightField,
+    options: &AnalyzeOptions,
+    warnings: &mut Vec<String>,
+) -> Result<FractalInfo, String> {
+    let box_opts = BoxOptions {
+        threshold: options.threshold,
+        invert: options.invert,
+        ..Default::default()
+    };
+    let hurst = surface_hurst(
+        &field.heights,
+        options.hurst_as,
+        Order::Rows,
+        Estimator::Rs,
+        &HurstOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let boxes = box_dimension(&field.heights, &box_opts).map_err(|e| e.to_string())?;
+    let dbc = differential_box_counting(&field.heights, None).ok();
+    for (dir, d) in [("rows", &hurst.rows), ("columns", &hurst.columns)] {
+        if let Some(d) = d {
+            for w in d.concatenated.range_warnings() {
+                warnings.push(format!("hurst ({dir}): {w}"));
+            }
+        }
+    }
+    let rows = hurst.rows.as_ref().ok_or("no row estimate")?;
+    let rep = &rows.concatenated;
+    let fractal = FractalInfo {
+        hurst_as: options.hurst_as.to_string(),
+        hurst_rs: rep.rs.hurst,
+        hurst_rs_raw: rep.rs.hurst_raw,
+        hurst_dfa: rep.dfa.hurst,
+        hurst_variogram: rep.variogram.hurst,
+        d3: hurst.d3,
+        hurst_rs_per_row: rows.per_line.as_ref().map(|p| p.hurst_rs),
+        fit_rs: rep.rs.fit.clone(),
+        fit_dfa: rep.dfa.fit.clone(),
+        d2_box: boxes.dimension,
+        box_threshold: boxes.threshold,
+        box_foreground_fraction: boxes.foreground_fraction,
+        fit_box: boxes.fit,
+        d_dbc: dbc.map(|d| d.dimension),
+    };
+    let numbers = [
+        fractal.hurst_rs,
+        fractal.hurst_dfa,
+        fractal.hurst_variogram,
+        fractal.d3,
+        fractal.d2_box,
+    ];
+    if numbers.iter().any(|v| !v.is_finite()) {
+        return Err("an estimator returned a non-finite value".into());
+    }
+    Ok(fractal)
+}
+
+/// Figures and edge list: the PNGs and `<stem>.edges` the options ask for, written atomically
+/// into `place`; returns the names written.
+pub fn figures_stage(
+    path: &Path,
+    place: OutputPlace,
+    options: &AnalyzeOptions,
+    seed: u64,
+    net: &NetworkStage,
+    fractal: &FractalInfo,
+) -> Result<(Vec<String>, Option<String>), String> {
+    let OutputPlace { dir, stem } = place;
+    let title = file_name(path);
+    let mut figure_files = Vec::new();
+    let s = |e: figures::FigureError| e.to_string();
+    if options.figures {
+        let heights = &net.field.heights;
+        let name = format!("{stem}.surface.png");
+        figures::surface_3d(heights, &dir.join(&name), &format!("{title} height field"))
+            .map_err(s)?;
+        figure_files.push(name);
+
+        let name = format!("{stem}.network.png");
+        let k = options.figure_lattice;
+        let lattice = NodeSpec::Lattice { rows: k, cols: k }
+            .build(heights, seed)
+            .map_err(|e| e.to_string())?;
+        let g = net
+            .terrain
+            .network(&lattice, options.criterion)
+            .map_err(|e| e.to_string())?;
+        let caption = format!("{title} {k}x{k} lattice, {} edges", g.edge_count());
+        figures::network_overlay(heights, &lattice, &g, &dir.join(&name), &caption).map_err(s)?;
+        figure_files.push(name);
+
+        let name = format!("{stem}.hurst.png");
+        let caption = format!(
+            "{title}: H(R/S) = {:.3}, H(DFA) = {:.3}",
+            fractal.hurst_rs, fractal.hurst_dfa
+        );
+        figures::loglog_fits(
+            &[("R/S", &fractal.fit_rs), ("DFA-1", &fractal.fit_dfa)],
+            &dir.join(&name),
+            &caption,
+            "ln window (samples)",
+            "ln statistic",
+        )
+        .map_err(s)?;
+        figure_files.push(name);
+    }
+    let mut edge_list = None;
+    if options.edges {
+        let name = format!("{stem}.edges");
+        let header = format!(
+            "semvis {} visibility network of {title}: {} nodes (row col per node id below), {} edges",
+            crate::VERSION,
+            net.nodes.len(),
+            net.graph.edge_count()
+        );
+        let mut text = Vec::new();
+        semvis_visibility::export::write_edge_list_with_nodes(
+            &net.graph, &net.nodes, &header, &mut text,
+        )
+        .map_err(|e| e.to_string())?;
+        crate::output::write_atomic(dir.join(&name), &text).map_err(|e| e.to_string())?;
+        edge_list = Some(name);
+    }
+    Ok((figure_files, edge_list))
+}
+
+/// The file name of `path` (the whole path if it has none).
+pub(crate) fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}

@@ -1,0 +1,14 @@
+//! End-to-end tests of the `semvis` and `semvis-models` executables, one module per subject; the
+//! helpers they share (running the programs, JSON, `.npy` writers, data paths) are in `common`.
+
+mod common;
+
+mod analyze;
+mod binaries;
+mod commands;
+mod fractal;
+mod image;
+mod input_limits;
+mod measures;
+mod models;
+mod visibility;
