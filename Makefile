@@ -66,7 +66,7 @@ fmt:
 bench: bootstrap
 	$(CARGO) bench --workspace
 
-# Side-by-side benchmarks against peer tools (issue 9): its own venv, seeded inputs, RESULTS.md.
+# Side-by-side benchmarks against peer tools: its own venv, seeded inputs, RESULTS.md.
 # PEERS_ARGS=--quick for a smoke test.
 PEERS_VENV := benches/peers/.venv
 bench-peers: build

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Side-by-side benchmarks of semvis against the tools a researcher would use instead (issue 9).
+"""Side-by-side benchmarks of semvis against the tools a researcher would use instead.
 
 Run through `make bench-peers` (which makes the virtual environment and builds semvis), or directly
 with the venv's python: `benches/peers/.venv/bin/python benches/peers/run.py [--quick]`.
@@ -39,6 +39,15 @@ SLOW_S = 25.0  # a side whose first run takes longer than this runs only once (t
 
 
 # ---------------------------------------------------------------- running and timing
+
+
+def shown(arg):
+    """A command argument as recorded: existing paths relative to the repository root, so the
+    results name no machine's folders."""
+    s = str(arg)
+    if os.path.isabs(s) and os.path.exists(s):
+        return os.path.relpath(s, ROOT)
+    return s
 
 
 def run(cmd, timeout=None):
@@ -90,7 +99,7 @@ class Side:
     def summary(self):
         return {
             "label": self.label,
-            "cmd": " ".join(str(c).replace(str(ROOT) + "/", "") for c in self.cmd),
+            "cmd": " ".join(shown(c) for c in self.cmd),
             "runs": len(self.walls),
             "wall_s": self.walls,
             "median_wall_s": med(self.walls),
@@ -849,7 +858,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
              "Ratio = peer / semvis, whole process. semvis runs on 2 threads (rayon); peers as "
              "shipped. \"semvis lib\" is the library through `benches/peers/peers.rs`; \"semvis CLI\" "
              "the `semvis` command.", ""]
-    lines += ["## Goals of issue 9", "", "| case | semvis | ratio or time | goal | met |",
+    lines += ["## Goals", "", "| case | semvis | ratio or time | goal | met |",
               "| --- | --- | --- | --- | --- |"]
     for r in ROWS:
         if "goal" in r:

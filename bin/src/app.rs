@@ -108,7 +108,28 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Ok(code) => code,
         Err(err) => {
             eprintln!("semvis: error: {err:#}");
+            if let Some(hint) = flag_hint(&err) {
+                eprintln!("semvis: hint: {hint}");
+            }
             ExitCode::FAILURE
         }
     }
+}
+
+/// The flag that addresses a library error, which names values, not flags.
+fn flag_hint(err: &anyhow::Error) -> Option<&'static str> {
+    use semvis::fractal::input::InputError;
+    use semvis::image::ImageError;
+    err.chain().find_map(|cause| {
+        let image = match cause.downcast_ref::<InputError>() {
+            Some(InputError::Image(e)) => e,
+            _ => cause.downcast_ref::<ImageError>()?,
+        };
+        match image {
+            ImageError::TooLarge { .. } | ImageError::FileTooLarge { .. } => {
+                Some("--max-pixels N raises the pixel limit")
+            }
+            _ => None,
+        }
+    })
 }

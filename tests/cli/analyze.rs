@@ -230,7 +230,8 @@ fn folder_with_good_and_bad_files_then_a_second_run_does_no_work() {
         "--nodes",
         "random:150",
     ]);
-    assert!(String::from_utf8_lossy(&run.stderr).contains("a folder, skipped (use --recursive)"));
+    assert!(String::from_utf8_lossy(&run.stderr)
+        .contains("a folder, skipped (subfolders are searched only when recursive)"));
     assert!(!features(&flat).1.contains_key("sub/again.png"));
     assert_eq!(features(&flat).1.len(), 5);
 }
@@ -512,4 +513,77 @@ fn analyze_random_nodes_beyond_pixel_count_uses_every_pixel() {
     let _ = run(&["analyze", s(&img8), "--out", s(&out8), "-q"]);
     let v = json_file(&out8.join("small8.npy.json"));
     assert_ne!(v["error"]["stage"], "network", "{v}");
+}
+
+/// Runs `semvis args` to its end; returns its exit code and peak resident memory in bytes (the
+/// child's own, from wait4, not that of other tests' processes).
+fn run_measuring_memory(args: &[&str]) -> (i32, u64) {
+    let child = semvis()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start semvis");
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value; wait4 writes it for the child we started.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    assert!(libc::WIFEXITED(status), "semvis did not exit normally");
+    // Linux reports ru_maxrss in KiB.
+    (libc::WEXITSTATUS(status), usage.ru_maxrss as u64 * 1024)
+}
+
+#[test]
+fn a_huge_file_is_refused_by_its_size_without_being_read() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    std::fs::copy(
+        data("micrographs/fbm_h050_256x192_8bit.png"),
+        input.join("real.png"),
+    )
+    .unwrap();
+    // A sparse 6 GiB "TIFF": its blocks are never written, so the test costs no disk.
+    let huge = input.join("huge.tif");
+    let f = std::fs::File::create(&huge).unwrap();
+    use std::io::Write;
+    (&f).write_all(b"II*\0").unwrap();
+    f.set_len(6 << 30).unwrap();
+    drop(f);
+    let out = dir.path().join("out");
+    let (code, peak) = run_measuring_memory(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--nodes",
+        "random:100",
+        "--jobs",
+        "2",
+    ]);
+    assert_eq!(code, 2, "one image failed");
+    // Reading the file would have taken 6 GiB; the batch stays at the size of one micrograph.
+    assert!(peak < 512 << 20, "peak memory {peak} bytes");
+    let errors = std::fs::read_to_string(out.join("errors.csv")).unwrap();
+    let row = errors
+        .lines()
+        .find(|l| l.starts_with("huge.tif,"))
+        .unwrap_or_else(|| panic!("{errors}"));
+    assert!(row.starts_with("huge.tif,read,"), "{row}");
+    assert!(
+        row.contains("huge.tif") && row.contains("6442450944"),
+        "{row}"
+    );
+    let (order, _) = features(&out);
+    assert_eq!(order, ["real.png"]);
+    let record = json_file(&out.join("huge.tif.json"));
+    assert_eq!(record["input"]["size_bytes"], 6u64 << 30);
+    assert!(
+        record["input"]["sha256"]
+            .as_str()
+            .unwrap()
+            .starts_with("not read"),
+        "{record}"
+    );
 }

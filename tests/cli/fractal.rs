@@ -152,10 +152,12 @@ fn bad_inputs_give_clear_errors() {
         "thin.npy",
         ndarray::Array2::from_shape_fn((400, 1), |(y, _)| (y % 5) as f32),
     );
-    for cmd in ["hurst", "fractal"] {
-        let e = run_fail(&[cmd], &thin);
-        assert!(e.contains("thin.npy") && e.contains("400"), "{cmd}: {e}");
-    }
+    // A (400, 1) array is a series, as for vg1d: hurst measures it, fractal needs a surface.
+    let e = run_fail(&["fractal"], &thin);
+    assert!(e.contains("thin.npy") && e.contains("400"), "{e}");
+    let series = run_json(&["hurst"], &thin);
+    assert_eq!(series["input"], "series");
+    assert_eq!(series["len"], 400);
 }
 
 #[test]

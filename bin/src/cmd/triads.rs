@@ -1,7 +1,7 @@
 //! `semvis triads`: triadic census and size of a graph given as an edge list.
 
 use anyhow::{Context, Result};
-use semvis::measures::edgelist::read_edge_list;
+use semvis::measures::edgelist::{read_edge_list, EdgeListError};
 use semvis::measures::triads::census_report;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,7 +26,15 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let list = read_edge_list(&args.edges, args.nodes)?;
+    let list = read_edge_list(&args.edges, args.nodes).map_err(|e| {
+        let hint = matches!(e, EdgeListError::ImplicitTooLarge { .. });
+        let e = anyhow::Error::from(e);
+        if hint {
+            e.context("pass --nodes N to declare the node count")
+        } else {
+            e
+        }
+    })?;
     let report = census_report(list.nodes, &list.edges, args.directed)
         .with_context(|| args.edges.display().to_string())?;
     if args.json {

@@ -42,7 +42,7 @@ pub enum FractalError {
         need: String,
     },
     /// A binarised image has no foreground pixel.
-    #[error("the binarised image has no foreground pixel ({detail}); try --invert or another --threshold")]
+    #[error("the binarised image has no foreground pixel ({detail}); invert the image (dark pixels as foreground) or choose another threshold")]
     EmptyForeground {
         /// How the image was binarised.
         detail: String,

@@ -47,7 +47,7 @@ pub enum ImageError {
     /// The header declares more pixels than allowed; refused before any pixel buffer is allocated.
     #[error(
         "{}: the image declares {width}x{height} = {} pixels, more than the limit of {max_pixels} \
-         (raise it with --max-pixels if this is intended)",
+         (raise the pixel limit if this is intended)",
         path.display(), *width as u128 * *height as u128
     )]
     TooLarge {
@@ -63,7 +63,7 @@ pub enum ImageError {
     /// The file is larger than any image within the pixel limit could be; refused before reading.
     #[error(
         "{}: the file has {bytes} bytes, more than an image within the limit of {max_pixels} \
-         pixels can take ({limit} bytes; raise it with --max-pixels if this is intended)",
+         pixels can take ({limit} bytes; raise the pixel limit if this is intended)",
         path.display()
     )]
     FileTooLarge {

@@ -12,7 +12,7 @@
 //! exactly the fGn covariance.
 //!
 //! # How the surfaces are made
-//! * [`fbm_surface`] is the surface of the Hurst issue: ONE fBm path of `rows * cols` points cut into
+//! * [`fbm_surface`] is the surface of the Hurst tests: ONE fBm path of `rows * cols` points cut into
 //!   rows of `cols` points, row-major (row `r` is points `r*cols .. (r+1)*cols` of the path). Each row
 //!   is an exact fBm path, and laying the rows end to end again (the article's 3D method) gives back
 //!   the whole path with no jumps at the joins. Columns are not fBm: this is a test surface for

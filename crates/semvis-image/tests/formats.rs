@@ -478,7 +478,7 @@ fn bad_input_gives_clear_errors_naming_the_file() {
         &header_only_tiff(100_000, 100_000, 10_000_000),
     );
     assert!(matches!(
-        check(&p, &d, &["100000x100000", "--max-pixels"]),
+        check(&p, &d, &["100000x100000", "raise the pixel limit"]),
         ImageError::TooLarge {
             width: 100_000,
             height: 100_000,
@@ -492,7 +492,7 @@ fn bad_input_gives_clear_errors_naming_the_file() {
         ..Default::default()
     };
     assert!(matches!(
-        check(&p, &tiny, &["73400320 bytes", "--max-pixels"]),
+        check(&p, &tiny, &["73400320 bytes", "raise the pixel limit"]),
         ImageError::FileTooLarge { .. }
     ));
     // Declared strip beyond the end of the file.

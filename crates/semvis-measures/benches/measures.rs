@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the measures stage. Run with
 //! `cargo bench -p semvis-measures --bench measures`.
 //!
-//! The triad census at the article's two possible scales (see issue 5): dense, G(n = 6000,
+//! The triad census at the article's two possible scales: dense, G(n = 6000,
 //! p = 0.2) with about 3.6 million edges, and sparse, n = 10^6 nodes with m = 5 * 10^6 random edges.
 //! Graph generation is outside the timed loop.
 

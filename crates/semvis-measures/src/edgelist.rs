@@ -32,7 +32,7 @@ pub enum EdgeListError {
     /// [`MAX_IMPLICIT_NODES`]; refused before anything of that size is allocated.
     #[error(
         "{path}: line {line}: node id {id} would make a graph of {} nodes, more than the {limit} \
-         allowed without an explicit node count (pass --nodes N if this is intended)",
+         allowed without an explicit node count (declare the node count if this is intended)",
         *id as u64 + 1
     )]
     ImplicitTooLarge {
@@ -424,7 +424,9 @@ mod tests {
         let t = "0 1\n0 4000000000\n";
         let err = parse_edge_list("g.txt", t, None).unwrap_err().to_string();
         assert!(
-            err.contains("g.txt: line 2") && err.contains("4000000001") && err.contains("--nodes"),
+            err.contains("g.txt: line 2")
+                && err.contains("4000000001")
+                && err.contains("declare the node count"),
             "{err}"
         );
         // The largest id accepted implicitly, and the first refused.

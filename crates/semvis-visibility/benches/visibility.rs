@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the visibility stage (issue 4). Run with
+//! Criterion benchmarks of the visibility stage. Run with
 //! `cargo bench -p semvis-visibility --bench visibility`.
 //!
 //! - 1D NVG and HVG of 10^6 points (uniform noise and a random walk), counts only and with edges;

@@ -52,7 +52,13 @@ fn main() {
         );
     }
     if which == "zeiss" || which == "extrema" {
-        let path = std::path::Path::new("/work/shared/data/sem/test_tiff_Zeiss_SEM_1k.tif");
+        // The shared real micrographs: SEMVIS_SEM_DIR, else ../shared/data/sem beside the checkout.
+        let dir = std::env::var_os("SEMVIS_SEM_DIR")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| {
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sem")
+            });
+        let path = &dir.join("test_tiff_Zeiss_SEM_1k.tif");
         let f =
             semvis_image::read_height_field(path, &semvis_image::ReadOptions::default()).unwrap();
         let z = f.heights;
