@@ -517,6 +517,8 @@ fn analyze_random_nodes_beyond_pixel_count_uses_every_pixel() {
 
 /// Runs `semvis args` to its end; returns its exit code and peak resident memory in bytes (the
 /// child's own, from wait4, not that of other tests' processes).
+// wait4 reaps the child itself (std's wait would not return its rusage).
+#[allow(clippy::zombie_processes)]
 fn run_measuring_memory(args: &[&str]) -> (i32, u64) {
     let child = semvis()
         .args(args)

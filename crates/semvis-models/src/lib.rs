@@ -14,10 +14,7 @@
 //!
 //! # Example
 //! Multiple regression recovers an exact linear law, `y = 1 + 2 x1 - 3 x2`, from five rows.
-//! (`no_run`: the doctest is compiled and linked but not run, since a doctest binary lives in a
-//! temporary folder where the rpath to the project's libtorch, which this crate links, does not
-//! resolve; the crate's integration tests run [`mr::Mr::fit`] on Table 3.)
-//! ```no_run
+//! ```
 //! use semvis_models::mr::Mr;
 //! use semvis_models::Dataset;
 //!
