@@ -147,23 +147,8 @@ pub fn write_lines(dir: &Path, name: &str, x: &[f64]) -> PathBuf {
 /// and `shape`, padded as NumPy pads it, then `data` as given (which may be shorter than the
 /// shape says, for crafted files).
 pub fn npy_bytes(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
-    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let shape_text = if shape.len() == 1 {
-        format!("({},)", dims[0])
-    } else {
-        format!("({})", dims.join(", "))
-    };
-    let mut header =
-        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    bytes.extend_from_slice(data);
-    bytes
+    use semvis::image::export::{npy_dict, npy_v1_bytes};
+    npy_v1_bytes(&npy_dict(descr, shape), data)
 }
 
 /// Writes [`npy_bytes`] to `dir/name`; returns the path.

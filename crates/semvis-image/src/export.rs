@@ -13,6 +13,33 @@ fn source(field: &HeightField) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("<height field>"))
 }
 
+/// A NumPy version-1.0 `.npy` file: the header `dict` (e.g. `{'descr': '<f8', 'fortran_order':
+/// False, 'shape': (3,), }`) padded with spaces to a multiple of 64 bytes as NumPy pads it, then
+/// `data` as given. For arrays of any dtype, and for crafted files in tests of the readers (`data`
+/// may be shorter than the header declares).
+pub fn npy_v1_bytes(dict: &str, data: &[u8]) -> Vec<u8> {
+    let mut header = dict.to_string();
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    out.extend_from_slice(data);
+    out
+}
+
+/// The header dict of a C-order array of `descr` (e.g. `<f4`) and `shape`, for [`npy_v1_bytes`].
+pub fn npy_dict(descr: &str, shape: &[usize]) -> String {
+    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+    let shape = match dims.as_slice() {
+        [one] => format!("({one},)"),
+        _ => format!("({})", dims.join(", ")),
+    };
+    format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}")
+}
+
 /// The heights as a NumPy `.npy` file: a C-order 2D `<f4` array, rows = y. Exact.
 pub fn to_npy_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
     use ndarray_npy::WriteNpyExt;

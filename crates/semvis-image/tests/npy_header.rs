@@ -3,19 +3,9 @@
 use semvis_image::{npy_header_check, ImageError};
 use std::path::Path;
 
-/// A version-1 `.npy` file with the given header dict and `data` bytes after it (header padded with
-/// spaces to a multiple of 64 bytes, as NumPy writes it).
+/// A version-1 `.npy` file with the given header dict and `data` bytes after it.
 fn npy(dict: &str, data: &[u8]) -> Vec<u8> {
-    let mut h = dict.to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
-        h.push(' ');
-    }
-    h.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend_from_slice(&(h.len() as u16).to_le_bytes());
-    out.extend_from_slice(h.as_bytes());
-    out.extend_from_slice(data);
-    out
+    semvis_image::export::npy_v1_bytes(dict, data)
 }
 
 fn p() -> &'static Path {

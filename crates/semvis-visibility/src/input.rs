@@ -66,16 +66,7 @@ mod tests {
 
     /// A version-1 `.npy` file with a hand-written header and 16 data bytes (~80 bytes in all).
     fn crafted(dict: &str) -> Vec<u8> {
-        let mut h = dict.to_string();
-        while (10 + h.len() + 1) % 64 != 0 {
-            h.push(' ');
-        }
-        h.push('\n');
-        let mut out = b"\x93NUMPY\x01\x00".to_vec();
-        out.extend_from_slice(&(h.len() as u16).to_le_bytes());
-        out.extend_from_slice(h.as_bytes());
-        out.extend_from_slice(&[0u8; 16]);
-        out
+        semvis_image::export::npy_v1_bytes(dict, &[0u8; 16])
     }
 
     #[test]
