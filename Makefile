@@ -33,7 +33,7 @@ demo: build
 	@# Two images named for specimens S1 and S2 of Table 3 (file-name prefix rule of the join).
 	cp $(DEMO)/micrographs/fbm_h030_256x192_8bit_zeissbar.tif $(DEMO)/micrographs/S1_a.tif
 	cp $(DEMO)/micrographs/fbm_h070_256x192_16bit_feibar.tif $(DEMO)/micrographs/S2_a.tif
-	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --figures
+	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --figures --preset article
 	$(SEMVIS) train --csv data/table3.csv --target y_carbide_content --features $(FEATURES3) \
 		--out $(DEMO)/model --figure $(DEMO)/measured_vs_predicted.png
 	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv --out $(DEMO)/predictions_table3.csv
@@ -42,14 +42,18 @@ demo: build
 	@echo
 	@echo "semvis demo outputs, in $(DEMO)/:"
 	@echo "  micrographs/                  synthetic micrographs (8/16-bit and palette TIFF with databars, PNG)"
-	@echo "  analysis/features.csv         one row of features per micrograph; errors.csv; <name>.json per image"
+	@echo "  analysis/features.csv         one row of features per micrograph (article preset: x3, x4, x5 columns too);"
+	@echo "                                features.csv.protocol.json; errors.csv; <name>.json per image"
 	@echo "  analysis/*.surface.png        height fields as shaded 3D surfaces (Fig. 2)"
 	@echo "  analysis/*.network.png        visibility networks of a 12x12 lattice over the images (Fig. 4)"
 	@echo "  analysis/*.hurst.png          Hurst log-log fits (R/S and DFA)"
 	@echo "  measured_vs_predicted.png     Table 3: measured vs predicted carbide content per model (Fig. 9)"
 	@echo "  model/model.json              the trained models"
 	@echo "  predictions_table3.csv        predictions for the Table 3 specimens"
-	@echo "  predictions_from_images.csv   S1, S2 with x3, x4, x5 from their (synthetic) images"
+	@echo "  predictions_from_images.csv   S1, S2 with x3, x4, x5 from their (synthetic) images; in_domain,"
+	@echo "                                leverage and outside say where they extrapolate the training data"
+	@echo
+	@cat $(DEMO)/predictions_from_images.csv
 
 check: bootstrap
 	$(CARGO) fmt --all -- --check

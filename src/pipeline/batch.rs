@@ -3,8 +3,9 @@
 
 use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
-use super::record::{ImageRecord, InputId, Stage, StageError, FEATURE_COLUMNS};
+use super::record::{ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS};
 use super::stages::{analyze_bytes, OutputPlace};
+use semvis_stats::protocol::{sidecar_path, Protocol};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -177,7 +178,7 @@ pub fn analyze_batch(
             Outcome::NotAnImage => {}
         }
     }
-    let (features_csv, errors_csv, failed) = write_tables(out_dir, &images, &skipped)?;
+    let (features_csv, errors_csv, failed) = write_tables(out_dir, &images, &skipped, options)?;
     summary.failed = failed;
     summary.features_csv = features_csv;
     summary.errors_csv = errors_csv;
@@ -279,7 +280,12 @@ fn write_tables(
     out_dir: &Path,
     images: &[&Found],
     skipped: &[&Found],
+    options: &AnalyzeOptions,
 ) -> Result<(PathBuf, PathBuf, usize), BatchError> {
+    let protocol = options.protocol();
+    // The article protocol's features also carry the article's column names, so that train
+    // and predict read them with no mapping.
+    let article = protocol == "article";
     let mut features = Vec::new();
     let mut errors = Vec::new();
     for f in images {
@@ -290,6 +296,9 @@ fn write_tables(
             }) => {
                 let mut row = vec![f.name.clone()];
                 row.extend(r.features.cells());
+                if article {
+                    row.extend(r.features.article_cells());
+                }
                 features.push(row);
             }
             Some(ImageRecord { error: Some(e), .. }) => {
@@ -324,7 +333,18 @@ fn write_tables(
             cause,
         })
     };
-    w(&fp, csv_bytes(&FEATURE_COLUMNS, &features))?;
+    let mut header: Vec<&str> = FEATURE_COLUMNS.to_vec();
+    if article {
+        header.extend(ARTICLE_COLUMNS.iter().map(|(name, _)| *name));
+    }
+    w(&fp, csv_bytes(&header, &features))?;
     w(&ep, csv_bytes(&["file", "stage", "message"], &errors))?;
+    let sidecar = Protocol {
+        parameter_hash: Some(parameter_hash(options)),
+        semvis_version: Some(crate::VERSION.to_string()),
+        source: Some("semvis analyze".into()),
+        ..Protocol::named(protocol)
+    };
+    w(&sidecar_path(&fp), sidecar.to_json())?;
     Ok((fp, ep, failed))
 }

@@ -11,6 +11,17 @@ pub const DEFAULT_JOIN_MAP: [(&str, &str); 3] = [
     ("x5_density_3d_vn", "density"),
 ];
 
+/// The join map of a features table: its article columns as they are when it has them (the
+/// article protocol's features.csv), else [`DEFAULT_JOIN_MAP`].
+pub fn join_map_for(features: &Table) -> Vec<(&'static str, &'static str)> {
+    let has = |c: &str| features.headers.iter().any(|h| h == c);
+    if DEFAULT_JOIN_MAP.iter().all(|(article, _)| has(article)) {
+        DEFAULT_JOIN_MAP.iter().map(|(a, _)| (*a, *a)).collect()
+    } else {
+        DEFAULT_JOIN_MAP.to_vec()
+    }
+}
+
 /// The specimen an image row belongs to: its `specimen` cell when the features table has that
 /// column, else the prefix of the file's base name up to the first `_`, `-`, `.` or space
 /// (`S1_01.tif` and `sub/S1-b.png` both belong to `S1`).

@@ -61,11 +61,13 @@ pub mod stages;
 
 pub use batch::{analyze_batch, BatchError, BatchOptions, BatchSummary, Outcome, Progress};
 pub use discover::{discover, json_name, Found};
-pub use join::{join_features, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP};
-pub use options::{image_seed, parameter_hash, AnalyzeOptions, OptionError};
+pub use join::{
+    join_features, join_map_for, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP,
+};
+pub use options::{image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, PRESETS};
 pub use record::{
     Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId, NetworkInfo, Stage,
-    StageError, Timings, FEATURE_COLUMNS,
+    StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS,
 };
 pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};
 

@@ -52,6 +52,71 @@ pub struct AnalyzeOptions {
     pub figure_lattice: u32,
     /// Write the network's edge list `<name>.edges`. Default false.
     pub edges: bool,
+    /// Largest R/S window and DFA segment of the Hurst fits of the joined rows. Default: a
+    /// quarter of the joined rows, at most 2^15 samples (not written into the JSON then, so
+    /// results of earlier versions keep their hash).
+    #[serde(
+        default,
+        with = "as_text",
+        skip_serializing_if = "MaxWindow::is_quarter_series"
+    )]
+    pub hurst_max_window: MaxWindow,
+}
+
+/// The largest window of the Hurst fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MaxWindow {
+    /// A quarter of the joined rows (at most 2^15 samples): `quarter-series`.
+    #[default]
+    QuarterSeries,
+    /// Half a row of the field (`half-row`): every window lies within at most two rows, and most
+    /// within one, so the fit sees the surface rather than the seams between joined rows.
+    HalfRow,
+    /// This many samples.
+    Samples(usize),
+}
+
+impl MaxWindow {
+    fn is_quarter_series(&self) -> bool {
+        *self == MaxWindow::QuarterSeries
+    }
+
+    /// The window in samples for a field of `cols` columns (`None`: the estimators' default).
+    pub fn samples(self, cols: usize) -> Option<usize> {
+        match self {
+            MaxWindow::QuarterSeries => None,
+            MaxWindow::HalfRow => Some(cols / 2),
+            MaxWindow::Samples(n) => Some(n),
+        }
+    }
+}
+
+impl std::fmt::Display for MaxWindow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MaxWindow::QuarterSeries => f.write_str("quarter-series"),
+            MaxWindow::HalfRow => f.write_str("half-row"),
+            MaxWindow::Samples(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+impl std::str::FromStr for MaxWindow {
+    type Err = String;
+
+    /// Parses `quarter-series`, `half-row` or a number of samples (at least 16).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "quarter-series" => Ok(MaxWindow::QuarterSeries),
+            "half-row" => Ok(MaxWindow::HalfRow),
+            t => match t.parse::<usize>() {
+                Ok(n) if n >= 16 => Ok(MaxWindow::Samples(n)),
+                _ => Err(format!(
+                    "{s:?}: expected quarter-series, half-row or a window of at least 16 samples"
+                )),
+            },
+        }
+    }
 }
 
 impl Default for AnalyzeOptions {
@@ -72,6 +137,60 @@ impl Default for AnalyzeOptions {
             figures: false,
             figure_lattice: 12,
             edges: false,
+            hurst_max_window: MaxWindow::QuarterSeries,
+        }
+    }
+}
+
+/// The named option sets of `semvis analyze --preset`.
+pub const PRESETS: [&str; 2] = ["default", "article"];
+
+impl AnalyzeOptions {
+    /// The article's features, x3, x4 and x5, as its text and tables best support them (the
+    /// reasons are in README.md, "The article preset"): x5 the density of the all-node 3D
+    /// visibility network of the micrograph block-averaged to a 16-pixel longer side; x4 = 3 - H
+    /// with H the calibrated R/S exponent of the rows laid end to end (the article's one long
+    /// series, fitted over all its windows); x3 the box-counting dimension of the Otsu-binarised
+    /// micrograph.
+    pub fn article() -> Self {
+        AnalyzeOptions {
+            nodes: NodeSpec::All,
+            resample: Some(16),
+            ..AnalyzeOptions::default()
+        }
+    }
+
+    /// The options of a preset by name (see [`PRESETS`]).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "default" => Some(AnalyzeOptions::default()),
+            "article" => Some(AnalyzeOptions::article()),
+            _ => None,
+        }
+    }
+
+    /// The measurement protocol these options follow: the name of the preset whose measurement
+    /// options they equal (`article`, `default`), else `custom-` and the first 12 hex digits of
+    /// the hash of the measurement options. Options that only add output files (figures, edge
+    /// lists) do not change the protocol.
+    pub fn protocol(&self) -> String {
+        let measured = self.measurement();
+        for name in PRESETS {
+            if AnalyzeOptions::preset(name).map(|p| p.measurement()) == Some(measured.clone()) {
+                return name.to_string();
+            }
+        }
+        format!("custom-{}", &parameter_hash(&measured)[..12])
+    }
+
+    /// These options without the ones that only add output files.
+    fn measurement(&self) -> AnalyzeOptions {
+        let d = AnalyzeOptions::default();
+        AnalyzeOptions {
+            figures: d.figures,
+            figure_lattice: d.figure_lattice,
+            edges: d.edges,
+            ..self.clone()
         }
     }
 }
@@ -296,5 +415,61 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.option, "figure_lattice");
         assert!(AnalyzeOptions::default().validate().is_ok());
+    }
+
+    #[test]
+    fn protocols_name_the_preset_whose_measurements_the_options_equal() {
+        assert_eq!(AnalyzeOptions::default().protocol(), "default");
+        assert_eq!(AnalyzeOptions::article().protocol(), "article");
+        // Output files do not change what was measured.
+        let with_figures = AnalyzeOptions {
+            figures: true,
+            edges: true,
+            figure_lattice: 5,
+            ..AnalyzeOptions::article()
+        };
+        assert_eq!(with_figures.protocol(), "article");
+        let other = AnalyzeOptions {
+            resample: Some(24),
+            ..AnalyzeOptions::article()
+        };
+        let p = other.protocol();
+        assert!(
+            p.starts_with("custom-") && p.len() == "custom-".len() + 12,
+            "{p}"
+        );
+        assert_ne!(
+            p,
+            AnalyzeOptions {
+                seed: 2,
+                ..other.clone()
+            }
+            .protocol()
+        );
+        // The article preset: every node of the field averaged to 16 pixels.
+        let a = AnalyzeOptions::article();
+        assert_eq!((a.nodes, a.resample), (NodeSpec::All, Some(16)));
+        assert_eq!(AnalyzeOptions::preset("article"), Some(a));
+        assert_eq!(AnalyzeOptions::preset("nonsense"), None);
+    }
+
+    #[test]
+    fn max_windows_parse_and_resolve_per_field() {
+        for text in ["quarter-series", "half-row", "64"] {
+            assert_eq!(text.parse::<MaxWindow>().unwrap().to_string(), text);
+        }
+        assert!("8".parse::<MaxWindow>().is_err());
+        assert_eq!(MaxWindow::HalfRow.samples(1024), Some(512));
+        assert_eq!(MaxWindow::QuarterSeries.samples(1024), None);
+        // A non-default window is written into the JSON, and so into the hash.
+        let o = AnalyzeOptions {
+            hurst_max_window: MaxWindow::HalfRow,
+            ..Default::default()
+        };
+        assert_eq!(
+            serde_json::to_value(&o).unwrap()["hurst_max_window"],
+            "half-row"
+        );
+        assert_ne!(parameter_hash(&o), DEFAULT_HASH);
     }
 }

@@ -207,6 +207,17 @@ pub struct FractalInfo {
     pub fit_rs: LogLogFit,
     /// DFA fit: ln s against ln F(s).
     pub fit_dfa: LogLogFit,
+    /// Largest R/S window and DFA segment, samples (`None`: the estimators' default, a quarter of
+    /// the joined rows).
+    #[serde(default)]
+    pub hurst_max_window: Option<usize>,
+    /// Curvature of the R/S fit's points (quadratic coefficient, per squared ln unit; 0 for a
+    /// power law); warned about above [`super::stages::CURVATURE_WARNING`] in magnitude.
+    #[serde(default)]
+    pub fit_rs_curvature: Option<f64>,
+    /// Curvature of the DFA fit's points.
+    #[serde(default)]
+    pub fit_dfa_curvature: Option<f64>,
     /// Box-counting dimension of the binarised image (the article's x3).
     pub d2_box: f64,
     /// Threshold used (grey levels).
@@ -302,7 +313,25 @@ pub const FEATURE_COLUMNS: [&str; 25] = [
     "d_dbc",
 ];
 
+/// The article's names of three features (Table 3's columns) and the features they are:
+/// x3 = `d2_box`, x4 = `d3`, x5 = `density`. features.csv of the article protocol carries them
+/// after [`FEATURE_COLUMNS`].
+pub const ARTICLE_COLUMNS: [(&str, &str); 3] = [
+    ("x3_complexity_2d", "d2_box"),
+    ("x4_complexity_3d", "d3"),
+    ("x5_density_3d_vn", "density"),
+];
+
 impl Features {
+    /// The cells of [`ARTICLE_COLUMNS`], in order.
+    pub fn article_cells(&self) -> Vec<String> {
+        vec![
+            self.d2_box.to_string(),
+            self.d3.to_string(),
+            self.density.map(|d| d.to_string()).unwrap_or_default(),
+        ]
+    }
+
     /// Gathers the row from the record's parts.
     pub fn new(
         image: &ImageInfo,

@@ -254,12 +254,16 @@ pub fn fractal_stage(
         invert: options.invert,
         ..Default::default()
     };
+    let max_window = options.hurst_max_window.samples(field.width());
+    let mut hurst_options = HurstOptions::default();
+    hurst_options.rs.max_window = max_window;
+    hurst_options.dfa.max_scale = max_window;
     let hurst = surface_hurst(
         &field.heights,
         options.hurst_as,
         Order::Rows,
         Estimator::Rs,
-        &HurstOptions::default(),
+        &hurst_options,
     )
     .map_err(|e| e.to_string())?;
     let boxes = box_dimension(&field.heights, &box_opts).map_err(|e| e.to_string())?;
@@ -273,6 +277,16 @@ pub fn fractal_stage(
     }
     let rows = hurst.rows.as_ref().ok_or("no row estimate")?;
     let rep = &rows.concatenated;
+    let (curvature_rs, curvature_dfa) = (rep.rs.fit.curvature(), rep.dfa.fit.curvature());
+    for (name, c) in [("R/S", curvature_rs), ("DFA", curvature_dfa)] {
+        if let Some(c) = c.filter(|c| c.abs() > CURVATURE_WARNING) {
+            warnings.push(format!(
+                "hurst (rows): the {name} log-log points bend (curvature {c:.3} per ln-scale^2, \
+                 more than {CURVATURE_WARNING}): one straight fit mixes regimes; a smaller \
+                 largest window (such as half a row) keeps the fit within the rows"
+            ));
+        }
+    }
     let fractal = FractalInfo {
         hurst_as: options.hurst_as.to_string(),
         hurst_rs: rep.rs.hurst,
@@ -283,6 +297,9 @@ pub fn fractal_stage(
         hurst_rs_per_row: rows.per_line.as_ref().map(|p| p.hurst_rs),
         fit_rs: rep.rs.fit.clone(),
         fit_dfa: rep.dfa.fit.clone(),
+        hurst_max_window: max_window,
+        fit_rs_curvature: curvature_rs,
+        fit_dfa_curvature: curvature_dfa,
         d2_box: boxes.dimension,
         box_threshold: boxes.threshold,
         box_foreground_fraction: boxes.foreground_fraction,
@@ -301,6 +318,11 @@ pub fn fractal_stage(
     }
     Ok(fractal)
 }
+
+/// The |curvature| of a Hurst log-log fit (quadratic coefficient, per squared ln unit) above
+/// which it is warned about: the within-row fits of the shared Zeiss micrographs stay below 0.05,
+/// the all-window fit of the 2048-column one, whose points plateau at the row length, is -0.09.
+pub const CURVATURE_WARNING: f64 = 0.05;
 
 /// Figures and edge list: the PNGs and `<stem>.edges` the options ask for, written atomically
 /// into `place`; returns the names written.

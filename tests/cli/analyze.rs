@@ -453,6 +453,12 @@ fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
         "file,width,d2_box,d3,density\nS1_a.tif,64,1.90,2.20,0.18\nsub/S1-b.png,64,1.96,2.36,0.22\nS2_a.tif,64,1.96,2.26,0.224\nZ7_a.tif,64,1,2,0.1\n",
     )
     .unwrap();
+    // Measured as the article measured (the model's Table 3 features are), so predict joins them.
+    std::fs::write(
+        t.join("features.csv.protocol.json"),
+        r#"{"protocol": "article"}"#,
+    )
+    .unwrap();
     // The same rows written out by hand, with the means of S1's two images.
     let by_hand = t.join("by_hand.csv");
     std::fs::write(
@@ -486,10 +492,12 @@ fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
     for (la, lb) in a.lines().zip(b.lines()).skip(1) {
         let (ca, cb): (Vec<&str>, Vec<&str>) = (la.split(',').collect(), lb.split(',').collect());
         assert_eq!(ca[0], cb[0]);
-        for (x, y) in ca[1..].iter().zip(&cb[1..]) {
+        // The six numbers; the domain columns after them are compared as text.
+        for (x, y) in ca[1..7].iter().zip(&cb[1..7]) {
             let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
             assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{la} vs {lb}");
         }
+        assert_eq!(ca[7], cb[7], "in_domain: {la} vs {lb}");
     }
     let notes = String::from_utf8_lossy(&joined.stderr);
     assert!(notes.contains("left out: S3"), "{notes}");
@@ -588,4 +596,81 @@ fn a_huge_file_is_refused_by_its_size_without_being_read() {
             .starts_with("not read"),
         "{record}"
     );
+}
+
+#[test]
+fn the_article_preset_writes_the_article_columns_and_its_protocol() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    let image = input.join("S1_a.png");
+    std::fs::copy(data("micrographs/fbm_h050_256x192_8bit.png"), &image).unwrap();
+    let out = dir.path().join("article");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, rows) = features(&out);
+    let row = &rows["S1_a.png"];
+    // The article's names carry the same numbers as semvis' own columns.
+    assert_eq!(row["x3_complexity_2d"], row["d2_box"]);
+    assert_eq!(row["x4_complexity_3d"], row["d3"]);
+    assert_eq!(row["x5_density_3d_vn"], row["density"]);
+    // x5 is the density of the all-node network of the image averaged to a 16-pixel longer side,
+    // as `semvis network` builds it on its own: 16 x 12 pixels, 192 nodes.
+    let net = run(&[
+        "network",
+        s(&image),
+        "--resample",
+        "16",
+        "--nodes",
+        "all",
+        "--json",
+    ]);
+    let net: serde_json::Value = serde_json::from_slice(&net.stdout).unwrap();
+    assert_eq!(net["nodes"], 192);
+    assert_eq!(num(row, "nodes"), 192.0);
+    assert_eq!(num(row, "edges"), net["edges"].as_f64().unwrap());
+    assert_eq!(num(row, "density"), net["density"].as_f64().unwrap());
+    let sidecar = json_file(&out.join("features.csv.protocol.json"));
+    assert_eq!(sidecar["protocol"], "article");
+    let record = json_file(&out.join("S1_a.png.json"));
+    assert_eq!(sidecar["parameter_hash"], record["parameter_hash"]);
+
+    // The defaults: no article columns, protocol default; a changed option: a custom protocol.
+    let plain = dir.path().join("plain");
+    let o = run(&["analyze", s(&input), "--out", s(&plain), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!features(&plain).1["S1_a.png"].contains_key("x5_density_3d_vn"));
+    assert_eq!(
+        json_file(&plain.join("features.csv.protocol.json"))["protocol"],
+        "default"
+    );
+    let custom = dir.path().join("custom");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&custom),
+        "--preset",
+        "article",
+        "--resample",
+        "24",
+        "--figures",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let protocol = json_file(&custom.join("features.csv.protocol.json"))["protocol"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(protocol.starts_with("custom-"), "{protocol}");
+    // The preset's other options hold under the override: all nodes of 24 x 18 pixels.
+    assert_eq!(num(&features(&custom).1["S1_a.png"], "nodes"), 432.0);
 }

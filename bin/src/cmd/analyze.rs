@@ -4,7 +4,8 @@ use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
 use semvis::pipeline::{
-    analyze_batch, AnalyzeOptions, BatchError, BatchOptions, OptionError, Outcome, Progress,
+    analyze_batch, AnalyzeOptions, BatchError, BatchOptions, MaxWindow, OptionError, Outcome,
+    Progress, PRESETS,
 };
 use semvis::visibility::nodes::NodeSpec;
 use semvis::visibility::Criterion;
@@ -84,6 +85,15 @@ pub struct Args {
     /// Write each network's edge list to OUT/<name>.edges ("u v" per line).
     #[arg(long)]
     pub edges: bool,
+    /// Largest window of the Hurst fits: quarter-series (a quarter of the joined rows), half-row,
+    /// or a number of samples.
+    #[arg(long, default_value_t = AnalyzeOptions::default().hurst_max_window, value_name = "W")]
+    pub hurst_max_window: MaxWindow,
+    /// Start from a named option set: default, or article (the article's x3, x4, x5: the all-node
+    /// network of the micrograph averaged to a 16-pixel longer side; see README).
+    /// Options given with values other than their defaults override the preset's.
+    #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
+    pub preset: String,
     /// Recompute images even when their result exists for the same parameters.
     #[arg(long)]
     pub force: bool,
@@ -107,7 +117,40 @@ fn usage(e: &OptionError) -> String {
 }
 
 impl Args {
+    /// The preset's options, with every option given a non-default value taking that value.
     fn options(&self) -> AnalyzeOptions {
+        let given = self.given();
+        let preset = AnalyzeOptions::preset(&self.preset).expect("clap checked the name");
+        let d = AnalyzeOptions::default();
+        macro_rules! pick {
+            ($($field:ident),*) => {
+                AnalyzeOptions {
+                    $($field: if given.$field != d.$field { given.$field } else { preset.$field },)*
+                }
+            };
+        }
+        pick!(
+            nodes,
+            resample,
+            crop,
+            criterion,
+            level,
+            seed,
+            page,
+            pixel_size_m,
+            max_pixels,
+            hurst_as,
+            threshold,
+            invert,
+            figures,
+            figure_lattice,
+            edges,
+            hurst_max_window
+        )
+    }
+
+    /// The options exactly as given on the command line (defaults where none was given).
+    fn given(&self) -> AnalyzeOptions {
         AnalyzeOptions {
             nodes: self.nodes,
             resample: (self.resample > 0).then_some(self.resample),
@@ -128,6 +171,7 @@ impl Args {
             figures: self.figures,
             figure_lattice: self.figure_lattice,
             edges: self.edges,
+            hurst_max_window: self.hurst_max_window,
         }
     }
 }

@@ -1,13 +1,21 @@
 //! `semvis predict`: carbide content of new specimens from models saved by `semvis train`.
 
 use anyhow::{Context, Result};
-use semvis::models::data::{feature_rows, specimen_ids};
-use semvis::models::eval::Trained;
-use semvis::stats::Table;
+use semvis::models::eval::{RowPrediction, Trained};
+use semvis::stats::{Protocol, Table};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
+#[command(after_help = "\
+Output columns: specimen (when the table has one), prediction (the hybrid), lower and upper (its
+90 % CV+ interval), mr, nn, gp; then in_domain, leverage and outside. A row is in the model's
+domain when every feature lies inside its training range and the row's leverage against the
+training features is at most 3p/n (p = features + 1, n = training rows); `outside` names what is
+not, with the value and the range, so an extrapolation is never silent.
+
+Exit status: 0 predictions written, 2 with --strict-domain when some rows were outside the domain
+(the others are written), 1 on errors.")]
 pub struct Args {
     /// Directory written by `semvis train --out` (or its model.json).
     #[arg(long)]
@@ -25,18 +33,87 @@ pub struct Args {
     /// (left out) and images are listed on stderr.
     #[arg(long, value_name = "FILE")]
     pub features: Option<PathBuf>,
+    /// Rows outside the model's domain are errors: listed on stderr, left out of the output, exit 2.
+    #[arg(long)]
+    pub strict_domain: bool,
+    /// Use --features made by another measurement protocol than the model's training features
+    /// (their numbers are on another scale, so the predictions are not meaningful).
+    #[arg(long)]
+    pub allow_protocol_mismatch: bool,
+}
+
+/// Refuses image features measured by another protocol than the model's training features.
+fn check_protocol(trained: &Trained, features: &std::path::Path, allow: bool) -> Result<()> {
+    let theirs = Protocol::of_table(features)?.map(|p| p.protocol);
+    let Some(ours) = &trained.protocol else {
+        eprintln!(
+            "semvis predict: warning: the model does not record the protocol of its training \
+             features, so {} (protocol {}) cannot be checked against it",
+            features.display(),
+            theirs.as_deref().unwrap_or("unknown")
+        );
+        return Ok(());
+    };
+    if theirs.as_deref() == Some(ours.as_str()) {
+        return Ok(());
+    }
+    let what = format!(
+        "{} was made by protocol {}, the model's training features by protocol {ours}",
+        features.display(),
+        theirs.as_deref().unwrap_or("unknown (no protocol sidecar)")
+    );
+    if allow {
+        eprintln!("semvis predict: warning: {what}; going on (--allow-protocol-mismatch)");
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "{what}: the features are not on the scale the model learnt (analyze with \
+             --preset {ours}, or pass --allow-protocol-mismatch)"
+        )
+    }
+}
+
+/// The predictions as CSV bytes (shortest round-trip numbers, quoted where a cell needs it).
+fn csv_bytes(rows: &[&RowPrediction], with_specimen: bool) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec![
+        "prediction",
+        "lower",
+        "upper",
+        "mr",
+        "nn",
+        "gp",
+        "in_domain",
+        "leverage",
+        "outside",
+    ];
+    if with_specimen {
+        header.insert(0, "specimen");
+    }
+    w.write_record(&header)?;
+    for r in rows {
+        let p = &r.prediction;
+        let mut record: Vec<String> = Vec::with_capacity(header.len());
+        if with_specimen {
+            record.push(r.specimen.clone().unwrap_or_default());
+        }
+        record.extend([p.hybrid, p.lower, p.upper, p.mr, p.nn, p.gp].map(|v| v.to_string()));
+        record.push(r.domain.in_domain.to_string());
+        record.push(r.domain.leverage.map(|h| h.to_string()).unwrap_or_default());
+        record.push(r.domain.describe());
+        w.write_record(&record)?;
+    }
+    w.into_inner().context("predictions CSV")
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let trained = Trained::load(&args.model)?;
     let mut table = Table::read(&args.csv)?;
     if let Some(f) = &args.features {
-        let joined = semvis::pipeline::join_features(
-            &table,
-            &Table::read(f)?,
-            "specimen",
-            &semvis::pipeline::DEFAULT_JOIN_MAP,
-        )?;
+        check_protocol(&trained, f, args.allow_protocol_mismatch)?;
+        let features = Table::read(f)?;
+        let map = semvis::pipeline::join_map_for(&features);
+        let joined = semvis::pipeline::join_features(&table, &features, "specimen", &map)?;
         if !joined.unmatched_specimens.is_empty() {
             eprintln!(
                 "semvis predict: {} specimens without an image in {}, left out: {}",
@@ -55,33 +132,48 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
         table = joined.table;
     }
-    let rows = feature_rows(&table, &trained.features)?;
-    let ids = specimen_ids(&table);
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header = vec!["prediction", "lower", "upper", "mr", "nn", "gp"];
-    if ids.is_some() {
-        header.insert(0, "specimen");
-    }
-    w.write_record(&header)?;
-    for (r, row) in rows.iter().enumerate() {
-        let p = trained
-            .predict_row(row)
-            .with_context(|| format!("{}: row {}", args.csv.display(), r + 1))?;
-        // Shortest round-trip formatting: the numbers parse back to the same f64.
-        let mut record: Vec<String> = [p.hybrid, p.lower, p.upper, p.mr, p.nn, p.gp]
-            .iter()
-            .map(|v| v.to_string())
-            .collect();
-        if let Some(ids) = &ids {
-            record.insert(0, ids[r].clone());
+    let predictions = trained.predict_table(&table)?;
+    let with_specimen = predictions.iter().any(|p| p.specimen.is_some());
+    let name = |i: usize, p: &RowPrediction| {
+        p.specimen
+            .clone()
+            .unwrap_or_else(|| format!("row {}", i + 1))
+    };
+    let outside: Vec<String> = predictions
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !p.domain.in_domain)
+        .map(|(i, p)| format!("{}: {}", name(i, p), p.domain.describe()))
+        .collect();
+    if !outside.is_empty() {
+        eprintln!(
+            "semvis predict: warning: {} of {} rows lie outside the training domain of {}{}:",
+            outside.len(),
+            predictions.len(),
+            args.model.display(),
+            if args.strict_domain {
+                " and are left out (--strict-domain)"
+            } else {
+                "; their predictions extrapolate"
+            }
+        );
+        for o in &outside {
+            eprintln!("  {o}");
         }
-        w.write_record(&record)?;
     }
-    let csv = w.into_inner().context("predictions CSV")?;
+    let kept: Vec<&RowPrediction> = predictions
+        .iter()
+        .filter(|p| !args.strict_domain || p.domain.in_domain)
+        .collect();
+    let csv = csv_bytes(&kept, with_specimen)?;
     match &args.out {
         Some(path) => semvis::output::write_atomic(path, &csv)
             .with_context(|| format!("{}: cannot write predictions", path.display()))?,
         None => std::io::Write::write_all(&mut std::io::stdout(), &csv)?,
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if args.strict_domain && !outside.is_empty() {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -5,6 +5,7 @@ use semvis::models::eval::{train, Cv, MODEL_NAMES};
 use semvis::models::hybrid::Settings;
 use semvis::models::report::train_json;
 use semvis::models::Dataset;
+use semvis::stats::Protocol;
 use semvis::stats::Table;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,6 +43,11 @@ pub struct Args {
     /// Write a PNG of measured against in-sample predicted values, one panel per model (Fig. 9).
     #[arg(long, value_name = "PNG")]
     pub figure: Option<PathBuf>,
+    /// Measurement protocol of the features (e.g. article), recorded in the model so that
+    /// `predict --features` refuses features measured another way; default: the protocol in the
+    /// CSV's sidecar (`<csv>.protocol.json`), if any.
+    #[arg(long, value_name = "NAME")]
+    pub protocol: Option<String>,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -71,13 +77,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     })?;
     // The fits know nothing of the file; name it here.
-    let trained = train(
+    let protocol = match &args.protocol {
+        Some(p) => Some(p.clone()),
+        None => Protocol::of_table(&args.csv)?.map(|p| p.protocol),
+    };
+    let mut trained = train(
         &data,
         &Settings::with_seed(args.seed),
         cv,
         1.0 - args.level / 100.0,
     )
     .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
+    trained.protocol = protocol;
     if let Some(dir) = &args.out {
         trained.save(dir)?;
         eprintln!(

@@ -20,6 +20,36 @@ pub struct LogLogFit {
 }
 
 impl LogLogFit {
+    /// How much the points bend away from the line: the coefficient `c` of the least-squares
+    /// parabola `y = a + b x + c x^2` through them (per squared unit of ln scale). For a power law
+    /// it is 0; points that steepen with scale give c > 0, a plateau c < 0. `None` below 3 points.
+    pub fn curvature(&self) -> Option<f64> {
+        let n = self.log_scale.len();
+        if n < 3 {
+            return None;
+        }
+        let mx = self.log_scale.iter().sum::<f64>() / n as f64;
+        let my = self.log_value.iter().sum::<f64>() / n as f64;
+        // Centred x: the normal equations of (1, x, x^2) in moments about the mean.
+        let (mut s2, mut s3, mut s4, mut sy1, mut sy2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (x, y) in self.log_scale.iter().zip(&self.log_value) {
+            let (d, e) = (x - mx, y - my);
+            s2 += d * d;
+            s3 += d * d * d;
+            s4 += d * d * d * d;
+            sy1 += d * e;
+            sy2 += d * d * e;
+        }
+        let nf = n as f64;
+        // Solve [[n, 0, s2], [0, s2, s3], [s2, s3, s4]] (a', b, c) = (0, sy1, sy2).
+        let det = nf * (s2 * s4 - s3 * s3) - s2 * s2 * s2;
+        if det.abs() <= 1e-12 * (nf * s2 * s4).abs().max(f64::MIN_POSITIVE) {
+            return None;
+        }
+        let c = (nf * (s2 * sy2 - s3 * sy1)) / det;
+        c.is_finite().then_some(c)
+    }
+
     /// Fits a line through `(x[i], y[i])`; needs at least two points with distinct `x` (callers check
     /// that, so this returns `None` only on degenerate input).
     pub fn new(x: Vec<f64>, y: Vec<f64>) -> Option<Self> {
@@ -71,6 +101,27 @@ pub(crate) fn ols_slope(x: &[f64], y: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn curvature_is_the_parabola_coefficient() {
+        let x: Vec<f64> = (0..7).map(|i| 1.0 + 0.7 * i as f64).collect();
+        let bent: Vec<f64> = x.iter().map(|v| 1.0 + 2.0 * v + 0.5 * v * v).collect();
+        let f = LogLogFit::new(x.clone(), bent).unwrap();
+        assert!((f.curvature().unwrap() - 0.5).abs() < 1e-10);
+        let line: Vec<f64> = x.iter().map(|v| 3.0 - v).collect();
+        assert!(
+            LogLogFit::new(x.clone(), line)
+                .unwrap()
+                .curvature()
+                .unwrap()
+                .abs()
+                < 1e-12
+        );
+        let plateau: Vec<f64> = x.iter().map(|v| -(v - 3.0) * (v - 3.0)).collect();
+        assert!((LogLogFit::new(x, plateau).unwrap().curvature().unwrap() + 1.0).abs() < 1e-10);
+        let two = LogLogFit::new(vec![0.0, 1.0], vec![0.0, 1.0]).unwrap();
+        assert_eq!(two.curvature(), None);
+    }
 
     #[test]
     fn line_through_points_by_hand() {

@@ -4,6 +4,7 @@
 //! intervals for the hybrid (Barber, Candès, Ramdas, Tibshirani 2021).
 
 use crate::data::{Dataset, ModelError};
+use crate::domain::{Domain, DomainCheck};
 use crate::hybrid::{fit_bases, folds, Combination, Hybrid, Settings};
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
@@ -129,6 +130,14 @@ pub struct Trained {
     pub in_sample: Vec<Vec<f64>>,
     /// Cross-validated predictions per model, in [`MODEL_NAMES`] order.
     pub cross_validated: Vec<Vec<f64>>,
+    /// The training features' applicability domain (ranges, leverage); absent in model files
+    /// written before it was stored, where [`Trained::domain`] rebuilds it from `x`.
+    #[serde(default)]
+    pub domain: Option<Domain>,
+    /// The measurement protocol of the training features (`article`, `default`, `custom-...`),
+    /// when known: `predict` refuses features of another protocol.
+    #[serde(default)]
+    pub protocol: Option<String>,
 }
 
 /// One model's prediction for one row.
@@ -238,7 +247,20 @@ pub fn train(
         ids: data.ids.clone(),
         in_sample,
         cross_validated,
+        domain: Some(Domain::fit(&data.features, &data.x)),
+        protocol: None,
     })
+}
+
+/// The prediction of one row of a table, with its specimen and its domain check.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RowPrediction {
+    /// The row's `specimen` cell, when the table has that column.
+    pub specimen: Option<String>,
+    /// Every model's prediction and the hybrid's interval.
+    pub prediction: Prediction,
+    /// Whether the row lies in the training features' domain, and what lies outside.
+    pub domain: DomainCheck,
 }
 
 /// Predictions of a trained bundle for one row of raw features.
@@ -305,6 +327,38 @@ impl Trained {
                 "a model predicted a non-finite value for this row".into(),
             ))
         }
+    }
+
+    /// Predicts every row of `table` (which must hold the training feature columns; others are
+    /// ignored), each with its domain check. Errors name the table and the row.
+    pub fn predict_table(
+        &self,
+        table: &semvis_stats::Table,
+    ) -> Result<Vec<RowPrediction>, ModelError> {
+        let rows = crate::data::feature_rows(table, &self.features)?;
+        let ids = crate::data::specimen_ids(table);
+        let domain = self.domain();
+        rows.iter()
+            .enumerate()
+            .map(|(r, row)| {
+                let prediction = self.predict_row(row).map_err(|e| {
+                    ModelError::Data(format!("{}: row {}: {e}", table.source.display(), r + 1))
+                })?;
+                Ok(RowPrediction {
+                    specimen: ids.as_ref().map(|ids| ids[r].clone()),
+                    prediction,
+                    domain: domain.check(row),
+                })
+            })
+            .collect()
+    }
+
+    /// The applicability domain of the training features (stored, or rebuilt from the training
+    /// rows for model files that lack it).
+    pub fn domain(&self) -> Domain {
+        self.domain
+            .clone()
+            .unwrap_or_else(|| Domain::fit(&self.features, &self.x))
     }
 
     /// The training feature rows.

@@ -37,6 +37,7 @@
 //! ```
 
 pub mod data;
+pub mod domain;
 pub mod eval;
 pub mod gp;
 pub mod hybrid;

@@ -28,6 +28,7 @@ pub mod correlation;
 pub mod describe;
 pub mod error;
 pub mod precision;
+pub mod protocol;
 pub mod reproduce;
 pub mod table;
 
@@ -35,4 +36,5 @@ pub use correlation::{correlate, kendall_tau, pearson, spearman, Correlations, K
 pub use describe::{describe, descriptive, Descriptive, Summary};
 pub use error::StatsError;
 pub use precision::article_precision;
+pub use protocol::Protocol;
 pub use table::{Table, TableError};
