@@ -297,6 +297,7 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 /// Hurst exponent (slopes are the estimates).
 pub fn loglog_fits(
     fits: &[(&str, &LogLogFit)],
+    fit_range: Option<(f64, f64)>,
     path: &Path,
     title: &str,
     x_label: &str,
@@ -322,7 +323,7 @@ pub fn loglog_fits(
         let mut b = ChartBuilder::on(root);
         b.margin(15);
         if text {
-            b.caption(title, ("sans-serif", 22))
+            b.caption(title, ("sans-serif", 18))
                 .x_label_area_size(45)
                 .y_label_area_size(60);
         }
@@ -333,6 +334,15 @@ pub fn loglog_fits(
                 .x_desc(x_label)
                 .y_desc(y_label)
                 .draw()
+                .map_err(s)?;
+        }
+        if let Some((a, b2)) = fit_range {
+            // The scales the fits use, as a light band behind the points.
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b2, y1)],
+                    BLACK.mix(0.08).filled(),
+                )))
                 .map_err(s)?;
         }
         for (i, (name, fit)) in fits.iter().enumerate() {
@@ -373,10 +383,12 @@ pub fn loglog_fits(
 }
 
 /// Measured against predicted values, one panel per model (like the article's Fig. 9): a point per
-/// specimen and the line predicted = measured.
+/// specimen and the line predicted = measured. `held_out` is empty, or holds per model its
+/// out-of-fold predictions, drawn as open circles beside the filled in-sample ones.
 pub fn measured_vs_predicted(
     measured: &[f64],
     models: &[(&str, &[f64])],
+    held_out: &[&[f64]],
     path: &Path,
     title: &str,
 ) -> Result<(), FigureError> {
@@ -387,7 +399,18 @@ pub fn measured_vs_predicted(
     if measured.is_empty() || models.is_empty() {
         return Err(bad("no values or no models".into()));
     }
-    for (name, p) in models {
+    if !held_out.is_empty() && held_out.len() != models.len() {
+        return Err(bad(format!(
+            "{} out-of-fold series for {} models",
+            held_out.len(),
+            models.len()
+        )));
+    }
+    let series = models
+        .iter()
+        .map(|(name, p)| (*name, *p))
+        .chain(held_out.iter().map(|p| ("out-of-fold", *p)));
+    for (name, p) in series {
         if p.len() != measured.len() {
             return Err(bad(format!(
                 "model {name} has {} predictions for {} measured values",
@@ -399,6 +422,7 @@ pub fn measured_vs_predicted(
     let all: Vec<f64> = measured
         .iter()
         .chain(models.iter().flat_map(|m| m.1.iter()))
+        .chain(held_out.iter().flat_map(|p| p.iter()))
         .copied()
         .collect();
     if all.iter().any(|v| !v.is_finite()) {
@@ -449,6 +473,16 @@ pub fn measured_vs_predicted(
                         .map(|(&m, &p)| Circle::new((m, p), 5, colour.filled())),
                 )
                 .map_err(s)?;
+            if let Some(oof) = held_out.get(i) {
+                chart
+                    .draw_series(
+                        measured
+                            .iter()
+                            .zip(oof.iter())
+                            .map(|(&m, &p)| Circle::new((m, p), 6, colour.stroke_width(2))),
+                    )
+                    .map_err(s)?;
+            }
         }
         Ok(())
     })
@@ -481,20 +515,25 @@ mod tests {
         assert!(png_size(&p).0 > 600);
         let fit = LogLogFit::new(vec![1.0, 2.0, 3.0], vec![0.5, 1.1, 1.4]).unwrap();
         let p = dir.path().join("h.png");
-        loglog_fits(&[("R/S", &fit)], &p, "t", "x", "y").unwrap();
+        loglog_fits(&[("R/S", &fit)], Some((1.0, 3.0)), &p, "t", "x", "y").unwrap();
         assert_eq!(png_size(&p), (800, 600));
         let p = dir.path().join("m.png");
         let m = [1.0, 2.0, 3.0];
         measured_vs_predicted(
             &m,
             &[("mr", &[1.1, 2.0, 2.9]), ("nn", &[1.0, 2.2, 3.0])],
+            &[&[1.3, 1.9, 2.5], &[0.9, 2.4, 3.1]],
             &p,
             "t",
         )
         .unwrap();
         assert_eq!(png_size(&p), (920, 460));
         assert!(matches!(
-            measured_vs_predicted(&m, &[("mr", &[1.0])], &p, "t"),
+            measured_vs_predicted(&m, &[("mr", &[1.0, 2.0, 3.0])], &[&[1.0]], &p, "t"),
+            Err(FigureError::Data { .. })
+        ));
+        assert!(matches!(
+            measured_vs_predicted(&m, &[("mr", &[1.0])], &[], &p, "t"),
             Err(FigureError::Data { .. })
         ));
         let flat = Array2::from_elem((1, 5), 1.0f32);

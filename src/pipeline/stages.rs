@@ -346,25 +346,39 @@ pub fn figures_stage(
         figure_files.push(name);
 
         let name = format!("{stem}.network.png");
+        // A field coarser than the lattice (the article preset's 16 pixels) gets every pixel.
         let k = options.figure_lattice;
-        let lattice = NodeSpec::Lattice { rows: k, cols: k }
+        let side = |n: usize| k.min(u32::try_from(n).unwrap_or(u32::MAX));
+        let (kr, kc) = (side(heights.nrows()), side(heights.ncols()));
+        let lattice = NodeSpec::Lattice { rows: kr, cols: kc }
             .build(heights, seed)
             .map_err(|e| e.to_string())?;
         let g = net
             .terrain
             .network(&lattice, options.criterion)
             .map_err(|e| e.to_string())?;
-        let caption = format!("{title} {k}x{k} lattice, {} edges", g.edge_count());
+        let caption = format!("{title} {kr}x{kc} lattice, {} edges", g.edge_count());
         figures::network_overlay(heights, &lattice, &g, &dir.join(&name), &caption).map_err(s)?;
         figure_files.push(name);
 
         let name = format!("{stem}.hurst.png");
+        // The band: the windows of the R/S fit (the estimate behind d3).
+        let scales = &fractal.fit_rs.log_scale;
+        let band = scales.first().zip(scales.last()).map(|(a, b)| (*a, *b));
+        let window = |v: Option<&f64>| v.map_or(0.0, |x| x.exp().round());
+        let curvature = fractal
+            .fit_rs_curvature
+            .map_or("n/a".into(), |c| format!("{c:.3}"));
         let caption = format!(
-            "{title}: H(R/S) = {:.3}, H(DFA) = {:.3}",
-            fractal.hurst_rs, fractal.hurst_dfa
+            "{title}: H(R/S) {:.3}, H(DFA) {:.3}; R/S fit {}-{} (band), curv. {curvature}",
+            fractal.hurst_rs,
+            fractal.hurst_dfa,
+            window(scales.first()),
+            window(scales.last()),
         );
         figures::loglog_fits(
             &[("R/S", &fractal.fit_rs), ("DFA-1", &fractal.fit_dfa)],
+            band,
             &dir.join(&name),
             &caption,
             "ln window (samples)",

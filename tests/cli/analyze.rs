@@ -674,3 +674,45 @@ fn the_article_preset_writes_the_article_columns_and_its_protocol() {
     // The preset's other options hold under the override: all nodes of 24 x 18 pixels.
     assert_eq!(num(&features(&custom).1["S1_a.png"], "nodes"), 432.0);
 }
+
+#[test]
+fn the_article_preset_on_a_field_worked_by_hand() {
+    // A 32 x 32 checkerboard of 0 and 2: averaged to a 16-pixel side every 2 x 2 block is 1, a
+    // constant field. There every grid-line crossing lies exactly at the segment's height and
+    // blocks, so only the 8-neighbours see each other: the king's graph of 16 x 16 nodes.
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    let z: Vec<f32> = (0..32 * 32)
+        .map(|i| if (i / 32 + i % 32) % 2 == 0 { 0.0 } else { 2.0 })
+        .collect();
+    crate::common::write_npy_f32(&input, "board.npy", &[32, 32], &z);
+    let out = dir.path().join("out");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, rows) = features(&out);
+    let row = &rows["board.npy"];
+    // Edges: 16 x 15 along rows, 15 x 16 along columns, 2 x 15 x 15 diagonals.
+    let edges = 16 * 15 + 15 * 16 + 2 * 15 * 15;
+    assert_eq!(num(row, "nodes"), 256.0);
+    assert_eq!(num(row, "edges"), edges as f64);
+    let density = 2.0 * edges as f64 / (256.0 * 255.0);
+    assert_eq!(num(row, "x5_density_3d_vn"), density);
+    // Four triangles in each of the 15 x 15 unit squares; connected triples: 4 corners of
+    // degree 3, 56 border nodes of degree 5, 196 inner nodes of degree 8.
+    assert_eq!(num(row, "triads_300"), 900.0);
+    let wedges = 4 * 3 + 56 * 10 + 196 * 28;
+    assert_eq!(num(row, "triads_201"), (wedges - 3 * 900) as f64);
+    // Every pixel ties with its diagonal neighbours: no strict extremum.
+    assert_eq!(num(row, "extreme_number"), 0.0);
+    assert_eq!(row["x3_complexity_2d"], row["d2_box"]);
+    assert_eq!(row["x4_complexity_3d"], row["d3"]);
+}

@@ -1,7 +1,7 @@
 //! `semvis train`: fit MR, NN, GP and the hybrid on a table, cross-validate them, save the models.
 
 use anyhow::{bail, Result};
-use semvis::models::eval::{train, Cv, MODEL_NAMES};
+use semvis::models::eval::{interval_coverage, train, Cv, MODEL_NAMES};
 use semvis::models::hybrid::Settings;
 use semvis::models::report::train_json;
 use semvis::models::Dataset;
@@ -48,6 +48,10 @@ pub struct Args {
     /// CSV's sidecar (`<csv>.protocol.json`), if any.
     #[arg(long, value_name = "NAME")]
     pub protocol: Option<String>,
+    /// Also measure how often the hybrid's intervals hold held-out targets: the whole training
+    /// is rerun without each outer fold (one more training per fold; minutes for leave-one-out).
+    #[arg(long)]
+    pub coverage: bool,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -89,6 +93,23 @@ pub fn run(args: Args) -> Result<ExitCode> {
     )
     .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
     trained.protocol = protocol;
+    if args.coverage {
+        let c = interval_coverage(
+            &data,
+            &Settings::with_seed(args.seed),
+            cv,
+            1.0 - args.level / 100.0,
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
+        eprintln!(
+            "semvis: held-out coverage of the {} % intervals: {} of {} rows ({:.1} %)",
+            args.level,
+            c.covered,
+            c.rows,
+            100.0 * c.fraction()
+        );
+        trained.coverage = Some(c);
+    }
     if let Some(dir) = &args.out {
         trained.save(dir)?;
         eprintln!(
@@ -102,8 +123,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .zip(&trained.in_sample)
             .map(|(n, p)| (*n, p.as_slice()))
             .collect();
-        let title = format!("{}: measured vs predicted (in-sample)", data.target);
-        semvis::figures::measured_vs_predicted(&trained.measured, &preds, path, &title)?;
+        let held_out: Vec<&[f64]> = trained.cross_validated[..4]
+            .iter()
+            .map(Vec::as_slice)
+            .collect();
+        let title = format!(
+            "{}: measured vs predicted (filled: in-sample, open: {} out-of-fold)",
+            data.target, cv
+        );
+        semvis::figures::measured_vs_predicted(&trained.measured, &preds, &held_out, path, &title)?;
         eprintln!("semvis: figure written to {}", path.display());
     }
     let report = train_json(&trained, &args.models)?;

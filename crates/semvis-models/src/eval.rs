@@ -138,6 +138,9 @@ pub struct Trained {
     /// when known: `predict` refuses features of another protocol.
     #[serde(default)]
     pub protocol: Option<String>,
+    /// The held-out coverage of the hybrid's intervals ([`interval_coverage`]), when measured.
+    #[serde(default)]
+    pub coverage: Option<Coverage>,
 }
 
 /// One model's prediction for one row.
@@ -249,6 +252,68 @@ pub fn train(
         cross_validated,
         domain: Some(Domain::fit(&data.features, &data.x)),
         protocol: None,
+        coverage: None,
+    })
+}
+
+/// How often the hybrid's intervals hold held-out targets, by nested cross-validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Coverage {
+    /// Nominal level of the intervals (0.9 for 90 %).
+    pub level: f64,
+    /// Rows whose measured target fell inside the interval built without them.
+    pub covered: usize,
+    /// Rows evaluated (all of them).
+    pub rows: usize,
+    /// Per row: (lower, upper) of the interval built without the row's outer fold.
+    pub intervals: Vec<(f64, f64)>,
+}
+
+impl Coverage {
+    /// covered / rows.
+    pub fn fraction(&self) -> f64 {
+        self.covered as f64 / self.rows.max(1) as f64
+    }
+}
+
+/// The held-out coverage of the hybrid's CV+ intervals: for every outer fold of `cv`, the whole
+/// of [`train`] (fits, the hybrid's choices and the intervals, with the same scheme on the
+/// remaining rows) is run on the other rows only, and each held-out row's interval is checked
+/// against its measured target. Nothing of a held-out row reaches its own interval. Costs one
+/// training per outer fold.
+pub fn interval_coverage(
+    data: &Dataset,
+    settings: &Settings,
+    cv: Cv,
+    alpha: f64,
+) -> Result<Coverage, ModelError> {
+    let n = data.len();
+    let k = match cv {
+        Cv::Loo => n,
+        Cv::KFold(k) => k,
+    };
+    let all: Vec<usize> = (0..n).collect();
+    let mut intervals = vec![(f64::NAN, f64::NAN); n];
+    let mut covered = 0;
+    for (train_rows, held) in folds(&all, k) {
+        let inner_cv = match cv {
+            Cv::Loo => Cv::Loo,
+            Cv::KFold(k) => Cv::KFold(k.min(train_rows.len())),
+        };
+        let t = train(&data.subset(&train_rows), settings, inner_cv, alpha)?;
+        for r in held {
+            let p = t.predict_row(&data.x[r])?;
+            intervals[r] = (p.lower, p.upper);
+            if p.lower <= data.y[r] && data.y[r] <= p.upper {
+                covered += 1;
+            }
+        }
+    }
+    Ok(Coverage {
+        level: 1.0 - alpha,
+        covered,
+        rows: n,
+        intervals,
     })
 }
 
@@ -416,6 +481,96 @@ mod tests {
         assert_eq!("loo".parse::<Cv>().unwrap(), Cv::Loo);
         assert_eq!("k=5".parse::<Cv>().unwrap(), Cv::KFold(5));
         assert!("k=1".parse::<Cv>().is_err() && "five".parse::<Cv>().is_err());
+    }
+
+    /// Small settings: the point is the bookkeeping of the folds, not the fits.
+    fn quick(combination: Combination) -> Settings {
+        let mut s = Settings::with_seed(1);
+        s.combination = combination;
+        s.gp.population = 40;
+        s.gp.generations = 3;
+        s.nn.max_epochs = 30;
+        s
+    }
+
+    /// Noisy data on which the stacked weights differ between folds.
+    fn noisy() -> Dataset {
+        let x: Vec<Vec<f64>> = (0..12)
+            .map(|i| vec![i as f64, ((i * 7) % 5) as f64])
+            .collect();
+        let y: Vec<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                20.0 + r[0] + 2.0 * r[1] + [3.0, -2.0, 4.0, -5.0, 1.0][i % 5] * r[0].sqrt()
+            })
+            .collect();
+        Dataset::new(vec!["a".into(), "b".into()], "y", x, y).unwrap()
+    }
+
+    #[test]
+    fn nested_loo_of_the_stacked_hybrid_equals_a_loop_refitting_it_without_each_row() {
+        let d = noisy();
+        let s = quick(Combination::Stacked);
+        let t = train(&d, &s, Cv::Loo, 0.1).unwrap();
+        let mut weights = Vec::new();
+        for i in 0..d.len() {
+            // Brute force: the stacked hybrid chosen on the other rows only, its own inner
+            // folds over them, then asked for row i.
+            let rows: Vec<usize> = (0..d.len()).filter(|&r| r != i).collect();
+            let sub = d.subset(&rows);
+            let positions: Vec<usize> = (0..sub.len()).collect();
+            let inner = folds(&positions, s.inner_folds);
+            let mut subsets = vec![positions.clone()];
+            subsets.extend(inner.iter().map(|(tr, _)| tr.clone()));
+            let mut fits = fit_bases(&sub, &subsets, &s).unwrap().into_iter();
+            let full = fits.next().unwrap();
+            let mut oof = vec![[0.0; 4]; sub.len()];
+            for ((_, held), b) in inner.iter().zip(fits) {
+                for &r in held {
+                    oof[r] = b.predict_row(&sub.x[r]);
+                }
+            }
+            let h = Hybrid::from_parts(full, &oof, &sub.y).unwrap();
+            let g = &t.fold_hybrids[i];
+            assert_eq!(h.bases.mr, g.bases.mr, "mr {i}");
+            assert_eq!(h.bases.gp, g.bases.gp, "gp {i}");
+            // libtorch's batched kernels (all folds' networks in one batch there, one fold's
+            // here) may round differently in the last bits.
+            for r in &d.x {
+                assert!((h.bases.nn.predict_row(r) - g.bases.nn.predict_row(r)).abs() < 1e-9);
+            }
+            assert_eq!(h.weights, g.weights, "weights {i}");
+            assert!(
+                (h.predict_row(&d.x[i]) - t.cross_validated[3][i]).abs() < 1e-9,
+                "row {i}"
+            );
+            weights.push(h.weights);
+        }
+        // The inner selection matters here: the folds choose different weights.
+        assert!(weights.iter().any(|w| *w != weights[0]), "{weights:?}");
+    }
+
+    #[test]
+    fn interval_coverage_counts_rows_inside_intervals_built_without_them() {
+        let d = noisy();
+        let s = quick(Combination::Equal);
+        let c = interval_coverage(&d, &s, Cv::KFold(2), 0.2).unwrap();
+        assert_eq!(c.rows, 12);
+        // By hand: fold f of 2 holds rows i with i % 2 == f; train on the others, intervals
+        // from a 2-fold CV+ there.
+        let mut covered = 0;
+        for f in 0..2 {
+            let rows: Vec<usize> = (0..12).filter(|i| i % 2 != f).collect();
+            let t = train(&d.subset(&rows), &s, Cv::KFold(2), 0.2).unwrap();
+            for i in (0..12).filter(|i| i % 2 == f) {
+                let p = t.predict_row(&d.x[i]).unwrap();
+                assert_eq!(c.intervals[i], (p.lower, p.upper));
+                covered += usize::from(p.lower <= d.y[i] && d.y[i] <= p.upper);
+            }
+        }
+        assert_eq!(c.covered, covered);
+        assert_eq!(c.fraction(), covered as f64 / 12.0);
     }
 
     #[test]

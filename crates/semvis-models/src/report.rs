@@ -41,6 +41,17 @@ pub fn train_json(t: &Trained, selected: &[String]) -> Result<Value, ModelError>
         let mut o = Map::new();
         o.insert("precision_in_sample".into(), json!(ins.precision));
         o.insert("precision_cv".into(), json!(cv.precision));
+        // Everything the models choose from the data (the hybrid's weights or committee) is
+        // chosen inside each outer fold; the learners' settings are fixed (the article's Tables
+        // 1 and 2), so the cross-validation above is the nested one.
+        o.insert("precision_nested_cv".into(), json!(cv.precision));
+        o.insert(
+            "interval_coverage_cv".into(),
+            match (*name, &t.coverage) {
+                ("hybrid", Some(c)) => json!(c.fraction()),
+                _ => Value::Null,
+            },
+        );
         o.insert("rmse_in_sample".into(), json!(ins.rmse));
         o.insert("rmse_cv".into(), json!(cv.rmse));
         o.insert("mae_in_sample".into(), json!(ins.mae));
@@ -110,6 +121,12 @@ pub fn train_json(t: &Trained, selected: &[String]) -> Result<Value, ModelError>
         "cv": t.cv.to_string(),
         "seed": t.settings.gp.seed,
         "specimens": t.ids,
+        "interval_coverage": t.coverage.as_ref().map(|c| json!({
+            "level": c.level,
+            "covered": c.covered,
+            "rows": c.rows,
+            "intervals": c.intervals,
+        })),
         "models": models,
     }))
 }
