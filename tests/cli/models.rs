@@ -138,13 +138,7 @@ fn predict_names_the_missing_column_and_the_bad_cell() {
     );
     let missing = dir.path().join("missing.csv");
     std::fs::write(&missing, "specimen,x1_temperature_c,extra\nA,1000,7\n").unwrap();
-    let out = semvis()
-        .args(["predict", "--model"])
-        .arg(dir.path())
-        .arg("--csv")
-        .arg(&missing)
-        .output()
-        .unwrap();
+    let out = predict(dir.path(), &missing, &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -158,13 +152,7 @@ fn predict_names_the_missing_column_and_the_bad_cell() {
         "x2_speed_mm_s,x1_temperature_c,extra\n3,1000,a\n4,NaN,b\n",
     )
     .unwrap();
-    let out = semvis()
-        .args(["predict", "--model"])
-        .arg(dir.path())
-        .arg("--csv")
-        .arg(&nan)
-        .output()
-        .unwrap();
+    let out = predict(dir.path(), &nan, &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -175,13 +163,7 @@ fn predict_names_the_missing_column_and_the_bad_cell() {
     // Extra columns are ignored and no specimen column means no specimen output column.
     let ok = dir.path().join("ok.csv");
     std::fs::write(&ok, "extra,x2_speed_mm_s,x1_temperature_c\nz,3,1000\n").unwrap();
-    let out = semvis()
-        .args(["predict", "--model"])
-        .arg(dir.path())
-        .arg("--csv")
-        .arg(&ok)
-        .output()
-        .unwrap();
+    let out = predict(dir.path(), &ok, &[]);
     assert!(
         out.status.success(),
         "{}",
@@ -201,13 +183,7 @@ fn predict_names_the_missing_column_and_the_bad_cell() {
         "specimen,x2_speed_mm_s,x1_temperature_c\n\"S1, \"\"left\"\"\",3,1000\nS2,4,1100\n",
     )
     .unwrap();
-    let out = semvis()
-        .args(["predict", "--model"])
-        .arg(dir.path())
-        .arg("--csv")
-        .arg(&named)
-        .output()
-        .unwrap();
+    let out = predict(dir.path(), &named, &[]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8(out.stdout).unwrap();
     let table = semvis::stats::Table::from_bytes("p.csv", text.as_bytes()).unwrap();
