@@ -38,6 +38,8 @@ enum Command {
     Hurst(cmd::hurst::Args),
     /// Box-counting dimension of a binarised micrograph (x3) and differential box counting.
     Fractal(cmd::fractal::Args),
+    /// Area fraction (ASTM E1245), point count (E562) and particles of a phase, e.g. carbides.
+    Phase(cmd::phase::Args),
     /// Visibility network of a height field: exact 3D (any node set) or image visibility graphs IVG_8/IVG_4.
     Network(cmd::network::Args),
     /// Natural or horizontal visibility graph of a 1D series (.npy or one number per line).
@@ -96,6 +98,7 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Heightfield(args) => cmd::heightfield::run(args),
         Command::Hurst(args) => cmd::hurst::run(args),
         Command::Fractal(args) => cmd::fractal::run(args),
+        Command::Phase(args) => cmd::phase::run(args),
         Command::Network(args) => cmd::network::run(args),
         Command::Vg1d(args) => cmd::vg1d::run(args),
         Command::Analyze(args) => cmd::analyze::run(args),

@@ -11,4 +11,5 @@ mod image;
 mod input_limits;
 mod measures;
 mod models;
+mod phase;
 mod visibility;

@@ -6,6 +6,7 @@ pub mod fractal;
 pub mod heightfield;
 pub mod hurst;
 pub mod network;
+pub mod phase;
 pub mod precision;
 // Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
 #[allow(dead_code)]

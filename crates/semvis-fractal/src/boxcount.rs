@@ -103,47 +103,25 @@ fn check_image(z: &Array2<f32>, method: &'static str) -> Result<(), FractalError
 /// Otsu's threshold of a grey image (see the module docs): the largest grey level of the dark class.
 /// Errors for a constant image.
 pub fn otsu_threshold(z: &Array2<f32>) -> Result<f64, FractalError> {
-    let (lo, hi) = z
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v as f64), b.max(v as f64))
-        });
-    if lo >= hi {
-        return Err(FractalError::Constant {
+    use semvis_image::threshold::{otsu, ThresholdError};
+    otsu(z).map_err(|e| match e {
+        ThresholdError::Constant { value } => FractalError::Constant {
             what: "image",
-            value: lo,
-        });
-    }
-    let bin = |v: f64| (((v - lo) / (hi - lo) * 256.0) as usize).min(255);
-    let mut hist = [0usize; 256];
-    let mut top = [f64::NEG_INFINITY; 256];
-    for &v in z.iter() {
-        let b = bin(v as f64);
-        hist[b] += 1;
-        top[b] = top[b].max(v as f64);
-    }
-    let total = z.len() as f64;
-    let sum_all: f64 = (0..256).map(|i| i as f64 * hist[i] as f64).sum();
-    let (mut w0, mut sum0) = (0.0, 0.0);
-    let (mut best, mut best_t) = (-1.0, 0);
-    for (t, &count) in hist.iter().enumerate().take(255) {
-        w0 += count as f64;
-        sum0 += t as f64 * count as f64;
-        let w1 = total - w0;
-        if w0 == 0.0 || w1 == 0.0 {
-            continue;
+            value,
+        },
+        ThresholdError::NonFinite => {
+            let (index, &value) = z
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !v.is_finite())
+                .expect("a non-finite value exists");
+            FractalError::NonFinite {
+                index,
+                value: value as f64,
+            }
         }
-        let d = sum0 / w0 - (sum_all - sum0) / w1;
-        let between = w0 * w1 * d * d;
-        if between > best {
-            best = between;
-            best_t = t;
-        }
-    }
-    // The dark class is bins 0..=best_t; its largest value is the threshold.
-    Ok((0..=best_t)
-        .map(|i| top[i])
-        .fold(f64::NEG_INFINITY, f64::max))
+        other => FractalError::InvalidOption(other.to_string()),
+    })
 }
 
 /// Foreground mask: `z > threshold` (or `<=` with `invert`).

@@ -58,6 +58,7 @@ pub mod ops;
 mod raster;
 pub mod series;
 pub mod synth;
+pub mod threshold;
 mod tiffmeta;
 
 pub use calibration::{Calibration, CalibrationSource};

@@ -70,5 +70,30 @@ fn census(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, census);
+/// Phase analysis of a 2048 x 1536 field of fBm-like grey levels (about the size of a Zeiss
+/// micrograph), beside a baseline in the same run: one pass counting the pixels above a fixed
+/// grey level (the least any area fraction costs).
+fn phase(c: &mut Criterion) {
+    use semvis_measures::phase::{phase_analysis, PhaseOptions};
+    let spec = semvis_image::micrograph::MicrographSpec {
+        rows: 1536,
+        cols: 2048,
+        hurst: 0.6,
+        seed: 7,
+        ..Default::default()
+    };
+    let grey = semvis_image::micrograph::micrograph_grey(&spec).unwrap();
+    let z = grey.mapv(|v| v as f32);
+    let mut g = c.benchmark_group("phase 2048x1536");
+    g.sample_size(20);
+    g.bench_function("baseline: pixels above a grey level", |b| {
+        b.iter(|| black_box(z.iter().filter(|&&v| v > 128.0).count()))
+    });
+    g.bench_function("phase_analysis (otsu, E562 grid, particles)", |b| {
+        b.iter(|| black_box(phase_analysis(&z, Some(1e-8), &PhaseOptions::default()).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, census, phase);
 criterion_main!(benches);

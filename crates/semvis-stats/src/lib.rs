@@ -26,6 +26,7 @@
 
 pub mod correlation;
 pub mod describe;
+pub mod e562;
 pub mod error;
 pub mod precision;
 pub mod protocol;

@@ -1,0 +1,125 @@
+//! `semvis phase`: area fraction (ASTM E1245), systematic point count (ASTM E562) and particle
+//! statistics of a phase of a micrograph (see `semvis::measures::phase`).
+
+use anyhow::{Context, Result};
+use semvis::image::{read_height_field, CropSpec, ReadOptions};
+use semvis::measures::phase::{phase_analysis, PhaseOptions, PhaseThreshold};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+#[command(after_help = "\
+The phase is the bright class (dark with --invert) of the threshold; its area fraction equals its
+volume fraction. Particles are 8-connected; those touching the border are counted but left out of
+the size statistics. Lengths are in µm when the pixel size is known, else in pixels.")]
+pub struct Args {
+    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array.
+    pub image: PathBuf,
+    /// otsu, multi-otsu:K (K classes, 2-5; the phase is the brightest) or a grey level.
+    #[arg(long, default_value_t = PhaseThreshold::Otsu, value_name = "T")]
+    pub threshold: PhaseThreshold,
+    /// The phase is the darkest class.
+    #[arg(long)]
+    pub invert: bool,
+    /// E562 point grid, RxC (default: as E562 suggests for the measured fraction).
+    #[arg(long, value_name = "RxC", value_parser = parse_grid)]
+    pub grid: Option<(usize, usize)>,
+    /// Page of a multi-page TIFF, counted from 1.
+    #[arg(long, default_value_t = 1)]
+    pub page: usize,
+    /// Databar removal: auto, none, bottom:PX or x,y,w,h.
+    #[arg(long, default_value = "auto")]
+    pub crop: CropSpec,
+    /// Pixel size in metres; overrides the file's metadata.
+    #[arg(long, value_name = "M")]
+    pub pixel_size: Option<f64>,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_grid(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("{s:?}: expected RxC with R, C >= 1, e.g. 10x10");
+    let (r, c) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    match (r.trim().parse::<usize>(), c.trim().parse::<usize>()) {
+        (Ok(r), Ok(c)) if r > 0 && c > 0 => Ok((r, c)),
+        _ => Err(bad()),
+    }
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let read = ReadOptions {
+        page: args.page,
+        crop: args.crop,
+        max_pixels: args.max_pixels,
+        pixel_size_m: args.pixel_size,
+        ..ReadOptions::default()
+    };
+    let field = read_height_field(&args.image, &read)?;
+    let name = args.image.display().to_string();
+    for w in &field.warnings {
+        eprintln!("semvis: warning: {name}: {w}");
+    }
+    let options = PhaseOptions {
+        threshold: args.threshold,
+        invert: args.invert,
+        grid: args.grid,
+    };
+    let r = phase_analysis(&field.heights, field.pixel_size_m, &options)
+        .with_context(|| name.clone())?;
+    if args.json {
+        let mut v = serde_json::to_value(&r)?;
+        v["file"] = serde_json::json!(name);
+        v["width"] = serde_json::json!(field.width());
+        v["height"] = serde_json::json!(field.height());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let unit = if r.pixel_size_m.is_some() {
+        "µm"
+    } else {
+        "px"
+    };
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
+    println!(
+        "{name}: {} x {} pixels, threshold {} ({}), phase = {} class",
+        field.width(),
+        field.height(),
+        r.thresholds
+            .iter()
+            .map(|t| t.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        args.threshold,
+        if r.invert { "darkest" } else { "brightest" }
+    );
+    println!("area fraction A_A      {:.4}", r.area_fraction);
+    println!(
+        "point fraction P_P     {:.4}  ({} of {}x{} grid points)",
+        r.point_fraction, r.points_in_phase, r.grid[0], r.grid[1]
+    );
+    let p = &r.particles;
+    println!(
+        "particles              {} ({} touching the border), {} per µm^2",
+        p.count,
+        p.touching_border,
+        opt(p.per_um2)
+    );
+    println!(
+        "area (interior), px    mean {}, median {}",
+        opt(p.mean_area_px),
+        opt(p.median_area_px)
+    );
+    if let Some([a, b, c]) = p.equivalent_diameter_p10_p50_p90 {
+        println!("equivalent diameter    p10 {a:.4}, p50 {b:.4}, p90 {c:.4} {unit}");
+    }
+    println!(
+        "nearest neighbour      {} {unit}; mean free path {} {unit}",
+        opt(p.nearest_neighbour_mean),
+        opt(p.mean_free_path)
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,633 @@
+//! Phase analysis of a micrograph: the area fraction of a phase (carbides, say) by automatic image
+//! analysis (ASTM E1245) and by a systematic point count (ASTM E562), with particle statistics.
+//!
+//! The phase is the brightest class of the threshold (`invert`: the darkest): `z > t` for one
+//! threshold, above the last of several (multi-level Otsu). Particles are the 8-connected
+//! components of the phase; those touching the border are counted but left out of the size
+//! statistics (their true size is unknown). The area fraction of a phase equals its volume
+//! fraction (stereology, Delesse), so these are estimates of carbide content.
+//!
+//! Lengths are in pixels, and in micrometres where the pixel size is known.
+
+use ndarray::Array2;
+use semvis_image::threshold::{multi_otsu, otsu, ThresholdError};
+use serde::Serialize;
+use std::str::FromStr;
+
+/// How the phase is separated from the rest.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum PhaseThreshold {
+    /// Otsu's threshold (two classes).
+    #[default]
+    Otsu,
+    /// Multi-level Otsu with this many classes (2-5); the phase is the brightest (or darkest).
+    MultiOtsu(usize),
+    /// This grey level.
+    Value(f64),
+}
+
+impl FromStr for PhaseThreshold {
+    type Err = String;
+
+    /// Parses `otsu`, `multi-otsu:K` or a grey level.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t == "otsu" {
+            return Ok(PhaseThreshold::Otsu);
+        }
+        if let Some(k) = t.strip_prefix("multi-otsu:") {
+            return match k.trim().parse::<usize>() {
+                Ok(k) if (2..=5).contains(&k) => Ok(PhaseThreshold::MultiOtsu(k)),
+                _ => Err(format!("{s:?}: multi-otsu:K needs K from 2 to 5 classes")),
+            };
+        }
+        match t.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(PhaseThreshold::Value(v)),
+            _ => Err(format!(
+                "{s:?}: expected otsu, multi-otsu:K or a finite grey level"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for PhaseThreshold {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PhaseThreshold::Otsu => f.write_str("otsu"),
+            PhaseThreshold::MultiOtsu(k) => write!(f, "multi-otsu:{k}"),
+            PhaseThreshold::Value(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+/// Options of [`phase_analysis`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhaseOptions {
+    /// The threshold.
+    pub threshold: PhaseThreshold,
+    /// The phase is the darkest class instead of the brightest.
+    pub invert: bool,
+    /// Systematic point grid of the E562 count, rows x columns; `None`: as E562 suggests for the
+    /// measured area fraction (see [`e562_grid`]).
+    pub grid: Option<(usize, usize)>,
+}
+
+/// Why a phase analysis cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PhaseError {
+    /// No threshold (a constant image, a non-finite grey level).
+    #[error("{0}")]
+    Threshold(#[from] ThresholdError),
+    /// The grid has no point, or more points than the image has pixels.
+    #[error("point grid {rows}x{cols} does not fit a {height}x{width} image")]
+    Grid {
+        /// Grid rows.
+        rows: usize,
+        /// Grid columns.
+        cols: usize,
+        /// Image rows.
+        height: usize,
+        /// Image columns.
+        width: usize,
+    },
+}
+
+/// The particles of the phase.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Particles {
+    /// All 8-connected particles.
+    pub count: usize,
+    /// Of which touching the image border (left out of the size statistics).
+    pub touching_border: usize,
+    /// Particles not touching the border per square micrometre of the field (`None`: uncalibrated).
+    pub per_um2: Option<f64>,
+    /// Mean area of the particles not touching the border, pixels.
+    pub mean_area_px: Option<f64>,
+    /// Median of those areas, pixels.
+    pub median_area_px: Option<f64>,
+    /// Mean area, square micrometres.
+    pub mean_area_um2: Option<f64>,
+    /// Median area, square micrometres.
+    pub median_area_um2: Option<f64>,
+    /// Equivalent-circle diameters `sqrt(4 A / pi)` of those particles, micrometres (pixels when
+    /// uncalibrated): 10th, 50th and 90th percentiles.
+    pub equivalent_diameter_p10_p50_p90: Option<[f64; 3]>,
+    /// Mean distance from each particle's centroid to the nearest other one, micrometres (pixels
+    /// when uncalibrated); all particles.
+    pub nearest_neighbour_mean: Option<f64>,
+    /// Mean free path between particles along the rows, `(1 - A_A) / N_L` (`N_L` the particle
+    /// chords per unit length of row), micrometres (pixels when uncalibrated).
+    pub mean_free_path: Option<f64>,
+}
+
+/// The phase analysis of one field.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseReport {
+    /// The threshold(s) used, grey levels, ascending.
+    pub thresholds: Vec<f64>,
+    /// Whether the phase is the darkest class.
+    pub invert: bool,
+    /// The share of every class, darkest first (sums to 1).
+    pub class_fractions: Vec<f64>,
+    /// Area fraction `A_A` of the phase (E1245): phase pixels / all pixels.
+    pub area_fraction: f64,
+    /// Rows and columns of the E562 point grid.
+    pub grid: [usize; 2],
+    /// Grid points in the phase.
+    pub points_in_phase: usize,
+    /// Point fraction `P_P` of the field (E562).
+    pub point_fraction: f64,
+    /// The phase's particles.
+    pub particles: Particles,
+    /// Metres per pixel, if known.
+    pub pixel_size_m: Option<f64>,
+}
+
+/// The grid E562 suggests for an expected area fraction (its Table 1): 100 points below 5 %,
+/// 49 below 10 %, 25 below 20 %, 16 above.
+pub fn e562_grid(expected_fraction: f64) -> (usize, usize) {
+    match expected_fraction {
+        f if f < 0.05 => (10, 10),
+        f if f < 0.10 => (7, 7),
+        f if f < 0.20 => (5, 5),
+        _ => (4, 4),
+    }
+}
+
+/// Analyses the phase of the grey field `z` (row = y); `pixel_size_m` gives micrometre units.
+pub fn phase_analysis(
+    z: &Array2<f32>,
+    pixel_size_m: Option<f64>,
+    options: &PhaseOptions,
+) -> Result<PhaseReport, PhaseError> {
+    let thresholds = match options.threshold {
+        PhaseThreshold::Otsu => vec![otsu(z)?],
+        PhaseThreshold::MultiOtsu(k) => multi_otsu(z, k)?,
+        PhaseThreshold::Value(v) => vec![v],
+    };
+    let n = z.len() as f64;
+    let mut class_counts = vec![0usize; thresholds.len() + 1];
+    for &v in z.iter() {
+        class_counts[thresholds.iter().filter(|&&t| v as f64 > t).count()] += 1;
+    }
+    let class_fractions: Vec<f64> = class_counts.iter().map(|&c| c as f64 / n).collect();
+    let phase = |v: f32| {
+        if options.invert {
+            v as f64 <= thresholds[0]
+        } else {
+            v as f64 > thresholds[thresholds.len() - 1]
+        }
+    };
+    let mask = z.mapv(phase);
+    let area_fraction = mask.iter().filter(|&&m| m).count() as f64 / n;
+    let (h, w) = z.dim();
+    let (gr, gc) = options.grid.unwrap_or_else(|| e562_grid(area_fraction));
+    if gr == 0 || gc == 0 || gr > h || gc > w {
+        return Err(PhaseError::Grid {
+            rows: gr,
+            cols: gc,
+            height: h,
+            width: w,
+        });
+    }
+    let points_in_phase = grid_points(h, w, gr, gc)
+        .filter(|&(y, x)| mask[[y, x]])
+        .count();
+    let um = pixel_size_m.map(|p| p * 1e6);
+    Ok(PhaseReport {
+        thresholds,
+        invert: options.invert,
+        class_fractions,
+        area_fraction,
+        grid: [gr, gc],
+        points_in_phase,
+        point_fraction: points_in_phase as f64 / (gr * gc) as f64,
+        particles: particles(&mask, area_fraction, um),
+        pixel_size_m,
+    })
+}
+
+/// The points of an `rows x cols` systematic grid over an `h x w` field: cell centres, as
+/// pixel indices.
+pub fn grid_points(
+    h: usize,
+    w: usize,
+    rows: usize,
+    cols: usize,
+) -> impl Iterator<Item = (usize, usize)> {
+    (0..rows).flat_map(move |r| {
+        (0..cols).map(move |c| ((2 * r + 1) * h / (2 * rows), (2 * c + 1) * w / (2 * cols)))
+    })
+}
+
+/// One labelled particle.
+#[derive(Debug, Clone, Copy, Default)]
+struct Blob {
+    area: usize,
+    sum_y: f64,
+    sum_x: f64,
+    border: bool,
+}
+
+/// A run of phase pixels on one row: columns `start..end`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    label: u32,
+}
+
+fn find(parent: &mut [u32], mut a: u32) -> u32 {
+    while parent[a as usize] != a {
+        parent[a as usize] = parent[parent[a as usize] as usize];
+        a = parent[a as usize];
+    }
+    a
+}
+
+/// 8-connected components of `mask` from its row runs: a run joins every run of the row above
+/// that overlaps it or touches it diagonally (columns `start - 1 ..= end`), by union-find. Returns
+/// the particles and the number of runs (the chords along the rows).
+fn label(mask: &Array2<bool>) -> (Vec<Blob>, usize) {
+    let (h, w) = mask.dim();
+    let mut parent: Vec<u32> = Vec::new();
+    let mut runs: Vec<(usize, Run)> = Vec::new();
+    let (mut above, mut here): (Vec<Run>, Vec<Run>) = (Vec::new(), Vec::new());
+    for (y, row) in mask.rows().into_iter().enumerate() {
+        here.clear();
+        let cells = row.as_slice();
+        let mut x = 0;
+        let mut k = 0; // first run above that may still touch
+        while x < w {
+            let on = match cells {
+                Some(c) => c[x],
+                None => row[x],
+            };
+            if !on {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < w
+                && match cells {
+                    Some(c) => c[x],
+                    None => row[x],
+                }
+            {
+                x += 1;
+            }
+            let end = x;
+            let mut mine = u32::MAX;
+            while k < above.len() && above[k].end < start {
+                k += 1;
+            }
+            let mut j = k;
+            while j < above.len() && above[j].start <= end {
+                let root = find(&mut parent, above[j].label);
+                if mine == u32::MAX {
+                    mine = root;
+                } else if root != mine {
+                    let (a, b) = (mine.min(root), mine.max(root));
+                    parent[b as usize] = a;
+                    mine = a;
+                }
+                j += 1;
+            }
+            if mine == u32::MAX {
+                mine = parent.len() as u32;
+                parent.push(mine);
+            }
+            here.push(Run {
+                start,
+                end,
+                label: mine,
+            });
+        }
+        runs.extend(here.iter().map(|r| (y, *r)));
+        std::mem::swap(&mut above, &mut here);
+    }
+    let mut index = vec![u32::MAX; parent.len()];
+    let mut blobs: Vec<Blob> = Vec::new();
+    for &(y, r) in &runs {
+        let root = find(&mut parent, r.label) as usize;
+        if index[root] == u32::MAX {
+            index[root] = blobs.len() as u32;
+            blobs.push(Blob::default());
+        }
+        let b = &mut blobs[index[root] as usize];
+        let len = r.end - r.start;
+        b.area += len;
+        b.sum_y += (y * len) as f64;
+        // Sum of start..end.
+        b.sum_x += (r.start + r.end - 1) as f64 * len as f64 / 2.0;
+        b.border |= y == 0 || y + 1 == h || r.start == 0 || r.end == w;
+    }
+    (blobs, runs.len())
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    // Linear interpolation between closest ranks (NumPy's default).
+    let pos = p * (sorted.len() - 1) as f64;
+    let (i, f) = (pos.floor() as usize, pos - pos.floor());
+    if i + 1 < sorted.len() {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[i]
+    }
+}
+
+fn particles(mask: &Array2<bool>, area_fraction: f64, um_per_px: Option<f64>) -> Particles {
+    let (blobs, chords) = label(mask);
+    let (h, w) = mask.dim();
+    let scale = um_per_px.unwrap_or(1.0);
+    let mut areas: Vec<f64> = blobs
+        .iter()
+        .filter(|b| !b.border)
+        .map(|b| b.area as f64)
+        .collect();
+    areas.sort_by(f64::total_cmp);
+    let interior = areas.len();
+    let mean = (interior > 0).then(|| areas.iter().sum::<f64>() / interior as f64);
+    let median = (interior > 0).then(|| percentile(&areas, 0.5));
+    let diameters: Vec<f64> = areas
+        .iter()
+        .map(|a| (4.0 * a / std::f64::consts::PI).sqrt() * scale)
+        .collect();
+    let centroids: Vec<(f64, f64)> = blobs
+        .iter()
+        .map(|b| (b.sum_x / b.area as f64, b.sum_y / b.area as f64))
+        .collect();
+    // Chords along the rows: each run of phase pixels is one intercept.
+    let n_l = chords as f64 / (h * w) as f64;
+    let area_um2 = um_per_px.map(|u| (h * w) as f64 * u * u);
+    Particles {
+        count: blobs.len(),
+        touching_border: blobs.len() - interior,
+        per_um2: area_um2.map(|a| interior as f64 / a),
+        mean_area_px: mean,
+        median_area_px: median,
+        mean_area_um2: um_per_px.and(mean).map(|m| m * scale * scale),
+        median_area_um2: um_per_px.and(median).map(|m| m * scale * scale),
+        equivalent_diameter_p10_p50_p90: (interior > 0)
+            .then(|| [0.1, 0.5, 0.9].map(|p| percentile(&diameters, p))),
+        nearest_neighbour_mean: nearest_neighbour_mean(&centroids).map(|d| d * scale),
+        mean_free_path: (chords > 0).then(|| (1.0 - area_fraction) / n_l * scale),
+    }
+}
+
+/// Mean over the points of the distance to their nearest other point (`None` below 2 points):
+/// points sorted by x, each scanning outward until the x gap exceeds its best distance.
+fn nearest_neighbour_mean(points: &[(f64, f64)]) -> Option<f64> {
+    if points.len() < 2 {
+        return None;
+    }
+    let mut p = points.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut total = 0.0;
+    for i in 0..p.len() {
+        let mut best = f64::INFINITY;
+        for j in (i + 1)..p.len() {
+            let dx = p[j].0 - p[i].0;
+            if dx * dx >= best {
+                break;
+            }
+            best = best.min(dx * dx + (p[j].1 - p[i].1).powi(2));
+        }
+        for j in (0..i).rev() {
+            let dx = p[i].0 - p[j].0;
+            if dx * dx >= best {
+                break;
+            }
+            best = best.min(dx * dx + (p[j].1 - p[i].1).powi(2));
+        }
+        total += best.sqrt();
+    }
+    Some(total / p.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 20 x 20 field: background 10, phase pixels 200.
+    fn field(cells: &[(usize, usize)]) -> Array2<f32> {
+        let mut z = Array2::from_elem((20, 20), 10.0f32);
+        for &(y, x) in cells {
+            z[[y, x]] = 200.0;
+        }
+        z
+    }
+
+    fn square(y0: usize, x0: usize, side: usize) -> Vec<(usize, usize)> {
+        (y0..y0 + side)
+            .flat_map(|y| (x0..x0 + side).map(move |x| (y, x)))
+            .collect()
+    }
+
+    #[test]
+    fn squares_of_known_area_inside_and_on_the_border() {
+        // A 3x3 square, a 4x4 square and a 2x2 square in the corner (touching the border).
+        let cells = [square(3, 3, 3), square(10, 10, 4), square(0, 0, 2)].concat();
+        let r = phase_analysis(&field(&cells), Some(1e-6), &PhaseOptions::default()).unwrap();
+        assert_eq!(r.thresholds, vec![10.0]);
+        assert_eq!(r.area_fraction, (9 + 16 + 4) as f64 / 400.0);
+        let p = &r.particles;
+        assert_eq!((p.count, p.touching_border), (3, 1));
+        assert_eq!(p.mean_area_px, Some(12.5));
+        assert_eq!(p.median_area_px, Some(12.5));
+        // 1 µm pixels: the same numbers in µm^2; 2 interior particles on 400 µm^2.
+        assert_eq!(p.mean_area_um2, Some(12.5));
+        assert_eq!(p.per_um2, Some(2.0 / 400.0));
+        // Centroids (4, 4), (11.5, 11.5), (0.5, 0.5): nearest distances 3.5 sqrt 2, 7.5 sqrt 2,
+        // 3.5 sqrt 2.
+        let nn = (3.5 + 7.5 + 3.5) * 2f64.sqrt() / 3.0;
+        assert!((p.nearest_neighbour_mean.unwrap() - nn).abs() < 1e-12);
+        // Chords: 3 rows of the 3x3, 4 of the 4x4, 2 of the corner square.
+        let n_l = 9.0 / 400.0;
+        assert!((p.mean_free_path.unwrap() - (1.0 - 29.0 / 400.0) / n_l).abs() < 1e-9);
+    }
+
+    #[test]
+    fn diagonal_neighbours_join_but_a_gap_separates() {
+        // Two pixels touching only at a corner are one 8-connected particle (they would be two
+        // 4-connected ones); a pixel one column further away is its own particle.
+        let r = phase_analysis(
+            &field(&[(5, 5), (6, 6), (5, 9)]),
+            None,
+            &PhaseOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(r.particles.count, 2);
+        assert_eq!(r.particles.touching_border, 0);
+        assert_eq!(r.particles.mean_area_px, Some(1.5));
+        assert_eq!(r.particles.per_um2, None);
+        // A U shape whose arms join only at the bottom row: one particle after the merge.
+        let u = [(2, 2), (3, 2), (4, 2), (4, 3), (4, 4), (3, 4), (2, 4)];
+        let r = phase_analysis(&field(&u), None, &PhaseOptions::default()).unwrap();
+        assert_eq!(r.particles.count, 1);
+        assert_eq!(r.particles.mean_area_px, Some(7.0));
+    }
+
+    #[test]
+    fn a_disc_of_known_area_and_the_point_count() {
+        // Disc of radius 6 about (10, 10): the pixels whose centres lie inside.
+        let cells: Vec<(usize, usize)> = (0..20)
+            .flat_map(|y| (0..20).map(move |x| (y, x)))
+            .filter(|&(y, x)| {
+                let (dy, dx) = (y as f64 - 10.0, x as f64 - 10.0);
+                dy * dy + dx * dx <= 36.0
+            })
+            .collect();
+        let area = cells.len();
+        assert_eq!(area, 113);
+        let opt = PhaseOptions {
+            grid: Some((4, 4)),
+            ..Default::default()
+        };
+        let r = phase_analysis(&field(&cells), None, &opt).unwrap();
+        assert_eq!(r.area_fraction, 113.0 / 400.0);
+        assert_eq!(r.particles.count, 1);
+        // Grid points at rows and columns 2, 7, 12, 17: inside the disc (7,7), (7,12), (12,7),
+        // (12,12) only.
+        assert_eq!(r.points_in_phase, 4);
+        assert_eq!(r.point_fraction, 0.25);
+        let d = (4.0 * 113.0 / std::f64::consts::PI).sqrt();
+        assert_eq!(r.particles.equivalent_diameter_p10_p50_p90, Some([d, d, d]));
+        // The default grid follows E562's table for 28 %: 16 points.
+        let r = phase_analysis(&field(&cells), None, &PhaseOptions::default()).unwrap();
+        assert_eq!(r.grid, [4, 4]);
+        // Inverted: the matrix is the phase.
+        let opt = PhaseOptions {
+            invert: true,
+            ..Default::default()
+        };
+        let r = phase_analysis(&field(&cells), None, &opt).unwrap();
+        assert_eq!(r.area_fraction, 287.0 / 400.0);
+        assert_eq!(r.particles.count, 1);
+        assert_eq!(r.particles.touching_border, 1);
+    }
+
+    #[test]
+    fn thresholds_parse_and_grids_must_fit() {
+        assert_eq!("otsu".parse::<PhaseThreshold>(), Ok(PhaseThreshold::Otsu));
+        assert_eq!(
+            "multi-otsu:3".parse::<PhaseThreshold>(),
+            Ok(PhaseThreshold::MultiOtsu(3))
+        );
+        assert_eq!(
+            "127.5".parse::<PhaseThreshold>(),
+            Ok(PhaseThreshold::Value(127.5))
+        );
+        assert!("multi-otsu:9".parse::<PhaseThreshold>().is_err());
+        assert!("NaN".parse::<PhaseThreshold>().is_err());
+        let opt = PhaseOptions {
+            grid: Some((30, 2)),
+            ..Default::default()
+        };
+        assert!(matches!(
+            phase_analysis(&field(&[(1, 1)]), None, &opt),
+            Err(PhaseError::Grid { .. })
+        ));
+        let flat = Array2::from_elem((4, 4), 1.0f32);
+        assert!(matches!(
+            phase_analysis(&flat, None, &PhaseOptions::default()),
+            Err(PhaseError::Threshold(ThresholdError::Constant { .. }))
+        ));
+        assert_eq!(e562_grid(0.03), (10, 10));
+        assert_eq!(e562_grid(0.07), (7, 7));
+        assert_eq!(e562_grid(0.15), (5, 5));
+        assert_eq!(e562_grid(0.35), (4, 4));
+    }
+
+    #[test]
+    fn three_phases_by_multi_otsu() {
+        let mut z = field(&square(2, 2, 5));
+        for (y, x) in square(10, 10, 6) {
+            z[[y, x]] = 100.0;
+        }
+        let opt = PhaseOptions {
+            threshold: PhaseThreshold::MultiOtsu(3),
+            ..Default::default()
+        };
+        let r = phase_analysis(&z, None, &opt).unwrap();
+        assert_eq!(r.thresholds, vec![10.0, 100.0]);
+        assert_eq!(
+            r.class_fractions,
+            vec![(400.0 - 61.0) / 400.0, 36.0 / 400.0, 25.0 / 400.0]
+        );
+        assert_eq!(r.area_fraction, 25.0 / 400.0);
+        let inv = phase_analysis(
+            &z,
+            None,
+            &PhaseOptions {
+                invert: true,
+                ..opt
+            },
+        )
+        .unwrap();
+        assert_eq!(inv.area_fraction, 339.0 / 400.0);
+    }
+
+    /// Flood fill of 8-connected components, the slow obvious way: (area, touches border) sorted.
+    fn flood(mask: &Array2<bool>) -> Vec<(usize, bool)> {
+        let (h, w) = mask.dim();
+        let mut seen = Array2::from_elem((h, w), false);
+        let mut out = Vec::new();
+        for y0 in 0..h {
+            for x0 in 0..w {
+                if !mask[[y0, x0]] || seen[[y0, x0]] {
+                    continue;
+                }
+                let (mut area, mut border, mut stack) = (0, false, vec![(y0, x0)]);
+                seen[[y0, x0]] = true;
+                while let Some((y, x)) = stack.pop() {
+                    area += 1;
+                    border |= y == 0 || x == 0 || y + 1 == h || x + 1 == w;
+                    for dy in -1i64..=1 {
+                        for dx in -1i64..=1 {
+                            let (ny, nx) = (y as i64 + dy, x as i64 + dx);
+                            if ny < 0 || nx < 0 || ny >= h as i64 || nx >= w as i64 {
+                                continue;
+                            }
+                            let (ny, nx) = (ny as usize, nx as usize);
+                            if mask[[ny, nx]] && !seen[[ny, nx]] {
+                                seen[[ny, nx]] = true;
+                                stack.push((ny, nx));
+                            }
+                        }
+                    }
+                }
+                out.push((area, border));
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn run_labelling_agrees_with_a_flood_fill_on_random_masks() {
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for trial in 0..200 {
+            let (h, w) = (1 + trial % 13, 1 + (trial * 7) % 17);
+            let density = 0.2 + 0.6 * next();
+            let mask = Array2::from_shape_fn((h, w), |_| next() < density);
+            let (blobs, runs) = label(&mask);
+            let mut got: Vec<(usize, bool)> = blobs.iter().map(|b| (b.area, b.border)).collect();
+            got.sort();
+            assert_eq!(got, flood(&mask), "trial {trial}: {mask:?}");
+            let expected_runs: usize = mask
+                .rows()
+                .into_iter()
+                .map(|r| {
+                    let v: Vec<bool> = r.iter().copied().collect();
+                    (0..v.len()).filter(|&i| v[i] && (i == 0 || !v[i - 1])).count()
+                })
+                .sum();
+            assert_eq!(runs, expected_runs);
+        }
+    }
+}
