@@ -13,7 +13,9 @@
 //!    article's own node set is `extrema`, much slower). Resampling and the node sample keep a
 //!    default run to about a second per image; the terrain is always the whole resampled field.
 //! 3. **measures**: density (eq. 1), degrees, triangles, clustering, components and the undirected
-//!    triadic census of that network (from the same triangle count); the extreme number (strict local extrema) of the
+//!    triadic census of that network (from the same triangle count); the phase analysis of the
+//!    full-resolution field binarised as for box counting (area fraction, E562 point fraction,
+//!    particles: [`semvis_measures::phase`]); the extreme number (strict local extrema) of the
 //!    full-resolution field.
 //! 4. **fractal**: on the full-resolution field, the article's 3D Hurst method (rows laid end to end,
 //!    read as a noise by default) by calibrated R/S, DFA-1 and the variogram, `d3 = 3 - H(R/S)`; the

@@ -3,6 +3,7 @@
 use super::options::AnalyzeOptions;
 use semvis_fractal::LogLogFit;
 use semvis_image::HeightField;
+use semvis_measures::phase::PhaseReport;
 use semvis_measures::{ExtremeNumber, GraphMeasures};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -281,11 +282,26 @@ pub struct Features {
     pub d2_box: f64,
     /// Differential box counting dimension.
     pub d_dbc: Option<f64>,
+    /// Area fraction of the bright phase (dark with invert), ASTM E1245.
+    #[serde(default)]
+    pub area_fraction: f64,
+    /// Point fraction of the E562 systematic grid.
+    #[serde(default)]
+    pub point_fraction: f64,
+    /// 8-connected particles of the phase.
+    #[serde(default)]
+    pub particle_count: usize,
+    /// Particles not touching the border per µm² (empty when uncalibrated).
+    #[serde(default)]
+    pub particles_per_um2: Option<f64>,
+    /// Their mean area, µm² (empty when uncalibrated or none).
+    #[serde(default)]
+    pub mean_particle_area_um2: Option<f64>,
 }
 
 /// The columns of `features.csv`, in order: `file`, then the fields of [`Features`] (a test ties
 /// the two together).
-pub const FEATURE_COLUMNS: [&str; 25] = [
+pub const FEATURE_COLUMNS: [&str; 30] = [
     "file",
     "width",
     "height",
@@ -311,6 +327,11 @@ pub const FEATURE_COLUMNS: [&str; 25] = [
     "d3",
     "d2_box",
     "d_dbc",
+    "area_fraction",
+    "point_fraction",
+    "particle_count",
+    "particles_per_um2",
+    "mean_particle_area_um2",
 ];
 
 /// The article's names of three features (Table 3's columns) and the features they are:
@@ -338,6 +359,7 @@ impl Features {
         network: &NetworkInfo,
         extrema: ExtremeNumber,
         fractal: &FractalInfo,
+        phase: &PhaseReport,
     ) -> Self {
         let m = &network.measures;
         let triads = |t: &str| network.triad_census.get(t).copied().unwrap_or(0);
@@ -366,6 +388,11 @@ impl Features {
             d3: fractal.d3,
             d2_box: fractal.d2_box,
             d_dbc: fractal.d_dbc,
+            area_fraction: phase.area_fraction,
+            point_fraction: phase.point_fraction,
+            particle_count: phase.particles.count,
+            particles_per_um2: phase.particles.per_um2,
+            mean_particle_area_um2: phase.particles.mean_area_um2,
         }
     }
 
@@ -400,6 +427,11 @@ impl Features {
             self.d3.to_string(),
             self.d2_box.to_string(),
             opt(self.d_dbc),
+            self.area_fraction.to_string(),
+            self.point_fraction.to_string(),
+            self.particle_count.to_string(),
+            opt(self.particles_per_um2),
+            opt(self.mean_particle_area_um2),
         ]
     }
 }
@@ -417,6 +449,9 @@ pub struct ImageResult {
     pub fractal: FractalInfo,
     /// The features.csv row.
     pub features: Features,
+    /// Area fraction, E562 point count and particles (absent in results of earlier versions).
+    #[serde(default)]
+    pub phase: Option<PhaseReport>,
     /// Figure files written (names in the output folder).
     pub figures: Vec<String>,
     /// Edge-list file written, if any.
@@ -488,6 +523,11 @@ mod tests {
             d3: 2.5,
             d2_box: 1.75,
             d_dbc: Some(2.125),
+            area_fraction: 0.3125,
+            point_fraction: 0.4375,
+            particle_count: 14,
+            particles_per_um2: Some(0.0625),
+            mean_particle_area_um2: None,
         }
     }
 

@@ -11,6 +11,7 @@ use semvis_fractal::{
     Order,
 };
 use semvis_image::{height_field_from_bytes, read_image_bytes, HeightField, ReadOptions};
+use semvis_measures::phase::{phase_analysis, PhaseOptions, PhaseReport, PhaseThreshold};
 use semvis_measures::triads::undirected_census_from_triangles;
 use semvis_measures::{extreme_number, measure, ExtremeNumber};
 use semvis_visibility::graph::Csr;
@@ -124,6 +125,13 @@ fn run_stages(
         .map_err(at(Stage::Fractal))?;
     timings.fractal_s = t.elapsed().as_secs_f64();
 
+    // After the fractal stage, which names a blank (constant) image first; its time counts to the
+    // measures.
+    stage.set(Stage::Measures);
+    let t = Instant::now();
+    let phase = phase_stage(&field, options).map_err(at(Stage::Measures))?;
+    timings.measures_s += t.elapsed().as_secs_f64();
+
     stage.set(Stage::Figures);
     let t = Instant::now();
     let (figure_files, edge_list) = match out {
@@ -135,13 +143,14 @@ fn run_stages(
     timings.figures_s = t.elapsed().as_secs_f64();
     timings.total_s = t_all.elapsed().as_secs_f64();
 
-    let features = Features::new(&image, &network, extrema, &fractal);
+    let features = Features::new(&image, &network, extrema, &fractal, &phase);
     Ok(ImageResult {
         image_seed: seed,
         image,
         network,
         fractal,
         features,
+        phase: Some(phase),
         figures: figure_files,
         edge_list,
         timings,
@@ -238,6 +247,20 @@ pub fn measures_stage(
         triad_census,
     };
     (network, extreme_number(&field.heights))
+}
+
+/// Phase: area fraction, E562 point count and particles of the bright phase (dark with
+/// `invert`) of the full-resolution field, binarised as box counting binarises it (the same
+/// threshold: Otsu's unless one is given).
+pub fn phase_stage(field: &HeightField, options: &AnalyzeOptions) -> Result<PhaseReport, String> {
+    let phase_options = PhaseOptions {
+        threshold: options
+            .threshold
+            .map_or(PhaseThreshold::Otsu, PhaseThreshold::Value),
+        invert: options.invert,
+        grid: None,
+    };
+    phase_analysis(&field.heights, field.pixel_size_m, &phase_options).map_err(|e| e.to_string())
 }
 
 /// Fractal: the article's 3D Hurst method on the rows laid end to end (calibrated R/S, DFA-1,

@@ -45,7 +45,8 @@ fn histogram(z: &Array2<f32>) -> Result<Histogram, ThresholdError> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
             (a.min(v as f64), b.max(v as f64))
         });
-    if !(lo < hi) {
+    // Non-finite values were refused above, so lo >= hi means every value is the same.
+    if lo >= hi {
         return Err(ThresholdError::Constant {
             value: if lo.is_finite() { lo } else { 0.0 },
         });
@@ -126,8 +127,8 @@ pub fn multi_otsu(z: &Array2<f32>, classes: usize) -> Result<Vec<f64>, Threshold
     // best[k][b]: the best score of k + 1 classes covering bins 0..=b; cut[k][b]: last start.
     let mut best = vec![[f64::NEG_INFINITY; BINS]; classes];
     let mut cut = vec![[0usize; BINS]; classes];
-    for b in 0..BINS {
-        best[0][b] = score(0, b);
+    for (b, slot) in best[0].iter_mut().enumerate() {
+        *slot = score(0, b);
     }
     for k in 1..classes {
         for b in k..BINS {

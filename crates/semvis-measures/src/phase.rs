@@ -11,7 +11,7 @@
 
 use ndarray::Array2;
 use semvis_image::threshold::{multi_otsu, otsu, ThresholdError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::str::FromStr;
 
 /// How the phase is separated from the rest.
@@ -93,7 +93,7 @@ pub enum PhaseError {
 }
 
 /// The particles of the phase.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// All 8-connected particles.
     pub count: usize,
@@ -121,7 +121,7 @@ pub struct Particles {
 }
 
 /// The phase analysis of one field.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PhaseReport {
     /// The threshold(s) used, grey levels, ascending.
     pub thresholds: Vec<f64>,
@@ -608,7 +608,9 @@ mod tests {
     fn run_labelling_agrees_with_a_flood_fill_on_random_masks() {
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 33) as f64 / (1u64 << 31) as f64
         };
         for trial in 0..200 {
@@ -624,7 +626,9 @@ mod tests {
                 .into_iter()
                 .map(|r| {
                     let v: Vec<bool> = r.iter().copied().collect();
-                    (0..v.len()).filter(|&i| v[i] && (i == 0 || !v[i - 1])).count()
+                    (0..v.len())
+                        .filter(|&i| v[i] && (i == 0 || !v[i - 1]))
+                        .count()
                 })
                 .sum();
             assert_eq!(runs, expected_runs);
