@@ -95,3 +95,26 @@ pub fn write_synthetic_set(
     }
     Ok(written)
 }
+
+/// Writes a synthetic carbide micrograph (see [`semvis_image::carbides`]) as
+/// `dir/<stem>.tif` and its truth as `dir/<stem>.truth.csv`, atomically; returns both paths.
+pub fn write_carbide_micrograph(
+    dir: &Path,
+    stem: &str,
+    spec: &semvis_image::carbides::CarbideSpec,
+    bits: semvis_image::micrograph::BitDepth,
+    pixel_size_m: Option<f64>,
+) -> Result<[PathBuf; 2], semvis_image::ImageError> {
+    let io = |p: &Path, cause| semvis_image::ImageError::Io {
+        path: p.to_path_buf(),
+        cause,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let (tiff, truth) = semvis_image::carbides::carbide_tiff(spec, bits, pixel_size_m)?;
+    let image = dir.join(format!("{stem}.tif"));
+    let table = dir.join(format!("{stem}.truth.csv"));
+    crate::output::write_atomic(&image, &tiff).map_err(|e| io(&image, e))?;
+    let name = format!("{stem}.tif");
+    crate::output::write_atomic(&table, truth.csv(&name).as_bytes()).map_err(|e| io(&table, e))?;
+    Ok([image, table])
+}

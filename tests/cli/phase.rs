@@ -74,3 +74,40 @@ fn phase_refuses_a_constant_image_and_a_bad_grid() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("does not fit"), "{}", stderr(&out));
 }
+
+#[test]
+fn phase_recovers_the_area_fraction_of_synthetic_carbide_micrographs() {
+    let dir = tempdir();
+    for (fraction, seed) in [("0.05", "3"), ("0.25", "4"), ("0.4", "5")] {
+        let out = run(&[
+            "synth",
+            s(dir.path()),
+            "--carbides",
+            fraction,
+            "--seed",
+            seed,
+            "--cols",
+            "256",
+            "--rows",
+            "192",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let stem = format!("carbides_{fraction}_s{seed}");
+        let truth = std::fs::read_to_string(dir.path().join(format!("{stem}.truth.csv"))).unwrap();
+        let row: Vec<&str> = truth.lines().nth(1).unwrap().split(',').collect();
+        let exact: f64 = row[1].parse().unwrap();
+        // Exact in the noiseless image: round(f N) / N.
+        let f: f64 = fraction.parse().unwrap();
+        assert_eq!(exact, (f * 256.0 * 192.0).round() / (256.0 * 192.0));
+        let image = dir.path().join(format!("{stem}.tif"));
+        let v = json_of(&run(&["phase", s(&image), "--json"]));
+        let measured = v["area_fraction"].as_f64().unwrap();
+        // Blur and shot noise at the defaults: within 1 percentage point.
+        assert!(
+            (measured - exact).abs() < 0.01,
+            "{fraction}: {measured} vs {exact}"
+        );
+        // The pixel size of the resolution tags: 20 nm.
+        assert!((v["pixel_size_m"].as_f64().unwrap() - 20e-9).abs() < 1e-15);
+    }
+}

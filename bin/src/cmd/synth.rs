@@ -1,7 +1,9 @@
-//! `semvis synth`: write a set of synthetic micrographs (fBm surfaces with databars) for demos and
-//! tests.
+//! `semvis synth`: write synthetic micrographs: the fBm demo set (surfaces with databars), or
+//! with `--carbides` one carbide micrograph with a known area fraction and its truth.
 
 use anyhow::Result;
+use semvis::image::carbides::CarbideSpec;
+use semvis::image::micrograph::BitDepth;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -15,9 +17,52 @@ pub struct Args {
     /// Rows of each micrograph's scanned area, pixels (a databar is added below on three of them).
     #[arg(long, default_value_t = 192, value_name = "PX")]
     pub rows: usize,
+    /// Instead of the demo set: one carbide micrograph with this carbide area fraction (0-0.6),
+    /// exact in the noiseless image, as carbides_<fraction>_s<seed>.tif plus .truth.csv.
+    #[arg(long, value_name = "FRACTION")]
+    pub carbides: Option<f64>,
+    /// Seed of the carbide micrograph.
+    #[arg(long, default_value_t = 1, requires = "carbides")]
+    pub seed: u64,
+    /// Grey depth of the carbide micrograph: 8 or 16.
+    #[arg(long, default_value_t = 8, requires = "carbides", value_parser = clap::builder::TypedValueParser::map(clap::builder::PossibleValuesParser::new(["8", "16"]), |s: String| s.parse::<u8>().expect("8 or 16")))]
+    pub bits: u8,
+    /// Pixel size written into the carbide micrograph's resolution tags, metres.
+    #[arg(long, default_value_t = 20e-9, requires = "carbides", value_name = "M")]
+    pub pixel_size: f64,
+    /// Shot noise of the carbide micrograph (standard deviation at full scale, share of it).
+    #[arg(long, default_value_t = CarbideSpec::default().noise, requires = "carbides")]
+    pub noise: f64,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
+    if let Some(fraction) = args.carbides {
+        let spec = CarbideSpec {
+            rows: args.rows,
+            cols: args.cols,
+            fraction,
+            seed: args.seed,
+            noise: args.noise,
+            ..CarbideSpec::default()
+        };
+        let bits = if args.bits == 16 {
+            BitDepth::Sixteen
+        } else {
+            BitDepth::Eight
+        };
+        let stem = format!("carbides_{fraction}_s{}", args.seed);
+        let written = semvis::pipeline::write_carbide_micrograph(
+            &args.dir,
+            &stem,
+            &spec,
+            bits,
+            Some(args.pixel_size),
+        )?;
+        for p in written {
+            println!("{}", p.display());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let written = semvis::pipeline::write_synthetic_set(&args.dir, args.cols, args.rows)?;
     for p in written {
         println!("{}", p.display());

@@ -49,6 +49,7 @@ use ndarray::Array2;
 use std::path::{Path, PathBuf};
 
 pub mod calibration;
+pub mod carbides;
 pub mod crop;
 mod error;
 pub mod export;

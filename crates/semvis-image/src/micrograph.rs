@@ -173,6 +173,44 @@ fn rational(v: f64) -> tiff::encoder::Rational {
     }
 }
 
+/// An uncompressed grey TIFF of `grey` (values already in the range of `bits`), with the pixel
+/// size in its resolution tags (pixels per centimetre) when given.
+pub fn grey_tiff_bytes(
+    grey: &Array2<u16>,
+    bits: BitDepth,
+    pixel_size_m: Option<f64>,
+) -> Result<Vec<u8>, ImageError> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let (h, w) = grey.dim();
+    let mut out = std::io::Cursor::new(Vec::new());
+    let terr = |e: tiff::TiffError| spec_err(format!("TIFF: {e}"));
+    let mut enc = TiffEncoder::new(&mut out).map_err(terr)?;
+    let px_per_cm = pixel_size_m.map(|p| 0.01 / p);
+    match bits {
+        BitDepth::Eight => {
+            let data: Vec<u8> = grey.iter().map(|&v| v as u8).collect();
+            let mut img = enc
+                .new_image::<colortype::Gray8>(w as u32, h as u32)
+                .map_err(terr)?;
+            if let Some(r) = px_per_cm {
+                img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
+            }
+            img.write_data(&data).map_err(terr)?;
+        }
+        BitDepth::Sixteen => {
+            let data: Vec<u16> = grey.iter().copied().collect();
+            let mut img = enc
+                .new_image::<colortype::Gray16>(w as u32, h as u32)
+                .map_err(terr)?;
+            if let Some(r) = px_per_cm {
+                img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
+            }
+            img.write_data(&data).map_err(terr)?;
+        }
+    }
+    Ok(out.into_inner())
+}
+
 /// Encodes the micrograph as a file (bytes). Returns the bytes and the grey levels written.
 pub fn encode_micrograph(
     spec: &MicrographSpec,
@@ -181,36 +219,7 @@ pub fn encode_micrograph(
     let grey = micrograph_grey(spec)?;
     let (h, w) = grey.dim();
     let bytes = match format {
-        FileFormat::Tiff => {
-            use tiff::encoder::{colortype, TiffEncoder};
-            let mut out = std::io::Cursor::new(Vec::new());
-            let terr = |e: tiff::TiffError| spec_err(format!("TIFF: {e}"));
-            let mut enc = TiffEncoder::new(&mut out).map_err(terr)?;
-            let px_per_cm = spec.pixel_size_m.map(|p| 0.01 / p);
-            match spec.bits {
-                BitDepth::Eight => {
-                    let data: Vec<u8> = grey.iter().map(|&v| v as u8).collect();
-                    let mut img = enc
-                        .new_image::<colortype::Gray8>(w as u32, h as u32)
-                        .map_err(terr)?;
-                    if let Some(r) = px_per_cm {
-                        img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
-                    }
-                    img.write_data(&data).map_err(terr)?;
-                }
-                BitDepth::Sixteen => {
-                    let data: Vec<u16> = grey.iter().copied().collect();
-                    let mut img = enc
-                        .new_image::<colortype::Gray16>(w as u32, h as u32)
-                        .map_err(terr)?;
-                    if let Some(r) = px_per_cm {
-                        img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
-                    }
-                    img.write_data(&data).map_err(terr)?;
-                }
-            }
-            out.into_inner()
-        }
+        FileFormat::Tiff => grey_tiff_bytes(&grey, spec.bits, spec.pixel_size_m)?,
         FileFormat::PaletteTiff => {
             if spec.bits != BitDepth::Eight {
                 return Err(spec_err("a palette TIFF holds 8-bit indices".into()));
