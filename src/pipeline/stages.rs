@@ -129,7 +129,7 @@ fn run_stages(
     // measures.
     stage.set(Stage::Measures);
     let t = Instant::now();
-    let phase = phase_stage(&field, options).map_err(at(Stage::Measures))?;
+    let phase = phase_stage(&field, options, fractal.box_threshold).map_err(at(Stage::Measures))?;
     timings.measures_s += t.elapsed().as_secs_f64();
 
     stage.set(Stage::Figures);
@@ -250,13 +250,19 @@ pub fn measures_stage(
 }
 
 /// Phase: area fraction, E562 point count and particles of the bright phase (dark with
-/// `invert`) of the full-resolution field, binarised as box counting binarises it (the same
-/// threshold: Otsu's unless one is given).
-pub fn phase_stage(field: &HeightField, options: &AnalyzeOptions) -> Result<PhaseReport, String> {
+/// `invert`) of the full-resolution field, binarised as box counting binarised it: at
+/// `box_threshold`, the threshold the fractal stage used (Otsu's unless one was given), so the
+/// histogram is not built twice.
+pub fn phase_stage(
+    field: &HeightField,
+    options: &AnalyzeOptions,
+    box_threshold: Option<f64>,
+) -> Result<PhaseReport, String> {
+    let threshold = box_threshold
+        .or(options.threshold)
+        .map_or(PhaseThreshold::Otsu, PhaseThreshold::Value);
     let phase_options = PhaseOptions {
-        threshold: options
-            .threshold
-            .map_or(PhaseThreshold::Otsu, PhaseThreshold::Value),
+        threshold,
         invert: options.invert,
         grid: None,
     };

@@ -1,7 +1,7 @@
 //! End-to-end tests of `semvis hurst` and `semvis fractal`.
 
 use crate::common::{
-    json_file, lcg, micrograph, run, s, sem_file, semvis, stderr, tempdir, write_file,
+    json_file, json_of, lcg, micrograph, run, s, sem_file, semvis, stderr, tempdir, write_file,
     write_height_field, write_lines, write_npy_f64,
 };
 use semvis::fractal::ndarray;
@@ -10,18 +10,14 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn run_json(args: &[&str], file: &Path) -> serde_json::Value {
-    let out = semvis()
-        .args(args)
-        .arg(file)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    json_of(
+        &semvis()
+            .args(args)
+            .arg(file)
+            .arg("--json")
+            .output()
+            .unwrap(),
+    )
 }
 
 fn run_fail(args: &[&str], file: &Path) -> String {

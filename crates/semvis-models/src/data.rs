@@ -176,6 +176,20 @@ pub fn specimen_ids(table: &Table) -> Option<Vec<String>> {
         .map(|c| c.into_iter().map(str::to_owned).collect())
 }
 
+/// Smallest and largest value of each column of `x` (rows of equal length).
+pub fn column_bounds(x: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    let width = x.first().map_or(0, Vec::len);
+    let mut min = vec![f64::INFINITY; width];
+    let mut max = vec![f64::NEG_INFINITY; width];
+    for row in x {
+        for j in 0..width {
+            min[j] = min[j].min(row[j]);
+            max[j] = max[j].max(row[j]);
+        }
+    }
+    (min, max)
+}
+
 /// Per-column minimum and range of `x`, used to scale features to [0, 1].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MinMax {
@@ -188,15 +202,7 @@ pub struct MinMax {
 impl MinMax {
     /// Fits the scaler to the columns of `x`.
     pub fn fit(x: &[Vec<f64>]) -> Self {
-        let width = x.first().map_or(0, Vec::len);
-        let mut min = vec![f64::INFINITY; width];
-        let mut max = vec![f64::NEG_INFINITY; width];
-        for row in x {
-            for j in 0..width {
-                min[j] = min[j].min(row[j]);
-                max[j] = max[j].max(row[j]);
-            }
-        }
+        let (min, max) = column_bounds(x);
         let range = min
             .iter()
             .zip(&max)

@@ -7,7 +7,7 @@
 //! warning limit for a new observation far from the training data in the features' joint
 //! distribution, even when each feature alone is in range.
 
-use crate::data::MinMax;
+use crate::data::{column_bounds, MinMax};
 use serde::{Deserialize, Serialize};
 
 /// The training features' ranges and what the leverage needs.
@@ -76,14 +76,10 @@ impl Domain {
     /// The domain of training rows `x` (raw units) with feature names `features`.
     pub fn fit(features: &[String], x: &[Vec<f64>]) -> Domain {
         let width = features.len();
-        let mut min = vec![f64::INFINITY; width];
-        let mut max = vec![f64::NEG_INFINITY; width];
-        for row in x {
-            for j in 0..width {
-                min[j] = min[j].min(row[j]);
-                max[j] = max[j].max(row[j]);
-            }
-        }
+        let (mut min, mut max) = column_bounds(x);
+        // No rows: nothing is in range.
+        min.resize(width, f64::INFINITY);
+        max.resize(width, f64::NEG_INFINITY);
         let scaler = MinMax::fit(x);
         let p = width + 1;
         let mut xtx = vec![vec![0.0; p]; p];
