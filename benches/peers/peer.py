@@ -10,6 +10,7 @@ Tasks (each reads the same input file semvis reads):
   gplearn TABLE.csv SEED           sk_mr TABLE.csv               sk_nn TABLE.csv SEED
   numpy_vis FIELD.npy              (the definition of the 3D network, all pairs, in NumPy)
   gdal_vis FIELD.npy               (GDAL's viewshed from every cell; run under the python with osgeo)
+  wbw_vis FIELD.npy                (whitebox_workflows' visibility_index: every cell a station)
 """
 import json
 import sys
@@ -370,12 +371,45 @@ def gdal_vis(path):
     out(**res)
 
 
+def wbw_vis(path):
+    """whitebox_workflows' visibility_index with station_height = 0 and resolution_factor = 1: every
+    cell is a station, and each cell's value is the fraction of stations that see it (its own
+    line-of-sight model, approximate; the time is what compares). The field goes in as an ESRI
+    ASCII grid (its reader needs a file); writing it is outside the timed part."""
+    import importlib.metadata
+    import os
+    import tempfile
+
+    import whitebox_workflows as wbw
+
+    z = np.load(path).astype(np.float64)
+    R, C = z.shape
+    fd, grid = tempfile.mkstemp(suffix=".asc")
+    with os.fdopen(fd, "w") as f:
+        f.write(f"ncols {C}\nnrows {R}\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -99999\n")
+        for row in z:
+            f.write(" ".join(repr(float(v)) for v in row) + "\n")
+    try:
+        env = wbw.WbEnvironment()
+        env.verbose = False
+        dem = env.read_raster(grid)
+        t = time.perf_counter()
+        vi = env.visibility_index(dem, station_height=0.0, resolution_factor=1)
+        dt = time.perf_counter() - t
+        index = np.asarray(vi.to_numpy(), dtype=np.float64)
+    finally:
+        os.unlink(grid)
+    out(rows=R, cols=C, nodes=R * C, mean_visibility_index=float(index.mean()), compute_s=dt,
+        whitebox_workflows=importlib.metadata.version("whitebox-workflows"))
+
+
 def main():
     task, args = sys.argv[1], sys.argv[2:]
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
            "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
-           "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree}
+           "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree,
+           "wbw_vis": wbw_vis}
     fns[task](*args)
 
 

@@ -6,7 +6,8 @@
 //! Run: `cargo run --release --example peers -- <command> ...`
 //! - `vg1d SERIES.npy natural|horizontal counts|edges`
 //! - `triads EDGES.txt NODES`
-//! - `network FIELD.npy|IMAGE all|lattice:RxC|random:N|extrema SEED [RESAMPLE]`
+//! - `network FIELD.npy|IMAGE all|lattice:RxC|random:N|extrema SEED [RESAMPLE|-] [ALGORITHM]`
+//!   (ALGORITHM: auto, the default, sweep or pairwise)
 //! - `hurst SERIES.npy rs|dfa`
 //!
 //! (The models are in `peers_models.rs`: a binary that links libtorch starts slower.)
@@ -15,7 +16,7 @@ use semvis::image::{read_height_field, ReadOptions};
 use semvis::measures::edgelist::read_edge_list;
 use semvis::measures::{triangle_count, undirected_census};
 use semvis::visibility::graph::Csr;
-use semvis::visibility::network::Terrain;
+use semvis::visibility::network::{Algorithm, Terrain};
 use semvis::visibility::nodes::NodeSpec;
 use semvis::visibility::{series, Criterion};
 use serde_json::{json, Value};
@@ -120,15 +121,19 @@ fn triads(a: &[String]) -> Res<Value> {
 
 fn network(a: &[String]) -> Res<Value> {
     if a.len() < 3 {
-        return Err("network FIELD SPEC SEED [RESAMPLE]".into());
+        return Err("network FIELD SPEC SEED [RESAMPLE|-] [ALGORITHM]".into());
     }
     let spec: NodeSpec = a[1]
         .parse()
         .map_err(|e: semvis::visibility::VisibilityError| e.to_string())?;
     let seed: u64 = a[2].parse().map_err(|_| format!("seed {:?}", a[2]))?;
-    let resample: Option<usize> = match a.get(3) {
+    let resample: Option<usize> = match a.get(3).map(String::as_str) {
+        Some("-") | None => None,
         Some(s) => Some(s.parse().map_err(|_| format!("resample {s:?}"))?),
-        None => None,
+    };
+    let algorithm: Algorithm = match a.get(4) {
+        Some(s) => s.parse()?,
+        None => Algorithm::Auto,
     };
     let t0 = Instant::now();
     let opts = ReadOptions {
@@ -141,11 +146,13 @@ fn network(a: &[String]) -> Res<Value> {
     let t = Instant::now();
     let nodes = spec.build(&z, seed).map_err(|e| e.to_string())?;
     let terrain = Terrain::new(&z).map_err(|e| e.to_string())?;
-    let counts = terrain
-        .counts(&nodes, Criterion::Natural)
+    let (counts, stats) = terrain
+        .counts_with(&nodes, Criterion::Natural, algorithm)
         .map_err(|e| e.to_string())?;
     Ok(
         json!({"rows": z.nrows(), "cols": z.ncols(), "nodes": nodes.len(), "edges": counts.edges,
+        "algorithm": stats.algorithm.name(), "pairs": stats.pairs,
+        "pairs_certified": stats.pairs_certified, "pairs_walked": stats.pairs_walked,
         "compute_s": t.elapsed().as_secs_f64(), "read_s": read_s}),
     )
 }

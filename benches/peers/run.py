@@ -105,6 +105,7 @@ class Side:
             "median_wall_s": med(self.walls),
             "median_compute_s": med(self.computes),
             "answer": None if self.result is None else self.answer(self.result),
+            "algorithm": None if self.result is None else self.result.get("algorithm"),
             "error": self.error,
         }
 
@@ -601,6 +602,9 @@ def bench_terrain(cfg, gdal_py):
             g = Side("GDAL viewshed from every cell", peer("gdal_vis", f, py=gdal_py),
                      lambda o: o, timeout=cfg["gdal_timeout"])
             sides.append(g)
+        wb = Side("whitebox_workflows visibility_index (every cell a station)", peer("wbw_vis", f),
+                  lambda o: o.get("mean_visibility_index"), timeout=cfg["gdal_timeout"])
+        sides.append(wb)
         npy = None
         if s <= cfg["numpy_max"]:
             npy = Side("NumPy definition", peer("numpy_vis", f), lambda o: o["edges"],
@@ -632,8 +636,20 @@ def bench_terrain(cfg, gdal_py):
                             f"the other) on {100 * ag['agree_either']:.1f}%")
             record("terrain", f"all cells of {s}x{s} i.i.d.", main, gs,
                    ("ratio", 10, ">= 10x"), (None, txt), note=gs["error"] or "")
+        ws = next(r for r in res if r and r["label"].startswith("whitebox"))
+        record("terrain", f"all cells of {s}x{s} i.i.d. vs whitebox_workflows", main, ws,
+               ("ratio", 10, ">= 10x"),
+               (None, f"semvis {e} edges; whitebox's mean visibility index {ws['answer']} (its own "
+                      "approximate model: not comparable)"), note=ws["error"] or "")
+        # The baseline in the same run: the pairwise walk (the oracle), once (a minute at 256^2).
+        pw = Side("semvis lib, pairwise walk", lib("network", f, "all", 0, "-", "pairwise"),
+                  lambda o: o["edges"], max_runs=1, timeout=cfg["gdal_timeout"])
+        pws = alternate([pw], 1)[0]
+        record("terrain", f"all cells of {s}x{s} i.i.d.: auto (sweep) vs the pairwise walk", main, pws,
+               None, (pws["answer"] == e if pws["answer"] is not None else None,
+                      f"edges auto {e}, pairwise {pws['answer']}"), note=pws["error"] or "")
         if npy is not None:
-            ns = res[-1]
+            ns = next(r for r in res if r and r["label"] == "NumPy definition")
             ok = ns["answer"] == e and cli_ok
             record("terrain", f"all cells of {s}x{s} i.i.d. vs NumPy", main, ns, None,
                    (ok if not ns["error"] else None,
@@ -651,8 +667,8 @@ def bench_network(cfg):
     cli = cli_has("network")
     m = micrographs(cfg["quick"])
     cases = [("big", f"random:{cfg['random_nodes']}", ("max_s", 0.3, "<= 0.3 s"), cfg["network_timeout"]),
-             ("zeiss", "extrema", ("max_s", 20, "<= 20 s"), cfg["extrema_timeouts"][0]),
-             ("big", "extrema", ("max_s", 60, "<= 60 s"), cfg["extrema_timeouts"][1])]
+             ("zeiss", "extrema", ("max_s", 15, "<= 15 s"), cfg["extrema_timeouts"][0]),
+             ("big", "extrema", ("max_s", 6, "<= 6 s"), cfg["extrema_timeouts"][1])]
     for key, spec, goal, tmo in cases:
         label, path, resample = m[key]
         args = [path, spec, 1] + ([resample] if resample else [])
@@ -690,6 +706,15 @@ def bench_network(cfg):
         if len(res) > 1:  # the library too (no process start-up, no image reading in the timed part)
             record("network", f"{spec} over {label} (library)", res[0], None, goal,
                    (agree, "library equals CLI" if agree else "library and CLI DIFFER"))
+        # The baseline in the same run: the other algorithm than auto's, once, in the library.
+        ran = res[-1].get("algorithm")
+        other = "sweep" if ran == "pairwise" else "pairwise"
+        base = Side(f"semvis lib, {other}", lib("network", path, spec, 1, resample or "-", other),
+                    lambda o: (o["nodes"], o["edges"]), max_runs=1, timeout=tmo)
+        bs = alternate([base], 1)[0]
+        same_answer = bs["answer"] == nodes_edges if bs["answer"] is not None else None
+        record("network", f"{spec} over {label}: auto ({ran}) vs {other}", s, bs, None,
+               (same_answer, f"{other}: nodes, edges = {bs['answer']}"), note=bs["error"] or "")
 
 
 # ---------------------------------------------------------------- scaling
@@ -758,15 +783,29 @@ def bench_scaling(cfg, out_docs):
     ns, ts, es = [], [], []
     for n in cfg["scale_network"]:
         args = [path, f"random:{n}", 1] + ([resample] if resample else [])
-        _, o, err = run(lib("network", *args), cfg["network_timeout"])
+        _, o, err = run(lib("network", *args), cfg["scale_timeout"])
         if err:
             print(f"  network n={n}: {err}")
             break
         ns.append(n)
         ts.append(o["compute_s"])
         es.append(o["edges"])
-        print(f"  network random:{n}: {fmt_s(o['compute_s'])} ({o['edges']} edges)", flush=True)
+        print(f"  network random:{n}: {fmt_s(o['compute_s'])} ({o['edges']} edges, "
+              f"{o.get('algorithm')})", flush=True)
     scaling["network"] = {"over": label, "nodes": ns, "compute_s": ts, "edges": es}
+    ns, ts, es = [], [], []
+    for side in cfg["scale_all_cells"]:
+        _, o, err = run(lib("network", iid_field(side), "all", 0), cfg["scale_timeout"])
+        if err:
+            print(f"  network all cells {side}^2: {err}")
+            break
+        ns.append(side * side)
+        ts.append(o["compute_s"])
+        es.append(o["edges"])
+        print(f"  network all cells of {side}x{side}: {fmt_s(o['compute_s'])} ({o['edges']} edges, "
+              f"{o.get('algorithm')})", flush=True)
+    scaling["network_all_cells"] = {"over": "i.i.d. fields, every cell a node", "nodes": ns,
+                                    "compute_s": ts, "edges": es}
     ns, ts = [], []
     for n in cfg["scale_triads"]:
         f = gnp_dense(n, 0.2)
@@ -785,6 +824,12 @@ def bench_scaling(cfg, out_docs):
 def fit_and_plot(scaling, out_docs):
     """Fits the exponents into `scaling` and draws both plots (also used by --rewrite-report)."""
     sn, st = scaling.get("network"), scaling.get("triads")
+    sa = scaling.get("network_all_cells")
+    if sa and sa["nodes"]:
+        sa["exponent"] = fit_exponent(sa["nodes"], sa["compute_s"])
+        plot(out_docs / "scaling_network_all_cells.png", "3D visibility network, all cells of\n"
+             "i.i.d. fields 32x32 .. 256x256", "nodes n (cells)", sa["nodes"], sa["compute_s"],
+             sa["exponent"], (2.0, "n^2 (all pairs)"))
     if sn:
         sn["exponent"] = fit_exponent(sn["nodes"], sn["compute_s"])
         plot(out_docs / "scaling_network.png", f"3D visibility network, random nodes over\n{sn['over']}",
@@ -800,10 +845,12 @@ def fit_and_plot(scaling, out_docs):
 
 def versions(gdal_py):
     v = {"python": platform.python_version()}
-    for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib"):
+    for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib",
+                "whitebox_workflows"):
         try:
             from importlib.metadata import version as mv
-            name = {"sklearn": "scikit-learn", "igraph": "igraph"}.get(mod, mod)
+            name = {"sklearn": "scikit-learn", "igraph": "igraph",
+                    "whitebox_workflows": "whitebox-workflows"}.get(mod, mod)
             v[mod] = mv(name)
         except Exception as e:  # noqa: BLE001  (record what is missing rather than fail)
             v[mod] = f"missing ({e})"
@@ -889,6 +936,11 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
                   "arithmetic: " + "; ".join(ARBITRATION) + "."]
     lines += ["", "## Scaling", ""]
     sn, st = scaling.get("network"), scaling.get("triads")
+    sa = scaling.get("network_all_cells")
+    if sa and sa.get("exponent") is not None:
+        lines.append(f"- 3D network, all cells of {sa['over']}: n = {sa['nodes']}, compute "
+                     f"{[round(t, 4) for t in sa['compute_s']]} s; fitted exponent "
+                     f"{sa['exponent']:.2f} (same fit). Plot: docs/scaling_network_all_cells.png")
     if sn:
         lines.append(f"- 3D network, random nodes over {sn['over']}: n = {sn['nodes']}, compute "
                      f"{[round(t, 4) for t in sn['compute_s']]} s; fitted exponent "
@@ -985,7 +1037,10 @@ def main():
         # a measured time rather than a bound
         "extrema_timeouts": (100, 100) if q else (900, 2400),
         "terrain_lib_max": 128,
-        "scale_network": [50, 100, 200, 500, 1000, 2000] if q else [100, 200, 500, 1000, 2000, 5000, 10000],
+        "scale_network": [50, 100, 200, 500, 1000, 2000] if q else
+                         [100, 200, 500, 1000, 2000, 5000, 10000, 20000, 50000, 100000],
+        "scale_all_cells": [16, 24, 32] if q else [32, 48, 64, 96, 128, 192, 256],
+        "scale_timeout": 100 if q else 900,
         "scale_triads": [30, 60, 120, 300, 600, 1200] if q else [60, 120, 300, 600, 1500, 3000, 6000],
     }
     WORK.mkdir(parents=True, exist_ok=True)

@@ -73,6 +73,58 @@ fn network_of_the_hand_worked_3x3_field() {
 }
 
 #[test]
+fn network_algorithms_agree_and_report_their_pairs() {
+    let dir = tempdir();
+    // The hand-worked 3x3 field again (24 edges of 36 pairs), with each algorithm, both outputs.
+    let z = write_npy_f32(
+        dir.path(),
+        "z.npy",
+        &[3, 3],
+        &[1., 0., 1., 0., 5., 0., 1., 0., 1.],
+    );
+    for algorithm in ["pairwise", "sweep", "auto"] {
+        for counts_only in [false, true] {
+            let mut args = vec![
+                "network",
+                z.to_str().unwrap(),
+                "--json",
+                "--algorithm",
+                algorithm,
+            ];
+            if counts_only {
+                args.push("--counts-only");
+            }
+            let j = run_json(&args);
+            assert_eq!(j["edges"], 24, "{algorithm}");
+            assert_eq!(j["pairs"], 36);
+            let (certified, walked) = (
+                j["pairs_certified"].as_u64().unwrap(),
+                j["pairs_walked"].as_u64().unwrap(),
+            );
+            assert_eq!(certified + walked, 36, "{algorithm}");
+            // Every node of a 3x3 field is a node: auto sweeps.
+            let ran = if algorithm == "pairwise" {
+                "pairwise"
+            } else {
+                "sweep"
+            };
+            assert_eq!(j["algorithm"], ran);
+        }
+    }
+    // The text output names the split too.
+    let out = run(&["network", z.to_str().unwrap(), "--algorithm", "sweep"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("pairs: 36 (sweep):"), "{text}");
+    // An unknown algorithm is refused by name.
+    let out = semvis()
+        .args(["network", z.to_str().unwrap(), "--algorithm", "fastest"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown algorithm"));
+}
+
+#[test]
 fn network_matches_the_library_for_node_sets_and_kinds() {
     let dir = tempdir();
     let (rows, cols) = (30, 41);

@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use semvis::image::{read_height_field, ReadOptions};
 use semvis::visibility::graph::{Counts, Csr};
 use semvis::visibility::ivg::{image_visibility_counts, image_visibility_graph, Neighbourhood};
-use semvis::visibility::network::Terrain;
+use semvis::visibility::network::{Algorithm, PairStats, Terrain};
 use semvis::visibility::nodes::{Node, NodeSpec};
 use semvis::visibility::{export, input, Criterion, Kind};
 use serde_json::json;
@@ -43,6 +43,11 @@ pub struct Args {
     /// Write GraphML with node attributes x (column), y (row), z (height) to this file.
     #[arg(long, value_name = "FILE")]
     pub graphml: Option<PathBuf>,
+    /// How the 3D network decides its pairs: pairwise (one exact line walk per pair), sweep (one
+    /// sweep per source over certified bounds, walking only undecided pairs) or auto (sweep when
+    /// the nodes cover at least 2 % of the pixels). All give the same network.
+    #[arg(long, default_value = "auto")]
+    pub algorithm: Algorithm,
     /// Count degrees and edges only (O(n) memory): no adjacency is kept, so no triadic census.
     #[arg(long, conflicts_with_all = ["edges", "graphml"])]
     pub counts_only: bool,
@@ -93,12 +98,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
     // The adjacency is needed for the triadic census and the exports; --counts-only skips both.
     let want_graph = !args.counts_only;
     let start = Instant::now();
+    let mut pair_stats: Option<PairStats> = None;
     let (counts, graph): (Counts, Option<Csr>) = match (args.kind, want_graph) {
         (Kind::ThreeD, true) => {
-            let g = Terrain::new(z)?.network(&nodes, criterion)?;
+            let (g, stats) = Terrain::new(z)?.network_with(&nodes, criterion, args.algorithm)?;
+            pair_stats = Some(stats);
             (g.counts(), Some(g))
         }
-        (Kind::ThreeD, false) => (Terrain::new(z)?.counts(&nodes, criterion)?, None),
+        (Kind::ThreeD, false) => {
+            let (c, stats) = Terrain::new(z)?.counts_with(&nodes, criterion, args.algorithm)?;
+            pair_stats = Some(stats);
+            (c, None)
+        }
         (k, want) => {
             let nb = if k == Kind::Ivg8 {
                 Neighbourhood::Eight
@@ -153,6 +164,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "triad_census": census,
             "triangles": census.map(|c| c.get("300")),
             "extreme_number": extremes,
+            "algorithm": pair_stats.map(|p| p.algorithm.name()),
+            "pairs": pair_stats.map(|p| p.pairs),
+            "pairs_certified": pair_stats.map(|p| p.pairs_certified),
+            "pairs_walked": pair_stats.map(|p| p.pairs_walked),
             "seconds": seconds,
             "edges_file": args.edges.as_ref().map(|p| p.display().to_string()),
             "graphml_file": args.graphml.as_ref().map(|p| p.display().to_string()),
@@ -183,6 +198,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "extreme number {} ({} maxima, {} minima)",
             extremes.total, extremes.maxima, extremes.minima
         );
+        if let Some(p) = pair_stats {
+            println!(
+                "pairs: {} ({}): {} certified, {} walked ({:.2} %)",
+                p.pairs,
+                p.algorithm.name(),
+                p.pairs_certified,
+                p.pairs_walked,
+                100.0 * p.pairs_walked as f64 / p.pairs.max(1) as f64
+            );
+        }
         println!("built in {seconds:.3} s");
     }
     Ok(ExitCode::SUCCESS)

@@ -3,7 +3,7 @@
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use semvis_visibility::network::Terrain;
+use semvis_visibility::network::{Algorithm, Terrain};
 use semvis_visibility::nodes;
 use semvis_visibility::Criterion;
 use std::time::Instant;
@@ -13,20 +13,30 @@ fn iid(rows: usize, cols: usize, seed: u64) -> Array2<f32> {
     Array2::from_shape_fn((rows, cols), |_| rng.gen_range(0..256) as f32)
 }
 
+/// Times each algorithm of SEMVIS_ALGORITHMS (default "pairwise,sweep") and checks that they agree.
 fn run(name: &str, z: &Array2<f32>, ns: &[(u32, u32)]) {
     let t = Terrain::new(z).unwrap();
-    let start = Instant::now();
-    let c = t.counts(ns, Criterion::Natural).unwrap();
-    let s = start.elapsed().as_secs_f64();
-    let n = ns.len() as f64;
-    let pairs = n * (n - 1.0) / 2.0;
-    println!(
-        "{name}: n={} m={} {:.3} s, {:.3e} line-of-sight tests/s",
-        ns.len(),
-        c.edges,
-        s,
-        pairs / s
-    );
+    let list = std::env::var("SEMVIS_ALGORITHMS").unwrap_or_else(|_| "pairwise,sweep".into());
+    let mut first: Option<Vec<u32>> = None;
+    for alg in list.split(',') {
+        let alg: Algorithm = alg.parse().unwrap();
+        let start = Instant::now();
+        let (c, stats) = t.counts_with(ns, Criterion::Natural, alg).unwrap();
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "{name} [{}]: n={} m={} {:.3} s, walked {:.2} % of {} pairs",
+            stats.algorithm,
+            ns.len(),
+            c.edges,
+            s,
+            100.0 * stats.pairs_walked as f64 / stats.pairs.max(1) as f64,
+            stats.pairs,
+        );
+        match &first {
+            None => first = Some(c.degrees),
+            Some(d) => assert_eq!(d, &c.degrees, "algorithms disagree"),
+        }
+    }
 }
 
 fn main() {
@@ -61,7 +71,16 @@ fn main() {
         let path = &dir.join("test_tiff_Zeiss_SEM_1k.tif");
         let f =
             semvis_image::read_height_field(path, &semvis_image::ReadOptions::default()).unwrap();
-        let z = f.heights;
+        let z = if std::env::var_os("SEMVIS_SMALL").is_some() {
+            let f = semvis_image::read_height_field(
+                &dir.join("test_tiff_Zeiss_SEM_512pix.tif"),
+                &semvis_image::ReadOptions::default(),
+            )
+            .unwrap();
+            f.heights
+        } else {
+            f.heights
+        };
         let (rows, cols) = z.dim();
         if which == "zeiss" {
             run(

@@ -79,15 +79,19 @@ impl Csr {
         }
     }
 
-    /// Builds the graph from "upper" lists: `upper[u]` holds the neighbours `v > u` of `u`, sorted
-    /// ascending and distinct (the order in which the all-pairs network produces them).
-    pub fn from_upper_lists(upper: &[Vec<u32>]) -> Self {
-        let n = upper.len();
+    /// Builds the graph from neighbour lists in which every undirected edge `{u, v}` appears once:
+    /// as `v` in `lists[u]` or as `u` in `lists[v]`, in any order (the all-pairs network and the
+    /// sweep produce them so). Each adjacency list is sorted in parallel.
+    ///
+    /// # Panics
+    /// If an id is `>= lists.len()` (a programming error).
+    pub fn from_neighbour_lists(lists: &[Vec<u32>]) -> Self {
+        use rayon::prelude::*;
+        let n = lists.len();
         let mut deg = vec![0u64; n];
-        for (u, list) in upper.iter().enumerate() {
+        for (u, list) in lists.iter().enumerate() {
             deg[u] += list.len() as u64;
             for &v in list {
-                debug_assert!(v as usize > u && (v as usize) < n);
                 deg[v as usize] += 1;
             }
         }
@@ -97,17 +101,23 @@ impl Csr {
         }
         let mut pos: Vec<u64> = offsets[..n].to_vec();
         let mut nb = vec![0u32; offsets[n] as usize];
-        // Lower neighbours first: visiting w ascending appends them to each list in ascending order.
-        for (w, list) in upper.iter().enumerate() {
+        for (u, list) in lists.iter().enumerate() {
             for &v in list {
-                nb[pos[v as usize] as usize] = w as u32;
+                debug_assert_ne!(u, v as usize);
+                nb[pos[u] as usize] = v;
+                pos[u] += 1;
+                nb[pos[v as usize] as usize] = u as u32;
                 pos[v as usize] += 1;
             }
         }
-        for (u, list) in upper.iter().enumerate() {
-            let p = pos[u] as usize;
-            nb[p..p + list.len()].copy_from_slice(list);
+        let mut slices: Vec<&mut [u32]> = Vec::with_capacity(n);
+        let mut rest = &mut nb[..];
+        for &d in &deg {
+            let (head, tail) = rest.split_at_mut(d as usize);
+            slices.push(head);
+            rest = tail;
         }
+        slices.par_iter_mut().for_each(|s| s.sort_unstable());
         Csr {
             offsets,
             neighbours: nb,
@@ -305,7 +315,10 @@ mod tests {
         assert_eq!(g.degree(2), 0);
         assert_eq!(g.edges().collect::<Vec<_>>(), vec![(0, 1), (0, 4), (1, 3)]);
         let upper = vec![vec![1, 4], vec![3], vec![], vec![], vec![]];
-        assert_eq!(Csr::from_upper_lists(&upper), g);
+        assert_eq!(Csr::from_neighbour_lists(&upper), g);
+        // Each edge once, in either list and any order (as the sweep gives them).
+        let mixed = vec![vec![4], vec![0], vec![], vec![1], vec![]];
+        assert_eq!(Csr::from_neighbour_lists(&mixed), g);
         let p = g.to_petgraph();
         assert_eq!((p.node_count(), p.edge_count()), (5, 3));
         assert!(p.contains_edge(3.into(), 1.into()));

@@ -41,6 +41,17 @@
 //! the segment's lowest point over it is strictly above their maximum, and the pair is blocked when
 //! its highest point is at or below their minimum; both comparisons are exact as above, so the
 //! pyramid never changes an answer.
+//!
+//! The sweep ([`Algorithm::Sweep`]) decides the same pairs per source instead of per pair: each
+//! node, as the lower end of its pairs, sweeps the columns outward in each of the eight octants
+//! and keeps, per narrow bin of directions, certified lower and upper bounds of the terrain's
+//! slope as seen from it; a target is blocked, visible, or decided by exact tests of the strips
+//! next to the one column whose bound reaches it, and only the pairs the bounds leave open are
+//! walked. The argument and the bounds are in the source of the `sweep` module. A source whose
+//! sweep costs more than its walks would (a high node over lower terrain, with few targets) stops
+//! sweeping and walks the rest. [`Algorithm::Auto`] sweeps when the nodes cover at least
+//! [`SWEEP_MIN_DENSITY`] of the pixels; both algorithms give identical networks (property tests
+//! in `tests/sweep.rs`), and the walk stays the oracle.
 
 use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
 use crate::graph::{Counts, Csr};
@@ -50,6 +61,89 @@ use crate::VisibilityError;
 use ndarray::Array2;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+mod sweep;
+
+/// How the network's pairs are decided. Every algorithm gives the same, exact, network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Algorithm {
+    /// One exact line walk per unordered pair (with the prefilter and the pyramid): the oracle,
+    /// and the fastest for sparse node sets.
+    Pairwise,
+    /// One sweep per source over certified per-direction bounds, walking only the pairs the
+    /// bounds leave undecided (see the [module docs](self#algorithm)).
+    Sweep,
+    /// [`Algorithm::Sweep`] when the nodes cover at least [`SWEEP_MIN_DENSITY`] of the field's
+    /// pixels, else [`Algorithm::Pairwise`].
+    #[default]
+    Auto,
+}
+
+/// Fraction of the field's pixels that the nodes must cover for [`Algorithm::Auto`] to sweep: a
+/// source's sweep reads part of the field whatever the node count, so sparse node sets walk.
+pub const SWEEP_MIN_DENSITY: f64 = 0.02;
+
+impl Algorithm {
+    /// `"pairwise"`, `"sweep"` or `"auto"`, as in the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Pairwise => "pairwise",
+            Algorithm::Sweep => "sweep",
+            Algorithm::Auto => "auto",
+        }
+    }
+
+    /// The algorithm `Auto` stands for with `nodes` nodes over a `rows` x `cols` field.
+    pub fn resolve(self, nodes: usize, rows: usize, cols: usize) -> Algorithm {
+        match self {
+            Algorithm::Auto => {
+                let cells = (rows * cols).max(1) as f64;
+                if nodes as f64 >= SWEEP_MIN_DENSITY * cells {
+                    Algorithm::Sweep
+                } else {
+                    Algorithm::Pairwise
+                }
+            }
+            other => other,
+        }
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Algorithm {
+    type Err = String;
+
+    /// Parses `pairwise`, `sweep` or `auto`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim() {
+            "pairwise" => Ok(Algorithm::Pairwise),
+            "sweep" => Ok(Algorithm::Sweep),
+            "auto" => Ok(Algorithm::Auto),
+            other => Err(format!(
+                "unknown algorithm {other:?} (expected pairwise, sweep or auto)"
+            )),
+        }
+    }
+}
+
+/// How a network's pairs were decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PairStats {
+    /// The algorithm that ran (never `Auto`).
+    pub algorithm: Algorithm,
+    /// Unordered node pairs, `n (n - 1) / 2`.
+    pub pairs: u64,
+    /// Pairs decided without a line walk: by the pairwise prefilter, or by the sweep's bounds
+    /// (including the pairs of closed bins, which are never enumerated).
+    pub pairs_certified: u64,
+    /// Pairs decided by the exact line walk.
+    pub pairs_walked: u64,
+}
 
 /// Levels of the max-pyramid: blocks up to `2^MAX_LEVEL` pixels wide.
 const MAX_LEVEL: u32 = 7;
@@ -538,37 +632,64 @@ impl Terrain {
         seg.d <= 1 || view.sees::<C>(&seg)
     }
 
-    /// Tests every unordered pair of `nodes` in parallel; calls `found(u, upper)` once for each node
-    /// `u` with its neighbours `v > u`, ascending.
+    /// Tests every unordered pair of `nodes` in parallel; calls `found(u, list)` once for each node
+    /// `u` with its neighbours `v > u`, ascending. Returns the number of pairs walked.
     fn all_pairs<C: Cmp>(
         &self,
         nodes: &[Node],
         criterion: Criterion,
         found: &(impl Fn(usize, &[u32]) + Sync),
-    ) {
+    ) -> u64 {
         let n = nodes.len();
         let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
         let horizontal = criterion == Criterion::Horizontal;
+        let walked = AtomicU64::new(0);
         // Node u tests n - 1 - u partners: pairing u = p with u = n - 1 - p gives every task about
         // n tests, which balances the threads.
         (0..n.div_ceil(2))
             .into_par_iter()
             .for_each_init(Vec::new, |buf: &mut Vec<u32>, p| {
                 let w = n - 1 - p;
+                let mut walks = 0u64;
                 for u in if w == p { p..p + 1 } else { p..p + 2 } {
                     let u = if u == p { p } else { w };
                     buf.clear();
                     let a = &ends[u];
                     for (v, b) in ends.iter().enumerate().skip(u + 1) {
-                        if !End::first_crossings_block::<C>(a, b, horizontal)
-                            && self.los::<C>(nodes[u], nodes[v], criterion)
-                        {
+                        if End::first_crossings_block::<C>(a, b, horizontal) {
+                            continue;
+                        }
+                        walks += 1;
+                        if self.los::<C>(nodes[u], nodes[v], criterion) {
                             buf.push(v as u32);
                         }
                     }
                     found(u, buf);
                 }
+                walked.fetch_add(walks, Ordering::Relaxed);
             });
+        walked.into_inner()
+    }
+
+    /// Sweeps every node as a source in parallel; calls `found(a, list)` once for each node `a`
+    /// with the neighbours it decided (those above it by `(height, id)`), in no particular order.
+    /// Returns the number of pairs walked.
+    fn all_sources<C: Cmp>(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        found: &(impl Fn(usize, &[u32]) + Sync),
+    ) -> u64 {
+        let plan = sweep::Sweep::new(self, nodes, criterion);
+        let walked = AtomicU64::new(0);
+        (0..nodes.len())
+            .into_par_iter()
+            .for_each_init(sweep::scratch, |(bins, result), a| {
+                plan.source::<C>(a, bins, result);
+                found(a, &result.visible);
+                walked.fetch_add(result.walked, Ordering::Relaxed);
+            });
+        walked.into_inner()
     }
 
     /// A node with, per direction octant, a lower bound of the terrain at the first crossing.
@@ -613,47 +734,82 @@ impl Terrain {
         &self,
         nodes: &[Node],
         criterion: Criterion,
+        algorithm: Algorithm,
         found: &(impl Fn(usize, &[u32]) + Sync),
-    ) {
-        if self.plain {
-            self.all_pairs::<Plain>(nodes, criterion, found)
-        } else {
-            self.all_pairs::<Robust>(nodes, criterion, found)
+    ) -> PairStats {
+        let n = nodes.len() as u64;
+        let algorithm = algorithm.resolve(nodes.len(), self.rows, self.cols);
+        let walked = match (algorithm, self.plain) {
+            (Algorithm::Sweep, true) => self.all_sources::<Plain>(nodes, criterion, found),
+            (Algorithm::Sweep, false) => self.all_sources::<Robust>(nodes, criterion, found),
+            (_, true) => self.all_pairs::<Plain>(nodes, criterion, found),
+            (_, false) => self.all_pairs::<Robust>(nodes, criterion, found),
+        };
+        let pairs = n * n.saturating_sub(1) / 2;
+        PairStats {
+            algorithm,
+            pairs,
+            pairs_certified: pairs - walked,
+            pairs_walked: walked,
         }
     }
 
-    /// The visibility network over `nodes` (checked: inside the field, distinct).
+    /// The visibility network over `nodes` (checked: inside the field, distinct), by the fastest
+    /// algorithm for the node set ([`Algorithm::Auto`]).
     pub fn network(&self, nodes: &[Node], criterion: Criterion) -> Result<Csr, VisibilityError> {
+        Ok(self.network_with(nodes, criterion, Algorithm::Auto)?.0)
+    }
+
+    /// The visibility network over `nodes` by `algorithm`, with how its pairs were decided. Memory:
+    /// the edges (as neighbour lists, then CSR) plus per thread the sweep's bins.
+    pub fn network_with(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        algorithm: Algorithm,
+    ) -> Result<(Csr, PairStats), VisibilityError> {
         validate(nodes, self.rows, self.cols)?;
-        let upper: Vec<std::sync::Mutex<Vec<u32>>> = (0..nodes.len())
+        let lists: Vec<std::sync::Mutex<Vec<u32>>> = (0..nodes.len())
             .map(|_| std::sync::Mutex::new(Vec::new()))
             .collect();
-        self.dispatch(nodes, criterion, &|u, list| {
-            *upper[u].lock().expect("no panics while holding the lock") = list.to_vec();
+        let stats = self.dispatch(nodes, criterion, algorithm, &|u, list| {
+            *lists[u].lock().expect("no panics while holding the lock") = list.to_vec();
         });
-        let upper: Vec<Vec<u32>> = upper
+        let lists: Vec<Vec<u32>> = lists
             .into_iter()
             .map(|m| m.into_inner().expect("no panics while holding the lock"))
             .collect();
-        Ok(Csr::from_upper_lists(&upper))
+        Ok((Csr::from_neighbour_lists(&lists), stats))
     }
 
     /// Degrees and edge count of the visibility network over `nodes`, in O(n) memory.
     pub fn counts(&self, nodes: &[Node], criterion: Criterion) -> Result<Counts, VisibilityError> {
+        Ok(self.counts_with(nodes, criterion, Algorithm::Auto)?.0)
+    }
+
+    /// Degrees and edge count by `algorithm`, with how the pairs were decided; O(nodes + field)
+    /// memory.
+    pub fn counts_with(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        algorithm: Algorithm,
+    ) -> Result<(Counts, PairStats), VisibilityError> {
         validate(nodes, self.rows, self.cols)?;
         let degrees: Vec<AtomicU32> = (0..nodes.len()).map(|_| AtomicU32::new(0)).collect();
         let edges = AtomicU64::new(0);
-        self.dispatch(nodes, criterion, &|u, list| {
+        let stats = self.dispatch(nodes, criterion, algorithm, &|u, list| {
             degrees[u].fetch_add(list.len() as u32, Ordering::Relaxed);
             for &v in list {
                 degrees[v as usize].fetch_add(1, Ordering::Relaxed);
             }
             edges.fetch_add(list.len() as u64, Ordering::Relaxed);
         });
-        Ok(Counts {
+        let counts = Counts {
             degrees: degrees.into_iter().map(AtomicU32::into_inner).collect(),
             edges: edges.into_inner(),
-        })
+        };
+        Ok((counts, stats))
     }
 }
 
