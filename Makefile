@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers clean
+.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers test-slurm clean
 
 all: build
 
@@ -78,6 +78,12 @@ bench-peers: build
 	test -x $(PEERS_VENV)/bin/python || $(PYTHON) -m venv $(PEERS_VENV)
 	$(PEERS_VENV)/bin/pip install -q -r benches/peers/requirements.txt
 	$(PEERS_VENV)/bin/python benches/peers/run.py $(PEERS_ARGS)
+
+# A real single-node Slurm cluster (installed with apt-get when missing) runs a 4-task array and
+# its merge on data/micrographs; the merged tables must equal one process's byte for byte.
+test-slurm: bootstrap
+	$(CARGO) build --release --bin semvis
+	bash scripts/slurm/test-cluster.sh target/release/semvis
 
 clean:
 	$(CARGO) clean

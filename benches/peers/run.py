@@ -1005,6 +1005,28 @@ def rewrite_report():
     print("rewrote RESULTS.md")
 
 
+def keep_earlier_groups(groups, scaling):
+    """A run of some groups (--only) keeps the rows of the others from results.json, each marked
+    with the date of the run that measured it, so RESULTS.md stays whole."""
+    path = HERE / "results.json"
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text())
+    except ValueError:
+        return
+    when = (old.get("machine") or {}).get("written") or "an earlier run"
+    for r in old.get("rows", []):
+        if r["group"] not in groups:
+            r.setdefault("measured", when)
+            if "earlier run" not in r.get("note", ""):
+                r["note"] = (r.get("note", "") + f" (earlier run: {r['measured']})").strip()
+            ROWS.append(r)
+    for key, val in (old.get("scaling") or {}).items():
+        if "scaling" not in groups or key not in scaling:
+            scaling.setdefault(key, val)
+
+
 def main():
     if "--rewrite-report" in sys.argv:
         return rewrite_report()
@@ -1075,6 +1097,7 @@ def main():
         else:
             sys.exit(f"unknown group {g!r}")
     total = time.perf_counter() - t0
+    keep_earlier_groups(groups, scaling)
     write_report(cfg, machine(), versions(gdal_py), scaling, gdal_note, total)
     print(f"wrote {HERE / 'RESULTS.md'} and results.json in {total / 60:.1f} min", flush=True)
 

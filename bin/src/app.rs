@@ -46,6 +46,10 @@ enum Command {
     Vg1d(cmd::vg1d::Args),
     /// Whole pipeline over folders of micrographs: features.csv, per-image JSON, figures (exit 2: some failed).
     Analyze(cmd::analyze::Args),
+    /// Freeze the list of micrographs of folders (name, size, SHA-256) for a sharded batch.
+    Manifest(cmd::manifest::Args),
+    /// Merge the results of a sharded analyze into features.csv and errors.csv (exit 2: incomplete).
+    Merge(cmd::merge::Args),
     /// Write synthetic micrographs (fBm surfaces; 8/16-bit and palette TIFF with databars, PNG).
     Synth(cmd::synth::Args),
     /// Fit MR, NN, GP and the hybrid on a table, cross-validate them and save them.
@@ -103,6 +107,8 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Vg1d(args) => cmd::vg1d::run(args),
         Command::Analyze(args) => cmd::analyze::run(args),
         Command::Synth(args) => cmd::synth::run(args),
+        Command::Manifest(args) => cmd::manifest::run(args),
+        Command::Merge(args) => cmd::merge::run(args),
         Command::Train(args) => run_models(ModelsCommand::Train(args)),
         Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
         // New command arms above this line.

@@ -2,6 +2,7 @@
 //! from the same bytes), parallel analysis, resumable result JSONs and the two tables.
 
 use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found};
+use super::manifest::{Manifest, ShardSpec};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
 use super::record::{ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS};
 use super::stages::{analyze_bytes, OutputPlace};
@@ -128,17 +129,120 @@ pub fn analyze_batch(
 ) -> Result<BatchSummary, BatchError> {
     let start = Instant::now();
     options.validate()?;
-    std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
-        path: out_dir.to_path_buf(),
-        cause,
-    })?;
+    create_out(out_dir)?;
     let mut notes = Vec::new();
     let found = discover(inputs, batch.recursive, Some(out_dir), &mut notes)?;
-    let images: Vec<&Found> = found.iter().filter(|f| f.kind.is_some()).collect();
+    let images: Vec<Task> = found
+        .iter()
+        .filter(|f| f.kind.is_some())
+        .map(|f| Task {
+            found: f.clone(),
+            expected: None,
+        })
+        .collect();
     let skipped: Vec<&Found> = found.iter().filter(|f| f.kind.is_none()).collect();
     for s in &skipped {
         notes.push(format!("{}, skipped", not_a_micrograph(&s.path)));
     }
+    let tables = TableNames::whole();
+    run_tasks(
+        &images, &skipped, out_dir, options, batch, progress, &tables, start, notes,
+    )
+}
+
+/// Analyses shard `shard` of `manifest` into `out_dir` (see [`super::manifest`]): its
+/// micrographs' result JSONs as [`analyze_batch`] writes them (so a rerun redoes only the
+/// unfinished ones), and the shard's tables `features.K-of-N.csv` and `errors.K-of-N.csv`. An
+/// input whose size or SHA-256 differs from the manifest's is recorded as failed.
+pub fn analyze_shard(
+    manifest: &Manifest,
+    shard: ShardSpec,
+    out_dir: &Path,
+    options: &AnalyzeOptions,
+    batch: &BatchOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<BatchSummary, BatchError> {
+    let start = Instant::now();
+    options.validate()?;
+    create_out(out_dir)?;
+    let entries = manifest
+        .shard(shard.k, shard.n)
+        .map_err(|e| BatchError::Input {
+            path: PathBuf::from(format!("--shard {shard}")),
+            message: e.to_string(),
+        })?;
+    let images: Vec<Task> = entries
+        .into_iter()
+        .map(|e| Task {
+            found: Found {
+                path: manifest.locate(e),
+                name: e.name.clone(),
+                kind: None,
+            },
+            expected: Some(e.input.clone()),
+        })
+        .collect();
+    let tables = TableNames::shard(shard);
+    run_tasks(
+        &images,
+        &[],
+        out_dir,
+        options,
+        batch,
+        progress,
+        &tables,
+        start,
+        Vec::new(),
+    )
+}
+
+fn create_out(out_dir: &Path) -> Result<(), BatchError> {
+    std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
+        path: out_dir.to_path_buf(),
+        cause,
+    })
+}
+
+/// One micrograph to analyse, with the content a manifest promised (if any).
+struct Task {
+    found: Found,
+    expected: Option<InputId>,
+}
+
+/// The file names of a run's tables.
+pub(crate) struct TableNames {
+    features: String,
+    errors: String,
+}
+
+impl TableNames {
+    pub(crate) fn whole() -> Self {
+        TableNames {
+            features: "features.csv".into(),
+            errors: "errors.csv".into(),
+        }
+    }
+
+    fn shard(shard: ShardSpec) -> Self {
+        TableNames {
+            features: format!("features.{}.csv", shard.tag()),
+            errors: format!("errors.{}.csv", shard.tag()),
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_tasks(
+    images: &[Task],
+    skipped: &[&Found],
+    out_dir: &Path,
+    options: &AnalyzeOptions,
+    batch: &BatchOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+    tables: &TableNames,
+    start: Instant,
+    notes: Vec<String>,
+) -> Result<BatchSummary, BatchError> {
     let hash = parameter_hash(options);
     progress(Progress::Started {
         total: images.len(),
@@ -155,10 +259,10 @@ pub fn analyze_batch(
         images
             .par_iter()
             .with_max_len(1)
-            .map(|f| {
-                let o = run_one(f, out_dir, options, &hash, batch.force)?;
+            .map(|t| {
+                let o = run_one(t, out_dir, options, &hash, batch.force)?;
                 progress(Progress::Finished {
-                    name: f.name.clone(),
+                    name: t.found.name.clone(),
                     outcome: o.clone(),
                 });
                 Ok(o)
@@ -178,7 +282,9 @@ pub fn analyze_batch(
             Outcome::NotAnImage => {}
         }
     }
-    let (features_csv, errors_csv, failed) = write_tables(out_dir, &images, &skipped, options)?;
+    let found: Vec<&Found> = images.iter().map(|t| &t.found).collect();
+    let (features_csv, errors_csv, failed) =
+        write_tables(out_dir, &found, skipped, options, tables)?;
     summary.failed = failed;
     summary.features_csv = features_csv;
     summary.errors_csv = errors_csv;
@@ -215,17 +321,32 @@ fn read_record(path: &Path) -> Option<ImageRecord> {
 }
 
 fn run_one(
-    f: &Found,
+    t: &Task,
     out_dir: &Path,
     options: &AnalyzeOptions,
     hash: &str,
     force: bool,
 ) -> Result<Outcome, BatchError> {
+    let f = &t.found;
     let json_path = out_dir.join(json_name(&f.name));
-    let (input, bytes) = read_input(f, options.max_pixels);
+    let (input, mut bytes) = read_input(f, options.max_pixels);
+    if let Some(expected) = &t.expected {
+        if bytes.is_ok() && *expected != input {
+            bytes = Err(StageError::new(
+                Stage::Read,
+                &f.path,
+                format!(
+                    "changed since the manifest: {} bytes, SHA-256 {} (the manifest: {} bytes, \
+                     SHA-256 {}); make a new manifest",
+                    input.size_bytes, input.sha256, expected.size_bytes, expected.sha256
+                ),
+            ));
+        }
+    }
     if !force {
         if let Some(old) = read_record(&json_path) {
-            if old.parameter_hash == hash && old.input == input {
+            let promised = t.expected.as_ref().map_or(true, |e| *e == input);
+            if old.parameter_hash == hash && old.input == input && promised {
                 return Ok(match old.error {
                     Some(e) => Outcome::Failed(e),
                     None => Outcome::UpToDate,
@@ -274,13 +395,14 @@ fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
     w.into_inner().expect("in memory")
 }
 
-/// Rebuilds `features.csv` and `errors.csv` from the JSONs of `images`; returns their paths and
-/// the number of failed images.
-fn write_tables(
+/// Rebuilds the features and errors tables (`tables`) from the JSONs of `images`; returns their
+/// paths and the number of failed images.
+pub(crate) fn write_tables(
     out_dir: &Path,
     images: &[&Found],
     skipped: &[&Found],
     options: &AnalyzeOptions,
+    tables: &TableNames,
 ) -> Result<(PathBuf, PathBuf, usize), BatchError> {
     let protocol = options.protocol();
     // The article protocol's features also carry the article's column names, so that train
@@ -325,8 +447,8 @@ fn write_tables(
     }
     features.sort();
     errors.sort();
-    let fp = out_dir.join("features.csv");
-    let ep = out_dir.join("errors.csv");
+    let fp = out_dir.join(&tables.features);
+    let ep = out_dir.join(&tables.errors);
     let w = |p: &Path, b: Vec<u8>| {
         crate::output::write_atomic(p, &b).map_err(|cause| BatchError::Output {
             path: p.to_path_buf(),

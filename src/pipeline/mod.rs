@@ -52,20 +52,28 @@
 //! # Modules
 //! [`options`] (typed options, their hash, per-image seeds), [`record`] (the result JSON and the
 //! features row), [`stages`] (one function per stage), [`discover`] (finding micrographs),
-//! [`batch`] (batches, resumable results, the tables), [`join`] (image features to specimens).
+//! [`batch`] (batches, resumable results, the tables), [`manifest`] (frozen file lists and their
+//! shards, for job arrays), [`merge`] (the shards' results into one pair of tables), [`join`]
+//! (image features to specimens).
 
 pub mod batch;
 pub mod discover;
 pub mod join;
+pub mod manifest;
+pub mod merge;
 pub mod options;
 pub mod record;
 pub mod stages;
 
-pub use batch::{analyze_batch, BatchError, BatchOptions, BatchSummary, Outcome, Progress};
+pub use batch::{
+    analyze_batch, analyze_shard, BatchError, BatchOptions, BatchSummary, Outcome, Progress,
+};
 pub use discover::{discover, json_name, Found};
 pub use join::{
     join_features, join_map_for, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP,
 };
+pub use manifest::{Manifest, ManifestEntry, ManifestError, ShardSpec};
+pub use merge::{merge_results, MergeError, MergeProblem, MergeSummary};
 pub use options::{image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, PRESETS};
 pub use record::{
     Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId, NetworkInfo, Stage,

@@ -9,7 +9,7 @@ use std::process::{Output, Stdio};
 
 /// Writes the synthetic set (8-bit Zeiss-bar TIFF, 16-bit FEI-bar TIFF, palette TIFF, 8- and 16-bit
 /// PNG) of `cols x rows` into `dir`; returns the file names.
-fn synth(dir: &Path, cols: usize, rows: usize) -> Vec<String> {
+pub(crate) fn synth(dir: &Path, cols: usize, rows: usize) -> Vec<String> {
     let out = run(&[
         "synth",
         s(dir),
@@ -89,7 +89,7 @@ fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// A mixed input folder: five good micrographs of four kinds, a truncated TIFF, a text file, a
 /// text file named .tif, and a subfolder with one more micrograph.
-fn mixed_folder(root: &Path) -> (PathBuf, Vec<String>) {
+pub(crate) fn mixed_folder(root: &Path) -> (PathBuf, Vec<String>) {
     let dir = root.join("in");
     let mut good = synth(&dir, 64, 48);
     let tif = std::fs::read(dir.join(&good[0])).unwrap();

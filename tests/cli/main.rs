@@ -12,4 +12,5 @@ mod input_limits;
 mod measures;
 mod models;
 mod phase;
+mod shards;
 mod visibility;

@@ -4,8 +4,8 @@ use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
 use semvis::pipeline::{
-    analyze_batch, AnalyzeOptions, BatchError, BatchOptions, MaxWindow, OptionError, Outcome,
-    Progress, PRESETS,
+    analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
+    OptionError, Outcome, Progress, ShardSpec, PRESETS,
 };
 use semvis::visibility::nodes::NodeSpec;
 use semvis::visibility::Criterion;
@@ -24,20 +24,39 @@ timings, version), OUT/features.csv (one row per image, sorted by file) and OUT/
 (file,stage,message; non-micrographs appear with stage `skipped`). Re-running skips images whose
 JSON holds the same parameters and input content; --force recomputes.
 
+Sharded (job arrays): `--manifest M --shard K/N` analyses the K-th of N shards of a manifest made
+by `semvis manifest` (K from 0; in a Slurm array task K and N default from SLURM_ARRAY_TASK_ID -
+SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT, --jobs from SLURM_CPUS_PER_TASK) into the shared
+OUT, with the shard's tables OUT/features.K-of-N.csv and OUT/errors.K-of-N.csv; `semvis merge`
+then writes features.csv and errors.csv.
+
 Exit status: 0 all micrographs succeeded, 2 some failed, 1 usage error.")]
 pub struct Args {
     /// Micrograph files or folders of them (found by content: TIFF, PNG, JPEG, BMP, NumPy).
-    #[arg(required = true, value_name = "DIR|FILE")]
+    #[arg(
+        required_unless_present = "manifest",
+        conflicts_with = "manifest",
+        value_name = "DIR|FILE"
+    )]
     pub inputs: Vec<PathBuf>,
+    /// Analyse the files of this manifest (`semvis manifest`) instead of folders; with --shard,
+    /// one shard of them.
+    #[arg(long, value_name = "FILE")]
+    pub manifest: Option<PathBuf>,
+    /// The shard K/N of the manifest to analyse (K from 0 to N - 1); default: the Slurm array
+    /// task's, else 0/1 (all of it).
+    #[arg(long, value_name = "K/N", requires = "manifest")]
+    pub shard: Option<ShardSpec>,
     /// Output folder (created if missing).
     #[arg(long, short, default_value = "semvis-out", value_name = "DIR")]
     pub out: PathBuf,
     /// Search subfolders too.
     #[arg(long, short)]
     pub recursive: bool,
-    /// Images analysed at once (threads); 0 = one per core. Results do not depend on it.
-    #[arg(long, short, default_value_t = 0, value_name = "N")]
-    pub jobs: usize,
+    /// Images analysed at once (threads); 0 = one per core (in a Slurm task: SLURM_CPUS_PER_TASK).
+    /// Results do not depend on it.
+    #[arg(long, short, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Base seed (integer); each image's seed is derived from it and the image's file name.
     #[arg(long, default_value_t = AnalyzeOptions::default().seed, value_name = "S")]
     pub seed: u64,
@@ -182,10 +201,44 @@ pub fn run(args: Args) -> Result<ExitCode> {
         eprintln!("semvis analyze: {}", usage(&e));
         return Ok(ExitCode::from(1));
     }
+    let env = |name: &str| std::env::var(name).ok();
+    let jobs = match (args.jobs, env("SLURM_CPUS_PER_TASK")) {
+        (Some(j), _) => j,
+        (None, Some(v)) => match v.trim().parse() {
+            Ok(j) => j,
+            Err(_) => {
+                eprintln!("semvis analyze: SLURM_CPUS_PER_TASK={v:?} is not a count");
+                return Ok(ExitCode::from(1));
+            }
+        },
+        (None, None) => 0,
+    };
     let batch = BatchOptions {
-        jobs: args.jobs,
+        jobs,
         recursive: args.recursive,
         force: args.force,
+    };
+    // A sharded run: the manifest, and the shard given or the Slurm array task's.
+    let sharded = match &args.manifest {
+        None => None,
+        Some(path) => {
+            let manifest = match Manifest::read(path) {
+                Ok(m) => m,
+                Err(e) => {
+                    eprintln!("semvis analyze: --manifest {e}");
+                    return Ok(ExitCode::from(1));
+                }
+            };
+            let shard = match args.shard.map(Ok).or_else(|| ShardSpec::from_slurm(env)) {
+                None => ShardSpec { k: 0, n: 1 },
+                Some(Ok(s)) => s,
+                Some(Err(e)) => {
+                    eprintln!("semvis analyze: the Slurm array task's shard: {e}");
+                    return Ok(ExitCode::from(1));
+                }
+            };
+            Some((manifest, shard))
+        }
     };
     let show_bar = !args.quiet && std::io::stderr().is_terminal();
     let bar: Mutex<Option<indicatif::ProgressBar>> = Mutex::new(None);
@@ -219,7 +272,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
             _ => {}
         }
     };
-    let summary = match analyze_batch(&args.inputs, &args.out, &options, &batch, &progress) {
+    let result = match &sharded {
+        None => analyze_batch(&args.inputs, &args.out, &options, &batch, &progress),
+        Some((m, shard)) => analyze_shard(m, *shard, &args.out, &options, &batch, &progress),
+    };
+    let summary = match result {
         Ok(s) => s,
         Err(BatchError::Options(e)) => {
             eprintln!("semvis analyze: {}", usage(&e));

@@ -5,6 +5,8 @@ pub mod correlate;
 pub mod fractal;
 pub mod heightfield;
 pub mod hurst;
+pub mod manifest;
+pub mod merge;
 pub mod network;
 pub mod phase;
 pub mod precision;

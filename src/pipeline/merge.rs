@@ -1,0 +1,227 @@
+//! The merge of a sharded batch: every manifest entry must have exactly one result, made with one
+//! set of parameters; then `features.csv` and `errors.csv` are written exactly as a single
+//! [`super::analyze_batch`] over the same files writes them.
+
+use super::batch::{write_tables, BatchError, TableNames};
+use super::discover::{json_name, Found};
+use super::manifest::Manifest;
+use super::record::ImageRecord;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// A manifest entry without a usable result.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MergeProblem {
+    /// The entry's name.
+    pub name: String,
+    /// The shard it belongs to (when the shard count is known): the task to resubmit.
+    pub shard: Option<usize>,
+    /// What is wrong, in words.
+    pub problem: String,
+}
+
+impl std::fmt::Display for MergeProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.shard {
+            Some(k) => write!(f, "{} (shard {k}): {}", self.name, self.problem),
+            None => write!(f, "{}: {}", self.name, self.problem),
+        }
+    }
+}
+
+/// What a merge did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MergeSummary {
+    /// Micrographs in the manifest.
+    pub images: usize,
+    /// With a successful result.
+    pub done: usize,
+    /// With a failed result (listed in errors.csv).
+    pub failed: usize,
+    /// The one parameter hash of every result.
+    pub parameter_hash: String,
+    /// The tables written.
+    pub features_csv: PathBuf,
+    /// The errors table.
+    pub errors_csv: PathBuf,
+}
+
+/// Why a merge wrote nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// Entries without a usable result; no table was written.
+    #[error("{} of {images} micrographs have no usable result in {}:\n  {}", problems.len(), out.display(), problems.iter().map(|p| p.to_string()).collect::<Vec<_>>().join("\n  "))]
+    Incomplete {
+        /// The output folder.
+        out: PathBuf,
+        /// Micrographs in the manifest.
+        images: usize,
+        /// The entries, in name order.
+        problems: Vec<MergeProblem>,
+    },
+    /// The tables could not be written.
+    #[error(transparent)]
+    Batch(#[from] BatchError),
+}
+
+/// The shard count of the shard tables in `out` (`features.K-of-N.csv`), if exactly one.
+pub fn shard_count_in(out: &Path) -> Option<usize> {
+    let mut counts: Vec<usize> = std::fs::read_dir(out)
+        .ok()?
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().to_string_lossy().into_owned();
+            let tag = name.strip_prefix("features.")?.strip_suffix(".csv")?;
+            let (_, n) = tag.split_once("-of-")?;
+            n.parse().ok()
+        })
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    match counts[..] {
+        [n] => Some(n),
+        _ => None,
+    }
+}
+
+/// Merges the results in `out` of every entry of `manifest` (see the module docs). `shards`
+/// (else the count found in `out`) attributes missing results to their shard.
+pub fn merge_results(
+    out: &Path,
+    manifest: &Manifest,
+    shards: Option<usize>,
+) -> Result<MergeSummary, MergeError> {
+    let shard_of = match shards.or_else(|| shard_count_in(out)) {
+        Some(n) => manifest.shards(n).map_err(|e| BatchError::Input {
+            path: PathBuf::from(format!("--shards {n}")),
+            message: e.to_string(),
+        })?,
+        None => vec![None; manifest.entries.len()],
+    };
+    let micrographs: Vec<usize> = (0..manifest.entries.len())
+        .filter(|&i| manifest.entries[i].micrograph)
+        .collect();
+    // Read every result once, in parallel (O(files) time and memory: the records are dropped
+    // after the checks keep what they need).
+    let checked: Vec<(usize, Result<(String, bool), String>)> = micrographs
+        .par_iter()
+        .map(|&i| {
+            let e = &manifest.entries[i];
+            let p = out.join(json_name(&e.name));
+            let r = match std::fs::read(&p) {
+                Err(err) if err.kind() == std::io::ErrorKind::NotFound => {
+                    Err(format!("no result ({} is missing)", p.display()))
+                }
+                Err(err) => Err(format!("{}: {err}", p.display())),
+                Ok(bytes) => match serde_json::from_slice::<ImageRecord>(&bytes) {
+                    Err(err) => Err(format!("{}: not a semvis result ({err})", p.display())),
+                    Ok(rec) if rec.file != e.name => Err(format!(
+                        "{} holds the result of {:?}, not of this entry",
+                        p.display(),
+                        rec.file
+                    )),
+                    // A failure is a result (its error goes to errors.csv), whatever it read; a
+                    // success must be of the content the manifest lists.
+                    Ok(rec) if rec.error.is_none() && rec.input != e.input => Err(format!(
+                        "the result is of other content ({} bytes, SHA-256 {}) than the \
+                         manifest lists; rerun its shard",
+                        rec.input.size_bytes, rec.input.sha256
+                    )),
+                    Ok(rec) => Ok((rec.parameter_hash, rec.error.is_none())),
+                },
+            };
+            (i, r)
+        })
+        .collect();
+    // The parameter hash of most results is the batch's; the others were made differently.
+    let mut votes: HashMap<&str, usize> = HashMap::new();
+    for (_, r) in &checked {
+        if let Ok((h, _)) = r {
+            *votes.entry(h.as_str()).or_default() += 1;
+        }
+    }
+    let hash = votes
+        .iter()
+        .max_by(|a, b| a.1.cmp(b.1).then_with(|| b.0.cmp(a.0)))
+        .map(|(h, _)| h.to_string())
+        .unwrap_or_default();
+    let mut problems = Vec::new();
+    let (mut done, mut failed) = (0, 0);
+    for (i, r) in &checked {
+        let e = &manifest.entries[*i];
+        let problem = match r {
+            Err(p) => Some(p.clone()),
+            Ok((h, _)) if *h != hash => Some(format!(
+                "made with other parameters (hash {h}, the batch's {hash}); rerun its shard \
+                 with the batch's options"
+            )),
+            Ok((_, ok)) => {
+                if *ok {
+                    done += 1;
+                } else {
+                    failed += 1;
+                }
+                None
+            }
+        };
+        if let Some(problem) = problem {
+            problems.push(MergeProblem {
+                name: e.name.clone(),
+                shard: shard_of[*i],
+                problem,
+            });
+        }
+    }
+    if !problems.is_empty() {
+        return Err(MergeError::Incomplete {
+            out: out.to_path_buf(),
+            images: micrographs.len(),
+            problems,
+        });
+    }
+    // The options of the batch, from one of its results (all share the hash).
+    let options = match micrographs.first() {
+        Some(&i) => {
+            let p = out.join(json_name(&manifest.entries[i].name));
+            let bytes = std::fs::read(&p).map_err(|cause| BatchError::Output {
+                path: p.clone(),
+                cause,
+            })?;
+            serde_json::from_slice::<ImageRecord>(&bytes)
+                .map_err(|e| BatchError::Input {
+                    path: p.clone(),
+                    message: e.to_string(),
+                })?
+                .parameters
+        }
+        None => super::AnalyzeOptions::default(),
+    };
+    let found = |i: usize, micrograph: bool| {
+        let e = &manifest.entries[i];
+        Found {
+            path: e.path.clone(),
+            name: e.name.clone(),
+            kind: micrograph.then_some(semvis_image::Format::Tiff),
+        }
+    };
+    let images: Vec<Found> = micrographs.iter().map(|&i| found(i, true)).collect();
+    let skipped: Vec<Found> = (0..manifest.entries.len())
+        .filter(|&i| !manifest.entries[i].micrograph)
+        .map(|i| found(i, false))
+        .collect();
+    let (features_csv, errors_csv, _) = write_tables(
+        out,
+        &images.iter().collect::<Vec<_>>(),
+        &skipped.iter().collect::<Vec<_>>(),
+        &options,
+        &TableNames::whole(),
+    )?;
+    Ok(MergeSummary {
+        images: micrographs.len(),
+        done,
+        failed,
+        parameter_hash: hash,
+        features_csv,
+        errors_csv,
+    })
+}
