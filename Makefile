@@ -21,6 +21,9 @@ build: bootstrap
 
 test: bootstrap
 	$(CARGO) test --workspace --release
+	@# The batch report in a real browser (headless Chromium, installed with apt-get when missing).
+	$(CARGO) build --release --bin semvis
+	bash scripts/test-report-browser.sh target/release/semvis
 
 # The main job: synthetic micrographs with databars -> `semvis analyze` with figures; models
 # trained on the article's Table 3, their predictions; and predictions from the images' features.
@@ -39,6 +42,8 @@ demo: build
 	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv --out $(DEMO)/predictions_table3.csv
 	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv \
 		--features $(DEMO)/analysis/features.csv --out $(DEMO)/predictions_from_images.csv
+	$(SEMVIS) report $(DEMO)/analysis --model $(DEMO)/model --specimens data/table3.csv \
+		--measured y_carbide_content
 	@echo
 	@echo "semvis demo outputs, in $(DEMO)/:"
 	@echo "  micrographs/                  synthetic micrographs (8/16-bit and palette TIFF with databars, PNG)"
@@ -52,6 +57,7 @@ demo: build
 	@echo "  predictions_table3.csv        predictions for the Table 3 specimens"
 	@echo "  predictions_from_images.csv   S1, S2 with x3, x4, x5 from their (synthetic) images; in_domain,"
 	@echo "                                leverage and outside say where they extrapolate the training data"
+	@echo "  analysis/report.html          the batch on one self-contained page (open it in a browser)"
 	@echo
 	@cat $(DEMO)/predictions_from_images.csv
 

@@ -208,11 +208,13 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
 
 /// The field `z` as a grey image with the visibility network `graph` over `nodes` (ids = positions
 /// in `nodes`, `(row, col)` grid points of `z`) drawn on it: edges as translucent red lines, nodes
-/// as dots.
+/// as dots; with a labelled scale bar (a round length, see [`crate::report::scale_bar`]) when the
+/// pixel size of `z` (metres) is known.
 pub fn network_overlay(
     z: &Array2<f32>,
     nodes: &[Node],
     graph: &Csr,
+    pixel_size_m: Option<f64>,
     path: &Path,
     title: &str,
 ) -> Result<(), FigureError> {
@@ -267,6 +269,32 @@ pub fn network_overlay(
         for &n in nodes {
             root.draw(&Circle::new(at(n), 3, RGBColor(255, 200, 0).filled()))
                 .map_err(s)?;
+        }
+        let bar = pixel_size_m.and_then(|p| {
+            let (length_m, label) = crate::report::scale_bar(p * cols as f64)?;
+            Some(((length_m / p * k).round() as i32, label))
+        });
+        if let Some((px, label)) = bar.filter(|(px, _)| *px >= 4) {
+            // White on a black outline, at the bottom left, readable over any grey level.
+            let (x0, y1) = (ox as i32 + 10, oy as i32 + img_h as i32 - 10);
+            root.draw(&Rectangle::new(
+                [(x0 - 2, y1 - 8), (x0 + px + 2, y1 + 2)],
+                BLACK.filled(),
+            ))
+            .map_err(s)?;
+            root.draw(&Rectangle::new(
+                [(x0, y1 - 6), (x0 + px, y1)],
+                WHITE.filled(),
+            ))
+            .map_err(s)?;
+            if text {
+                root.draw(&Text::new(
+                    label,
+                    (x0, y1 - 26),
+                    ("sans-serif", 16).into_font().color(&WHITE),
+                ))
+                .map_err(s)?;
+            }
         }
         if text {
             root.draw(&Text::new(
@@ -511,8 +539,34 @@ mod tests {
         let nodes = vec![(0u32, 0u32), (5, 5), (10, 20)];
         let g = Csr::from_edges(3, &[(0, 1), (1, 2)]);
         let p = dir.path().join("n.png");
-        network_overlay(&z, &nodes, &g, &p, "t").unwrap();
+        network_overlay(&z, &nodes, &g, None, &p, "t").unwrap();
         assert!(png_size(&p).0 > 600);
+        // With a pixel size of 10 nm the 300 nm wide field gets a 50 nm bar: 5 pixels of the field,
+        // drawn white at the bottom left, the only change.
+        let q = dir.path().join("n_bar.png");
+        network_overlay(&z, &nodes, &g, Some(1e-8), &q, "t").unwrap();
+        let (a, b) = (
+            image::open(&p).unwrap().to_rgb8(),
+            image::open(&q).unwrap().to_rgb8(),
+        );
+        assert_eq!(a.dimensions(), b.dimensions());
+        let k = 640.0f64 / 30.0;
+        let (w, h) = b.dimensions();
+        let mut changed_white = 0;
+        for (x, y, px) in b.enumerate_pixels() {
+            if px != a.get_pixel(x, y) {
+                assert!(
+                    x < w / 2 && y > h / 2,
+                    "change at ({x}, {y}) outside the bottom left"
+                );
+                changed_white += (px.0 == [255, 255, 255]) as usize;
+            }
+        }
+        let bar_px = (5.0 * k).round() as usize;
+        assert!(
+            changed_white >= bar_px * 4,
+            "{changed_white} white pixels for a {bar_px} px bar"
+        );
         let fit = LogLogFit::new(vec![1.0, 2.0, 3.0], vec![0.5, 1.1, 1.4]).unwrap();
         let p = dir.path().join("h.png");
         loglog_fits(&[("R/S", &fit)], Some((1.0, 3.0)), &p, "t", "x", "y").unwrap();
@@ -538,6 +592,6 @@ mod tests {
         ));
         let flat = Array2::from_elem((1, 5), 1.0f32);
         assert!(surface_3d(&flat, &p, "t").is_err());
-        assert!(network_overlay(&z, &nodes[..2], &g, &p, "t").is_err());
+        assert!(network_overlay(&z, &nodes[..2], &g, None, &p, "t").is_err());
     }
 }

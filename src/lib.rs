@@ -14,6 +14,7 @@ pub use semvis_visibility as visibility;
 pub mod figures;
 pub mod output;
 pub mod pipeline;
+pub mod report;
 
 /// The version of semvis, as written into result files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

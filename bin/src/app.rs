@@ -50,6 +50,8 @@ enum Command {
     Manifest(cmd::manifest::Args),
     /// Merge the results of a sharded analyze into features.csv and errors.csv (exit 2: incomplete).
     Merge(cmd::merge::Args),
+    /// One self-contained HTML page of a batch: summary, features table, images, failures, predictions.
+    Report(cmd::report::Args),
     /// Write synthetic micrographs (fBm surfaces; 8/16-bit and palette TIFF with databars, PNG).
     Synth(cmd::synth::Args),
     /// Fit MR, NN, GP and the hybrid on a table, cross-validate them and save them.
@@ -109,6 +111,7 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Synth(args) => cmd::synth::run(args),
         Command::Manifest(args) => cmd::manifest::run(args),
         Command::Merge(args) => cmd::merge::run(args),
+        Command::Report(args) => cmd::report::run(args),
         Command::Train(args) => run_models(ModelsCommand::Train(args)),
         Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
         // New command arms above this line.

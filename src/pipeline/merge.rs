@@ -65,6 +65,9 @@ pub enum MergeError {
     Batch(#[from] BatchError),
 }
 
+/// One entry's result as checked: its parameter hash and whether it succeeded, or the problem.
+type Checked = Result<(String, bool), String>;
+
 /// The shard count of the shard tables in `out` (`features.K-of-N.csv`), if exactly one.
 pub fn shard_count_in(out: &Path) -> Option<usize> {
     let mut counts: Vec<usize> = std::fs::read_dir(out)
@@ -103,7 +106,7 @@ pub fn merge_results(
         .collect();
     // Read every result once, in parallel (O(files) time and memory: the records are dropped
     // after the checks keep what they need).
-    let checked: Vec<(usize, Result<(String, bool), String>)> = micrographs
+    let checked: Vec<(usize, Checked)> = micrographs
         .par_iter()
         .map(|&i| {
             let e = &manifest.entries[i];

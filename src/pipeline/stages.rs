@@ -387,7 +387,15 @@ pub fn figures_stage(
             .network(&lattice, options.criterion)
             .map_err(|e| e.to_string())?;
         let caption = format!("{title} {kr}x{kc} lattice, {} edges", g.edge_count());
-        figures::network_overlay(heights, &lattice, &g, &dir.join(&name), &caption).map_err(s)?;
+        figures::network_overlay(
+            heights,
+            &lattice,
+            &g,
+            net.field.pixel_size_m,
+            &dir.join(&name),
+            &caption,
+        )
+        .map_err(s)?;
         figure_files.push(name);
 
         let name = format!("{stem}.hurst.png");

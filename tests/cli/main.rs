@@ -12,5 +12,6 @@ mod input_limits;
 mod measures;
 mod models;
 mod phase;
+mod report;
 mod shards;
 mod visibility;

@@ -98,6 +98,9 @@ pub struct Args {
     /// Write PNG figures per image: shaded 3D surface, network over the image, Hurst log-log fit.
     #[arg(long)]
     pub figures: bool,
+    /// Write OUT/report.html after the batch: one self-contained page (see `semvis report`).
+    #[arg(long)]
+    pub report: bool,
     /// Nodes per side of the lattice drawn in the network figure.
     #[arg(long, default_value_t = AnalyzeOptions::default().figure_lattice, value_name = "N")]
     pub figure_lattice: u32,
@@ -310,6 +313,20 @@ pub fn run(args: Args) -> Result<ExitCode> {
         summary.features_csv.display(),
         summary.errors_csv.display()
     );
+    if args.report {
+        let page = args.out.join("report.html");
+        match semvis::report::write_report(&args.out, &page, &Default::default()) {
+            Ok(r) => eprintln!(
+                "semvis analyze: report {} ({:.0} kB)",
+                r.path.display(),
+                r.bytes as f64 / 1024.0
+            ),
+            Err(e) => {
+                eprintln!("semvis analyze: report: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        }
+    }
     Ok(if summary.failed > 0 {
         ExitCode::from(2)
     } else {

@@ -10,6 +10,7 @@ pub mod merge;
 pub mod network;
 pub mod phase;
 pub mod precision;
+pub mod report;
 // Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
 #[allow(dead_code)]
 pub mod predict;

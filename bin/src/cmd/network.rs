@@ -45,7 +45,7 @@ pub struct Args {
     pub graphml: Option<PathBuf>,
     /// How the 3D network decides its pairs: pairwise (one exact line walk per pair), sweep (one
     /// sweep per source over certified bounds, walking only undecided pairs) or auto (sweep when
-    /// the nodes cover at least 2 % of the pixels). All give the same network.
+    /// the nodes cover at least 25 % of the pixels). All give the same network.
     #[arg(long, default_value = "auto")]
     pub algorithm: Algorithm,
     /// Count degrees and edges only (O(n) memory): no adjacency is kept, so no triadic census.

@@ -71,7 +71,18 @@ fn main() {
         let path = &dir.join("test_tiff_Zeiss_SEM_1k.tif");
         let f =
             semvis_image::read_height_field(path, &semvis_image::ReadOptions::default()).unwrap();
-        let z = if std::env::var_os("SEMVIS_SMALL").is_some() {
+        let z = if let Some(file) = std::env::var_os("SEMVIS_FILE") {
+            let resample = std::env::var("SEMVIS_RESAMPLE")
+                .ok()
+                .and_then(|v| v.parse().ok());
+            let opts = semvis_image::ReadOptions {
+                resample,
+                ..Default::default()
+            };
+            semvis_image::read_height_field(std::path::Path::new(&file), &opts)
+                .unwrap()
+                .heights
+        } else if std::env::var_os("SEMVIS_SMALL").is_some() {
             let f = semvis_image::read_height_field(
                 &dir.join("test_tiff_Zeiss_SEM_512pix.tif"),
                 &semvis_image::ReadOptions::default(),

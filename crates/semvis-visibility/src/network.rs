@@ -81,7 +81,11 @@ pub enum Algorithm {
 
 /// Fraction of the field's pixels that the nodes must cover for [`Algorithm::Auto`] to sweep: a
 /// source's sweep reads part of the field whatever the node count, so sparse node sets walk.
-pub const SWEEP_MIN_DENSITY: f64 = 0.02;
+/// Measured (2 cores, 2026-12-16): every cell of 128^2 / 256^2 i.i.d. fields 1.4x / 2.3x faster
+/// by the sweep; the strict extrema (13 % of the pixels) of the Zeiss micrographs about even
+/// (512: 9.2 s vs 10.8 s; 1k: 173 s vs 193 s) and of the smoother 1280x960 multipage Zeiss page
+/// slower (119 s vs 56 s), 6000 random nodes over 1280x960 2.7x slower: so extrema walk.
+pub const SWEEP_MIN_DENSITY: f64 = 0.25;
 
 impl Algorithm {
     /// `"pairwise"`, `"sweep"` or `"auto"`, as in the CLI.

@@ -1,0 +1,187 @@
+//! `semvis report` and `analyze --report`: the page's structure, parsed (the browser test of the
+//! same page is scripts/test-report-browser.sh, run by `make test`).
+
+use crate::analyze::mixed_folder;
+use crate::common::{s, semvis, stderr, tempdir};
+use base64::Engine;
+
+fn attr(tag: &tl::HTMLTag, name: &str) -> Option<String> {
+    tag.attributes()
+        .get(name)
+        .flatten()
+        .map(|v| v.as_utf8_str().into_owned())
+}
+
+#[test]
+fn the_report_holds_every_image_failure_and_skip_and_nothing_external() {
+    let tmp = tempdir();
+    let (input, good) = mixed_folder(tmp.path());
+    let out_dir = tmp.path().join("out");
+    let out = semvis()
+        .args([
+            "analyze",
+            s(&input),
+            "-r",
+            "--out",
+            s(&out_dir),
+            "--nodes",
+            "random:100",
+        ])
+        .args(["--figures", "--report", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("report.html"), "{}", stderr(&out));
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    let dom = tl::parse(&html, tl::ParserOptions::default()).unwrap();
+    let p = dom.parser();
+    let tags = |sel: &str| -> Vec<&tl::HTMLTag> {
+        dom.query_selector(sel)
+            .map(|it| it.filter_map(|h| h.get(p)?.as_tag()).collect())
+            .unwrap_or_default()
+    };
+    // The features table, parsed on its own (tl selects by one simple selector).
+    let table_html = dom
+        .get_element_by_id("features")
+        .and_then(|h| h.get(p))
+        .map(|n| n.outer_html(p))
+        .expect("a table with id features");
+    let table = tl::parse(&table_html, tl::ParserOptions::default()).unwrap();
+    let tp = table.parser();
+    let in_table = |sel: &str| -> Vec<String> {
+        table
+            .query_selector(sel)
+            .map(|it| {
+                it.filter_map(|h| Some(h.get(tp)?.inner_text(tp).into_owned()))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    // One row per analysed image (plus the header row), in file order, each linking to its
+    // section.
+    assert_eq!(in_table("tr").len(), good.len() + 1);
+    let names = in_table("a");
+    assert_eq!(names, good);
+    let hrefs: Vec<String> = table
+        .query_selector("a")
+        .unwrap()
+        .filter_map(|h| attr(h.get(tp)?.as_tag()?, "href"))
+        .collect();
+    for target in &hrefs {
+        let id = target.strip_prefix('#').expect("an in-page link");
+        assert!(dom.get_element_by_id(id).is_some(), "section {id}");
+    }
+    // The header: file and the feature columns, as in features.csv.
+    let header = in_table("th");
+    let csv = std::fs::read_to_string(out_dir.join("features.csv")).unwrap();
+    assert_eq!(header.join(","), csv.lines().next().unwrap());
+    // No external resource: every src and href is in the page, a data: URL, or a file beside it.
+    for tag in tags("img")
+        .iter()
+        .chain(tags("a").iter())
+        .chain(tags("script").iter())
+    {
+        for name in ["src", "href"] {
+            if let Some(v) = attr(tag, name) {
+                assert!(!v.contains("://"), "external {name}={v}");
+                if let Some(b64) = v.strip_prefix("data:image/png;base64,") {
+                    let png = base64::engine::general_purpose::STANDARD
+                        .decode(b64)
+                        .unwrap();
+                    assert_eq!(&png[1..4], b"PNG");
+                } else if !v.starts_with('#') {
+                    assert!(out_dir.join(&v).is_file(), "{v} beside the report");
+                }
+            }
+        }
+    }
+    // A thumbnail per image and the three figures.
+    let imgs = tags("img");
+    assert_eq!(imgs.len(), 4 * good.len());
+    // The failed file with its stage, the skipped ones.
+    let text = html.replace("&quot;", "\"");
+    assert!(
+        text.contains("<td>corrupt.tif</td><td>read</td>"),
+        "corrupt.tif listed"
+    );
+    assert!(text.contains("<td>notes.txt</td><td>skipped</td>"));
+    assert!(text.contains("<td>text_named.tif</td><td>skipped</td>"));
+    // The summary counts.
+    assert!(text.contains(&format!(
+        "{} images analysed, 1 failed, 2 other files skipped",
+        good.len()
+    )));
+    // The synthetic Zeiss-bar TIFF states 10 nm pixels: its thumbnail has a scale bar.
+    assert!(
+        text.contains("scale bar 100 nm"),
+        "a 64-pixel-wide field of 10 nm: a 100 nm bar"
+    );
+    // Small enough to mail: thumbnails, not full-size images, inline.
+    assert!(
+        html.len() < 150 * 1024 * good.len().max(1),
+        "{} bytes",
+        html.len()
+    );
+}
+
+#[test]
+fn report_of_a_folder_with_predictions_and_errors() {
+    let tmp = tempdir();
+    let out = semvis().args(["report", s(tmp.path())]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("no result files"), "{}", stderr(&out));
+    // Predictions from a table: in_domain false rows are marked; measured values give the figure.
+    let (input, _) = mixed_folder(tmp.path());
+    let out_dir = tmp.path().join("out");
+    let out = semvis()
+        .args([
+            "analyze",
+            s(&input),
+            "--out",
+            s(&out_dir),
+            "--nodes",
+            "random:100",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let pred = tmp.path().join("pred.csv");
+    std::fs::write(
+        &pred,
+        "specimen,prediction,lower,upper,in_domain,outside\nS1,30.5,20,41,true,\nS2,35,25,45,false,x4 not in range\n",
+    )
+    .unwrap();
+    let spec = tmp.path().join("spec.csv");
+    std::fs::write(&spec, "specimen,y\nS1,31\nS2,33.5\n").unwrap();
+    let page = tmp.path().join("elsewhere/r.html");
+    std::fs::create_dir_all(page.parent().unwrap()).unwrap();
+    let out = semvis()
+        .args([
+            "report",
+            s(&out_dir),
+            "--out",
+            s(&page),
+            "--predictions",
+            s(&pred),
+        ])
+        .args([
+            "--specimens",
+            s(&spec),
+            "--measured",
+            "y",
+            "--title",
+            "Batch <7>",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<title>Batch &lt;7&gt;</title>"));
+    assert!(
+        html.contains("<tr class=bad><td data-v='S2'>S2</td>"),
+        "S2 is outside the domain"
+    );
+    assert_eq!(html.matches("<circle").count(), 2, "two specimens measured");
+    assert!(html.contains("<title>measured 33.5, predicted 35</title>"));
+}
