@@ -114,13 +114,17 @@ echo "test-slurm: submitted $jobs"
 array=$(echo "$jobs" | awk '{print $2}')
 merge=$(echo "$jobs" | awk '{print $4}')
 job_state() { scontrol -o show job "$1" 2>/dev/null | tr ' ' '\n' | sed -n 's/^JobState=//p' | sort -u | tr '\n' ' '; }
-for _ in $(seq 600); do
-  s=$(job_state "$merge")
-  case "$s" in
-    *COMPLETED*|*FAILED*|*CANCELLED*|*TIMEOUT*) break ;;
-  esac
-  sleep 0.2
-done
+# Waits (two minutes at most) until job $1 has ended; its states end up in $s.
+wait_job() {
+  for _ in $(seq 600); do
+    s=$(job_state "$1")
+    case "$s" in
+      *COMPLETED*|*FAILED*|*CANCELLED*|*TIMEOUT*) return ;;
+    esac
+    sleep 0.2
+  done
+}
+wait_job "$merge"
 echo "test-slurm: array $(job_state "$array")| merge $s"
 [ "$s" = "COMPLETED " ] || { echo "test-slurm: the merge job ended '$s'" >&2; exit 1; }
 
@@ -142,13 +146,7 @@ done
 again=$(SEMVIS=$semvis sbatch --parsable --chdir="$root" --output="$tmp/out/again-%A_%a.log" \
   --array=1 scripts/slurm/analyze.sbatch "$tmp/out/m.tsv" "$tmp/out/sharded" --nodes random:200)
 again=${again%%;*}
-for _ in $(seq 600); do
-  s=$(job_state "$again")
-  case "$s" in
-    *COMPLETED*|*FAILED*|*CANCELLED*|*TIMEOUT*) break ;;
-  esac
-  sleep 0.2
-done
+wait_job "$again"
 [ "$s" = "COMPLETED " ] || { echo "test-slurm: the resubmitted task ended '$s'" >&2; exit 1; }
 "$semvis" merge "$tmp/out/sharded" --manifest "$tmp/out/m.tsv"
 echo "test-slurm: a lost shard was named ($(echo $lost | wc -w) images), resubmitted and merged"

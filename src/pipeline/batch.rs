@@ -127,9 +127,7 @@ pub fn analyze_batch(
     batch: &BatchOptions,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<BatchSummary, BatchError> {
-    let start = Instant::now();
-    options.validate()?;
-    create_out(out_dir)?;
+    let start = begin(options, out_dir)?;
     let mut notes = Vec::new();
     let found = discover(inputs, batch.recursive, Some(out_dir), &mut notes)?;
     let images: Vec<Task> = found
@@ -162,9 +160,7 @@ pub fn analyze_shard(
     batch: &BatchOptions,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<BatchSummary, BatchError> {
-    let start = Instant::now();
-    options.validate()?;
-    create_out(out_dir)?;
+    let start = begin(options, out_dir)?;
     let entries = manifest
         .shard(shard.k, shard.n)
         .map_err(|e| BatchError::Input {
@@ -196,11 +192,15 @@ pub fn analyze_shard(
     )
 }
 
-fn create_out(out_dir: &Path) -> Result<(), BatchError> {
+/// The start of a run: the clock, the options checked, the output folder made.
+fn begin(options: &AnalyzeOptions, out_dir: &Path) -> Result<Instant, BatchError> {
+    let start = Instant::now();
+    options.validate()?;
     std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
         path: out_dir.to_path_buf(),
         cause,
-    })
+    })?;
+    Ok(start)
 }
 
 /// One micrograph to analyse, with the content a manifest promised (if any).

@@ -66,7 +66,7 @@ fn num(row: &BTreeMap<String, String>, col: &str) -> f64 {
         .unwrap_or_else(|_| panic!("{col} = {:?}", row[col]))
 }
 
-fn analyze(inputs: &[&Path], out: &Path, extra: &[&str]) -> Output {
+pub(crate) fn analyze(inputs: &[&Path], out: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["analyze"];
     args.extend(inputs.iter().map(|p| s(p)));
     args.extend(["--out", s(out), "--nodes", "random:150", "--quiet"]);

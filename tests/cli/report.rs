@@ -1,7 +1,7 @@
 //! `semvis report` and `analyze --report`: the page's structure, parsed (the browser test of the
 //! same page is scripts/test-report-browser.sh, run by `make test`).
 
-use crate::analyze::mixed_folder;
+use crate::analyze::{analyze, mixed_folder};
 use crate::common::{s, semvis, stderr, tempdir};
 use base64::Engine;
 
@@ -17,19 +17,7 @@ fn the_report_holds_every_image_failure_and_skip_and_nothing_external() {
     let tmp = tempdir();
     let (input, good) = mixed_folder(tmp.path());
     let out_dir = tmp.path().join("out");
-    let out = semvis()
-        .args([
-            "analyze",
-            s(&input),
-            "-r",
-            "--out",
-            s(&out_dir),
-            "--nodes",
-            "random:100",
-        ])
-        .args(["--figures", "--report", "--quiet"])
-        .output()
-        .unwrap();
+    let out = analyze(&[&input], &out_dir, &["-r", "--figures", "--report"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("report.html"), "{}", stderr(&out));
     let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
@@ -133,18 +121,7 @@ fn report_of_a_folder_with_predictions_and_errors() {
     // Predictions from a table: in_domain false rows are marked; measured values give the figure.
     let (input, _) = mixed_folder(tmp.path());
     let out_dir = tmp.path().join("out");
-    let out = semvis()
-        .args([
-            "analyze",
-            s(&input),
-            "--out",
-            s(&out_dir),
-            "--nodes",
-            "random:100",
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let out = analyze(&[&input], &out_dir, &[]);
     assert_eq!(out.status.code(), Some(2));
     let pred = tmp.path().join("pred.csv");
     std::fs::write(

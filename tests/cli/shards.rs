@@ -1,7 +1,7 @@
 //! Sharded batches without Slurm (the array task's variables set by the test): `semvis manifest`,
 //! `semvis analyze --manifest --shard`, `semvis merge`.
 
-use crate::analyze::mixed_folder;
+use crate::analyze::{analyze, mixed_folder};
 use crate::common::{s, semvis, stderr, tempdir};
 use std::path::Path;
 use std::process::Output;
@@ -15,6 +15,23 @@ fn array_task(manifest: &Path, out: &Path, k: usize, n: usize) -> Output {
         .env("SLURM_ARRAY_TASK_MIN", "10")
         .env("SLURM_ARRAY_TASK_COUNT", n.to_string())
         .env("SLURM_CPUS_PER_TASK", "1")
+        .output()
+        .unwrap()
+}
+
+/// `semvis analyze --manifest --shard K/N` with other options than the array tasks (100 nodes).
+fn shard(manifest: &Path, out: &Path, spec: &str) -> Output {
+    semvis()
+        .args([
+            "analyze",
+            "--manifest",
+            s(manifest),
+            "--shard",
+            spec,
+            "--out",
+            s(out),
+        ])
+        .args(["--nodes", "random:100", "--quiet"])
         .output()
         .unwrap()
 }
@@ -47,19 +64,7 @@ fn four_shards_and_a_merge_equal_one_run_and_a_lost_shard_is_named() {
     let (input, good) = mixed_folder(tmp.path());
     // One process over the folder: the reference.
     let single = tmp.path().join("single");
-    let out = semvis()
-        .args([
-            "analyze",
-            s(&input),
-            "-r",
-            "--out",
-            s(&single),
-            "--nodes",
-            "random:150",
-        ])
-        .args(["--quiet"])
-        .output()
-        .unwrap();
+    let out = analyze(&[&input], &single, &["-r"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out)); // the corrupt TIFF fails
                                                                 // The manifest: every file, micrographs first-class, the text files as skipped.
     let manifest = tmp.path().join("m.tsv");
@@ -124,19 +129,7 @@ fn four_shards_and_a_merge_equal_one_run_and_a_lost_shard_is_named() {
         "{err}"
     );
     // Results made with other parameters are inconsistent, named with their shard.
-    let out = semvis()
-        .args([
-            "analyze",
-            "--manifest",
-            s(&manifest),
-            "--shard",
-            "3/4",
-            "--out",
-            s(&sharded),
-        ])
-        .args(["--nodes", "random:100", "--quiet"])
-        .output()
-        .unwrap();
+    let out = shard(&manifest, &sharded, "3/4");
     assert!(matches!(out.status.code(), Some(0 | 2)), "{}", stderr(&out));
     let out = merge(&sharded, &manifest);
     assert_eq!(out.status.code(), Some(2));
@@ -163,19 +156,7 @@ fn a_file_changed_since_the_manifest_fails_in_its_shard() {
     bytes.push(0);
     std::fs::write(&changed, bytes).unwrap();
     let out_dir = tmp.path().join("out");
-    let out = semvis()
-        .args([
-            "analyze",
-            "--manifest",
-            s(&manifest),
-            "--shard",
-            "0/1",
-            "--out",
-            s(&out_dir),
-        ])
-        .args(["--nodes", "random:100", "--quiet"])
-        .output()
-        .unwrap();
+    let out = shard(&manifest, &out_dir, "0/1");
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     let errors = read(&out_dir.join("errors.0-of-1.csv"));
     assert!(

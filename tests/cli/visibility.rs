@@ -6,16 +6,16 @@ fn run_json(args: &[&str]) -> serde_json::Value {
     json_of(&run(args))
 }
 
+/// The 3x3 field 1 0 1 / 0 5 0 / 1 0 1 as `dir/z.npy`.
+fn hand_worked_3x3(dir: &std::path::Path) -> std::path::PathBuf {
+    write_npy_f32(dir, "z.npy", &[3, 3], &[1., 0., 1., 0., 5., 0., 1., 0., 1.])
+}
+
 #[test]
 fn network_of_the_hand_worked_3x3_field() {
     let dir = tempdir();
     // 1 0 1 / 0 5 0 / 1 0 1: the 20 pairs of 8-neighbours plus the 4 corner pairs along the sides.
-    let z = write_npy_f32(
-        dir.path(),
-        "z.npy",
-        &[3, 3],
-        &[1., 0., 1., 0., 5., 0., 1., 0., 1.],
-    );
+    let z = hand_worked_3x3(dir.path());
     let (edges, graphml) = (dir.path().join("e.txt"), dir.path().join("g.graphml"));
     let j = run_json(&[
         "network",
@@ -76,12 +76,7 @@ fn network_of_the_hand_worked_3x3_field() {
 fn network_algorithms_agree_and_report_their_pairs() {
     let dir = tempdir();
     // The hand-worked 3x3 field again (24 edges of 36 pairs), with each algorithm, both outputs.
-    let z = write_npy_f32(
-        dir.path(),
-        "z.npy",
-        &[3, 3],
-        &[1., 0., 1., 0., 5., 0., 1., 0., 1.],
-    );
+    let z = hand_worked_3x3(dir.path());
     for algorithm in ["pairwise", "sweep", "auto"] {
         for counts_only in [false, true] {
             let mut args = vec![
