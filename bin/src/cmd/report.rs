@@ -76,17 +76,13 @@ fn predict(
         .with_context(|| format!("cannot run {}", models.display()))?;
     let table = read_csv(&tmp);
     let _ = std::fs::remove_file(&tmp);
-    if !out.status.success() && !tmp_exists_ok(&table) {
+    if !out.status.success() {
         bail!(
             "semvis predict failed: {}",
             String::from_utf8_lossy(&out.stderr).trim()
         );
     }
     table
-}
-
-fn tmp_exists_ok(t: &Result<(Vec<String>, Vec<Vec<String>>)>) -> bool {
-    t.as_ref().is_ok_and(|(h, _)| !h.is_empty())
 }
 
 fn tempfile_path() -> PathBuf {

@@ -19,20 +19,29 @@
 //! `floor(i k / B) ..= ceil((i + 1) k / B)`; their minimum `lo` and maximum `hi` bound every
 //! terrain height (interpolated or not) that a segment in the bin meets on column line `k`, and so
 //! also (by the weighted-mediant argument above) on the row lines next to it. Per bin the sweep
-//! keeps the steepest lower bound `(lo - Z_a) / k` and the steepest upper bound `(hi - Z_a) / k`
-//! over the columns passed. A target `b` in the bin at column `k_b` is then:
+//! keeps the steepest lower bound `(lo - Z_a) / k` over the columns passed, the steepest upper
+//! bound `(hi - Z_a) / k` with its column `t`, and the steepest upper bound of all other columns
+//! (the rest). A target `b` in the bin at column `k_b` is then:
 //! - blocked when `(Z_b - Z_a) / k_b <= (lo - Z_a) / k` for the stored lower bound (the crossing at
 //!   column `k` is at or above the segment; ties block);
-//! - visible when `(Z_b - Z_a) / k_b > (hi - Z_a) / k` for the stored upper bound (every crossing is
-//!   strictly below);
+//! - visible when its slope is above the steepest upper bound (every crossing is strictly below);
+//! - when it is above the rest's bound only: decided by the walk's exact tests of the two strips
+//!   beside column `t` (its column crossing and the row crossings next to it are the only
+//!   crossings that can reach the segment);
 //! - otherwise decided by the exact pairwise walk.
 //!
-//! Every comparison is the walk's own `h k_b >= Z_a (k_b - k) + Z_b k` with integer weights, decided
-//! by the same exact strategy ([`Cmp`]), so the sweep gives exactly the pairwise answers. A bin
-//! closes when its lower bound is at least `(T - Z_a) / (k + 1)`, `T` the highest node beyond column
-//! `k`: every later target in it is blocked, so it is neither read nor enumerated again; the octant
-//! ends when every bin is closed or no higher node is left beyond. The horizontal criterion is the
-//! same sweep with the segment flat at `Z_a`: blocked when a stored `lo >= Z_a`, visible when every
+//! Slopes are kept as f64 with their pixel and column; a comparison is taken from the slopes only
+//! when they differ by more than the rounding of either (`8 EPSILON` relative), and a near tie of
+//! the lower bound is decided exactly by the walk's own `h k_b >= Z_a (k_b - k) + Z_b k` with integer
+//! weights ([`Cmp`]); the strip tests and the walk are the pairwise algorithm's. So the sweep gives
+//! exactly the pairwise answers, for float fields too. A bin closes when its lower bound is above
+//! `(T - Z_a) / (k + 1)`, `T` the highest node beyond column `k`: every later target in it is
+//! blocked, so it is neither read nor enumerated again; the octant ends when every bin is closed or
+//! no higher node is left beyond. A source over terrain below it closes nothing and has few targets:
+//! once its bin updates outnumber its targets [`SWEEP_COST_RATIO`] to one (after [`SWEEP_SLACK`]),
+//! it stops updating and walks the rest of the octant, still skipping closed bins and using the
+//! lower bounds (which stay valid; the upper bounds do not). The horizontal criterion is the same
+//! sweep with the segment flat at `Z_a`: blocked when a stored `lo >= Z_a`, visible when every
 //! stored `hi < Z_a`.
 
 use super::{End, Terrain};
