@@ -206,9 +206,33 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
     })
 }
 
+/// A scale bar for a field `width_m` wide: the largest 1, 2 or 5 times a power of ten not above a
+/// fifth of the width, and its label (`nm`, `µm` or `mm`).
+pub fn scale_bar(width_m: f64) -> Option<(f64, String)> {
+    if !(width_m.is_finite() && width_m > 0.0) {
+        return None;
+    }
+    let target = width_m / 5.0;
+    let decade = 10f64.powf(target.log10().floor());
+    let length = [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * decade)
+        .find(|&l| l <= target * (1.0 + 1e-9))
+        .unwrap_or(decade);
+    let (value, unit) = if length >= 1e-3 {
+        (length * 1e3, "mm")
+    } else if length >= 1e-6 {
+        (length * 1e6, "µm")
+    } else {
+        (length * 1e9, "nm")
+    };
+    let value = (value * 1e6).round() / 1e6;
+    Some((length, format!("{value} {unit}")))
+}
+
 /// The field `z` as a grey image with the visibility network `graph` over `nodes` (ids = positions
 /// in `nodes`, `(row, col)` grid points of `z`) drawn on it: edges as translucent red lines, nodes
-/// as dots; with a labelled scale bar (a round length, see [`crate::report::scale_bar`]) when the
+/// as dots; with a labelled scale bar (a round length, see [`scale_bar`]) when the
 /// pixel size of `z` (metres) is known.
 pub fn network_overlay(
     z: &Array2<f32>,
@@ -271,7 +295,7 @@ pub fn network_overlay(
                 .map_err(s)?;
         }
         let bar = pixel_size_m.and_then(|p| {
-            let (length_m, label) = crate::report::scale_bar(p * cols as f64)?;
+            let (length_m, label) = scale_bar(p * cols as f64)?;
             Some(((length_m / p * k).round() as i32, label))
         });
         if let Some((px, label)) = bar.filter(|(px, _)| *px >= 4) {
@@ -527,6 +551,20 @@ mod tests {
             u32::from_be_bytes(b[16..20].try_into().unwrap()),
             u32::from_be_bytes(b[20..24].try_into().unwrap()),
         )
+    }
+
+    #[test]
+    fn scale_bars_are_round_and_at_most_a_fifth() {
+        let (l, s) = scale_bar(2.56e-6).unwrap(); // 256 px of 10 nm
+        assert_eq!((l, s.as_str()), (5e-7, "500 nm"));
+        let (l, s) = scale_bar(1e-4).unwrap();
+        assert!((l - 2e-5).abs() < 1e-18);
+        assert_eq!(s, "20 µm");
+        let (l, s) = scale_bar(0.05).unwrap();
+        assert!((l - 0.01).abs() < 1e-15);
+        assert_eq!(s, "10 mm");
+        assert_eq!(scale_bar(0.0), None);
+        assert_eq!(scale_bar(f64::NAN), None);
     }
 
     #[test]

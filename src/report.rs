@@ -7,6 +7,7 @@
 //! beside it in the output folder, no external URL. The page runs a self-test of its sorting when
 //! opened with `#selftest` (the browser test reads the result from the DOM).
 
+use crate::figures::scale_bar;
 use crate::pipeline::{ImageRecord, FEATURE_COLUMNS};
 use base64::Engine;
 use std::fmt::Write as _;
@@ -78,30 +79,6 @@ pub fn esc(s: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
-}
-
-/// A scale bar for a field `width_m` wide: the largest 1, 2 or 5 times a power of ten not above a
-/// fifth of the width, and its label (`nm`, `µm` or `mm`).
-pub fn scale_bar(width_m: f64) -> Option<(f64, String)> {
-    if !(width_m.is_finite() && width_m > 0.0) {
-        return None;
-    }
-    let target = width_m / 5.0;
-    let decade = 10f64.powf(target.log10().floor());
-    let length = [5.0, 2.0, 1.0]
-        .into_iter()
-        .map(|m| m * decade)
-        .find(|&l| l <= target * (1.0 + 1e-9))
-        .unwrap_or(decade);
-    let (value, unit) = if length >= 1e-3 {
-        (length * 1e3, "mm")
-    } else if length >= 1e-6 {
-        (length * 1e6, "µm")
-    } else {
-        (length * 1e9, "nm")
-    };
-    let value = (value * 1e6).round() / 1e6;
-    Some((length, format!("{value} {unit}")))
 }
 
 /// The thumbnail of a height field as PNG bytes: block-mean reduced to [`THUMBNAIL_PX`], grey levels
@@ -706,20 +683,6 @@ pub fn write_report(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn scale_bars_are_round_and_at_most_a_fifth() {
-        let (l, s) = scale_bar(2.56e-6).unwrap(); // 256 px of 10 nm
-        assert_eq!((l, s.as_str()), (5e-7, "500 nm"));
-        let (l, s) = scale_bar(1e-4).unwrap();
-        assert!((l - 2e-5).abs() < 1e-18);
-        assert_eq!(s, "20 µm");
-        let (l, s) = scale_bar(0.05).unwrap();
-        assert!((l - 0.01).abs() < 1e-15);
-        assert_eq!(s, "10 mm");
-        assert_eq!(scale_bar(0.0), None);
-        assert_eq!(scale_bar(f64::NAN), None);
-    }
 
     #[test]
     fn thumbnails_are_small_and_carry_the_bar() {

@@ -395,11 +395,62 @@ fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
     w.into_inner().expect("in memory")
 }
 
+/// One image's row of the tables: its features (with the article's names of them), or why it has
+/// none.
+pub(crate) enum TableRow {
+    /// The file name and the features' cells, and the article columns' cells.
+    Features(Vec<String>, Vec<String>),
+    /// `file, stage, message`.
+    Error([String; 3]),
+}
+
+/// The row of image `name` from its result file `json` as read (`None`: missing or unreadable).
+pub(crate) fn table_row(name: &str, json: &Path, record: Option<&ImageRecord>) -> TableRow {
+    match record {
+        Some(ImageRecord {
+            result: Some(r), ..
+        }) => {
+            let mut row = vec![name.to_string()];
+            row.extend(r.features.cells());
+            TableRow::Features(row, r.features.article_cells())
+        }
+        Some(ImageRecord { error: Some(e), .. }) => TableRow::Error([
+            name.to_string(),
+            e.stage.as_str().to_string(),
+            e.message.clone(),
+        ]),
+        _ => TableRow::Error([
+            name.to_string(),
+            "read".into(),
+            format!("{}: no readable result file", json.display()),
+        ]),
+    }
+}
+
 /// Rebuilds the features and errors tables (`tables`) from the JSONs of `images`; returns their
 /// paths and the number of failed images.
 pub(crate) fn write_tables(
     out_dir: &Path,
     images: &[&Found],
+    skipped: &[&Found],
+    options: &AnalyzeOptions,
+    tables: &TableNames,
+) -> Result<(PathBuf, PathBuf, usize), BatchError> {
+    let rows = images
+        .iter()
+        .map(|f| {
+            let p = out_dir.join(json_name(&f.name));
+            table_row(&f.name, &p, read_record(&p).as_ref())
+        })
+        .collect();
+    write_rows(out_dir, rows, skipped, options, tables)
+}
+
+/// Writes the tables (`tables`) of `rows` and the `skipped` files atomically, with the protocol
+/// sidecar; returns their paths and the number of failed images.
+pub(crate) fn write_rows(
+    out_dir: &Path,
+    rows: Vec<TableRow>,
     skipped: &[&Found],
     options: &AnalyzeOptions,
     tables: &TableNames,
@@ -410,31 +461,15 @@ pub(crate) fn write_tables(
     let article = protocol == "article";
     let mut features = Vec::new();
     let mut errors = Vec::new();
-    for f in images {
-        let p = out_dir.join(json_name(&f.name));
-        match read_record(&p) {
-            Some(ImageRecord {
-                result: Some(r), ..
-            }) => {
-                let mut row = vec![f.name.clone()];
-                row.extend(r.features.cells());
+    for row in rows {
+        match row {
+            TableRow::Features(mut cells, article_cells) => {
                 if article {
-                    row.extend(r.features.article_cells());
+                    cells.extend(article_cells);
                 }
-                features.push(row);
+                features.push(cells);
             }
-            Some(ImageRecord { error: Some(e), .. }) => {
-                errors.push(vec![
-                    f.name.clone(),
-                    e.stage.as_str().to_string(),
-                    e.message.clone(),
-                ]);
-            }
-            _ => errors.push(vec![
-                f.name.clone(),
-                "read".into(),
-                format!("{}: no readable result file", p.display()),
-            ]),
+            TableRow::Error(e) => errors.push(e.to_vec()),
         }
     }
     let failed = errors.len();

@@ -2,9 +2,10 @@
 //! set of parameters; then `features.csv` and `errors.csv` are written exactly as a single
 //! [`super::analyze_batch`] over the same files writes them.
 
-use super::batch::{write_tables, BatchError, TableNames};
+use super::batch::{table_row, write_rows, BatchError, TableNames, TableRow};
 use super::discover::{json_name, Found};
 use super::manifest::Manifest;
+use super::options::AnalyzeOptions;
 use super::record::ImageRecord;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -104,41 +105,47 @@ pub fn merge_results(
     let micrographs: Vec<usize> = (0..manifest.entries.len())
         .filter(|&i| manifest.entries[i].micrograph)
         .collect();
-    // Read every result once, in parallel (O(files) time and memory: the records are dropped
-    // after the checks keep what they need).
-    let checked: Vec<(usize, Checked)> = micrographs
+    // Read every result once, in parallel (O(files) time and memory: each record is reduced to
+    // its check and its row of the tables, and the first one's options are kept).
+    let checked: Vec<(usize, Checked, TableRow, Option<AnalyzeOptions>)> = micrographs
         .par_iter()
         .map(|&i| {
             let e = &manifest.entries[i];
             let p = out.join(json_name(&e.name));
-            let r = match std::fs::read(&p) {
+            let record = match std::fs::read(&p) {
                 Err(err) if err.kind() == std::io::ErrorKind::NotFound => {
                     Err(format!("no result ({} is missing)", p.display()))
                 }
                 Err(err) => Err(format!("{}: {err}", p.display())),
-                Ok(bytes) => match serde_json::from_slice::<ImageRecord>(&bytes) {
-                    Err(err) => Err(format!("{}: not a semvis result ({err})", p.display())),
-                    Ok(rec) if rec.file != e.name => Err(format!(
-                        "{} holds the result of {:?}, not of this entry",
-                        p.display(),
-                        rec.file
-                    )),
-                    // A failure is a result (its error goes to errors.csv), whatever it read; a
-                    // success must be of the content the manifest lists.
-                    Ok(rec) if rec.error.is_none() && rec.input != e.input => Err(format!(
-                        "the result is of other content ({} bytes, SHA-256 {}) than the \
-                         manifest lists; rerun its shard",
-                        rec.input.size_bytes, rec.input.sha256
-                    )),
-                    Ok(rec) => Ok((rec.parameter_hash, rec.error.is_none())),
-                },
+                Ok(bytes) => serde_json::from_slice::<ImageRecord>(&bytes)
+                    .map_err(|err| format!("{}: not a semvis result ({err})", p.display())),
             };
-            (i, r)
+            let check = match &record {
+                Err(problem) => Err(problem.clone()),
+                Ok(rec) if rec.file != e.name => Err(format!(
+                    "{} holds the result of {:?}, not of this entry",
+                    p.display(),
+                    rec.file
+                )),
+                // A failure is a result (its error goes to errors.csv), whatever it read; a
+                // success must be of the content the manifest lists.
+                Ok(rec) if rec.error.is_none() && rec.input != e.input => Err(format!(
+                    "the result is of other content ({} bytes, SHA-256 {}) than the \
+                     manifest lists; rerun its shard",
+                    rec.input.size_bytes, rec.input.sha256
+                )),
+                Ok(rec) => Ok((rec.parameter_hash.clone(), rec.error.is_none())),
+            };
+            let row = table_row(&e.name, &p, record.as_ref().ok());
+            let options = (Some(&i) == micrographs.first())
+                .then(|| record.ok().map(|r| r.parameters))
+                .flatten();
+            (i, check, row, options)
         })
         .collect();
     // The parameter hash of most results is the batch's; the others were made differently.
     let mut votes: HashMap<&str, usize> = HashMap::new();
-    for (_, r) in &checked {
+    for (_, r, _, _) in &checked {
         if let Ok((h, _)) = r {
             *votes.entry(h.as_str()).or_default() += 1;
         }
@@ -150,7 +157,7 @@ pub fn merge_results(
         .unwrap_or_default();
     let mut problems = Vec::new();
     let (mut done, mut failed) = (0, 0);
-    for (i, r) in &checked {
+    for (i, r, _, _) in &checked {
         let e = &manifest.entries[*i];
         let problem = match r {
             Err(p) => Some(p.clone()),
@@ -182,39 +189,22 @@ pub fn merge_results(
             problems,
         });
     }
-    // The options of the batch, from one of its results (all share the hash).
-    let options = match micrographs.first() {
-        Some(&i) => {
-            let p = out.join(json_name(&manifest.entries[i].name));
-            let bytes = std::fs::read(&p).map_err(|cause| BatchError::Output {
-                path: p.clone(),
-                cause,
-            })?;
-            serde_json::from_slice::<ImageRecord>(&bytes)
-                .map_err(|e| BatchError::Input {
-                    path: p.clone(),
-                    message: e.to_string(),
-                })?
-                .parameters
-        }
-        None => super::AnalyzeOptions::default(),
-    };
-    let found = |i: usize, micrograph: bool| {
-        let e = &manifest.entries[i];
-        Found {
+    // The options of the batch, from its first result (all share the hash).
+    let options = checked.iter().find_map(|c| c.3.clone()).unwrap_or_default();
+    let skipped: Vec<Found> = manifest
+        .entries
+        .iter()
+        .filter(|e| !e.micrograph)
+        .map(|e| Found {
             path: e.path.clone(),
             name: e.name.clone(),
-            kind: micrograph.then_some(semvis_image::Format::Tiff),
-        }
-    };
-    let images: Vec<Found> = micrographs.iter().map(|&i| found(i, true)).collect();
-    let skipped: Vec<Found> = (0..manifest.entries.len())
-        .filter(|&i| !manifest.entries[i].micrograph)
-        .map(|i| found(i, false))
+            kind: None,
+        })
         .collect();
-    let (features_csv, errors_csv, _) = write_tables(
+    let rows = checked.into_iter().map(|c| c.2).collect();
+    let (features_csv, errors_csv, _) = write_rows(
         out,
-        &images.iter().collect::<Vec<_>>(),
+        rows,
         &skipped.iter().collect::<Vec<_>>(),
         &options,
         &TableNames::whole(),

@@ -74,6 +74,19 @@ pub(crate) fn analyze(inputs: &[&Path], out: &Path, extra: &[&str]) -> Output {
     run(&args)
 }
 
+/// `semvis analyze INPUT --out OUT --preset article -q`.
+fn analyze_article(input: &Path, out: &Path) -> Output {
+    run(&[
+        "analyze",
+        s(input),
+        "--out",
+        s(out),
+        "--preset",
+        "article",
+        "-q",
+    ])
+}
+
 fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -606,15 +619,7 @@ fn the_article_preset_writes_the_article_columns_and_its_protocol() {
     let image = input.join("S1_a.png");
     std::fs::copy(data("micrographs/fbm_h050_256x192_8bit.png"), &image).unwrap();
     let out = dir.path().join("article");
-    let o = run(&[
-        "analyze",
-        s(&input),
-        "--out",
-        s(&out),
-        "--preset",
-        "article",
-        "-q",
-    ]);
+    let o = analyze_article(&input, &out);
     assert!(o.status.success(), "{}", stderr(&o));
     let (_, rows) = features(&out);
     let row = &rows["S1_a.png"];
@@ -688,15 +693,7 @@ fn the_article_preset_on_a_field_worked_by_hand() {
         .collect();
     crate::common::write_npy_f32(&input, "board.npy", &[32, 32], &z);
     let out = dir.path().join("out");
-    let o = run(&[
-        "analyze",
-        s(&input),
-        "--out",
-        s(&out),
-        "--preset",
-        "article",
-        "-q",
-    ]);
+    let o = analyze_article(&input, &out);
     assert!(o.status.success(), "{}", stderr(&o));
     let (_, rows) = features(&out);
     let row = &rows["board.npy"];
