@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers test-slurm clean
+.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers test-slurm validate clean
 
 all: build
 
@@ -16,11 +16,17 @@ bootstrap: $(LIBTORCH_STAMP)
 $(LIBTORCH_STAMP): scripts/bootstrap-libtorch.sh
 	PYTHON=$(PYTHON) bash scripts/bootstrap-libtorch.sh
 
+# Two cargo invocations: `semvis` without libtorch (its dependency graph has no tch at all), and
+# `semvis-models` with the `torch` feature (the one executable that trains).
 build: bootstrap
-	$(CARGO) build --release --bin semvis --bin semvis-models
+	$(CARGO) build --release --bin semvis
+	$(CARGO) build --release --features torch --bin semvis-models
 
-test: bootstrap
+test: build
 	$(CARGO) test --workspace --release
+	@# The network's training tests (libtorch), in their own invocation so that the workspace's
+	@# binaries above are built, as shipped, without libtorch.
+	$(CARGO) test --release -p semvis-models --features torch
 	@# The batch report in a real browser (headless Chromium, installed with apt-get when missing).
 	$(CARGO) build --release --bin semvis
 	bash scripts/test-report-browser.sh target/release/semvis
@@ -63,11 +69,12 @@ demo: build
 
 check: bootstrap
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --workspace --all-targets --release -- -D warnings
-	$(CARGO) test --workspace --release
+	$(MAKE) clippy
+	$(MAKE) test
 
 clippy: bootstrap
 	$(CARGO) clippy --workspace --all-targets --release -- -D warnings
+	$(CARGO) clippy --workspace --all-targets --release --features torch -- -D warnings
 
 fmt:
 	$(CARGO) fmt --all
@@ -75,12 +82,14 @@ fmt:
 # Criterion benchmarks: each stage's in crates/<stage>/benches/, the whole pipeline's in benches/.
 bench: bootstrap
 	$(CARGO) bench --workspace
+	$(CARGO) bench -p semvis-models --features torch
 
 # Side-by-side benchmarks against peer tools: its own venv, seeded inputs, RESULTS.md.
 # PEERS_ARGS=--quick for a smoke test.
 PEERS_VENV := benches/peers/.venv
 bench-peers: build
-	$(CARGO) build --release --example peers --example peers_models
+	$(CARGO) build --release --example peers
+	$(CARGO) build --release --features torch --example peers_models
 	test -x $(PEERS_VENV)/bin/python || $(PYTHON) -m venv $(PEERS_VENV)
 	$(PEERS_VENV)/bin/pip install -q -r benches/peers/requirements.txt
 	$(PEERS_VENV)/bin/python benches/peers/run.py $(PEERS_ARGS)
@@ -90,6 +99,12 @@ bench-peers: build
 test-slurm: bootstrap
 	$(CARGO) build --release --bin semvis
 	bash scripts/slurm/test-cluster.sh target/release/semvis
+
+# The ground-truth study (issue: carbide area fraction): 40 synthetic specimens x 3 micrographs of
+# known carbide content through analyze, the join and train (LOO); rewrites docs/validation.md and
+# its figures (about 4 minutes on 2 cores).
+validate: build
+	$(SEMVIS) validate --out target/validation --doc docs/validation.md
 
 clean:
 	$(CARGO) clean

@@ -15,6 +15,7 @@ pub mod figures;
 pub mod output;
 pub mod pipeline;
 pub mod report;
+pub mod validation;
 
 /// The version of semvis, as written into result files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

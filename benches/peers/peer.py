@@ -11,6 +11,7 @@ Tasks (each reads the same input file semvis reads):
   numpy_vis FIELD.npy              (the definition of the 3D network, all pairs, in NumPy)
   gdal_vis FIELD.npy               (GDAL's viewshed from every cell; run under the python with osgeo)
   wbw_vis FIELD.npy                (whitebox_workflows' visibility_index: every cell a station)
+  skimage_phase FIELD.npy otsu|multi-otsu:K [uint8|float32]   (scikit-image: threshold, label, regionprops)
 """
 import json
 import sys
@@ -403,13 +404,65 @@ def wbw_vis(path):
         whitebox_workflows=importlib.metadata.version("whitebox-workflows"))
 
 
+def skimage_phase(path, mode, dtype="float32"):
+    """The phase analysis as a scikit-image user writes it, on the field semvis analyses (its
+    cropped height field): threshold_otsu (or threshold_multiotsu), the phase `z > t` (the
+    brightest class), label(connectivity=2) and regionprops; particles whose bounding box touches
+    the border are left out of the sizes (as semvis does). dtype "uint8" thresholds the field as an
+    8-bit array (it must hold integer grey levels 0..255), as a user of an 8-bit micrograph does:
+    skimage then makes one bin per grey level (it ignores nbins for integer arrays); "float32"
+    (the .npy as written) takes its float path, 256 bins over [min, max]. Timed: thresholding to
+    the statistics (the conversion to uint8 is not)."""
+    from skimage.filters import threshold_multiotsu, threshold_otsu
+    from skimage.measure import label, regionprops
+
+    z = np.load(path)
+    if dtype == "uint8":
+        if not (np.all(z == np.round(z)) and z.min() >= 0 and z.max() <= 255):
+            sys.exit(f"{path}: not an 8-bit field (integer grey levels 0..255)")
+        z = z.astype(np.uint8)
+    elif dtype != "float32":
+        sys.exit(f"dtype {dtype!r}: uint8 or float32")
+    if np.all(z == z.reshape(-1)[0]):
+        # threshold_otsu's own test: it returns the single value (no error), so the phase is empty;
+        # threshold_multiotsu refuses
+        t = threshold_otsu(z)
+        try:
+            threshold_multiotsu(z, classes=3)
+            multi = "no error"
+        except ValueError as e:
+            multi = str(e)
+        out(constant=True, value=float(z.reshape(-1)[0]), threshold_otsu=float(t),
+            phase_pixels=int((z > t).sum()), multiotsu_error=multi, compute_s=None)
+        return
+    t0 = time.perf_counter()
+    if mode == "otsu":
+        ts = [float(threshold_otsu(z))]
+    else:
+        ts = [float(v) for v in threshold_multiotsu(z, classes=int(mode.split(":")[1]))]
+    classes = np.digitize(z, ts, right=True)  # class k: ts[k-1] < z <= ts[k] (z > t is brighter)
+    mask = z > ts[-1]
+    lab = label(mask, connectivity=2)
+    props = regionprops(lab)
+    h, w = mask.shape
+    border = [p.bbox[0] == 0 or p.bbox[1] == 0 or p.bbox[2] == h or p.bbox[3] == w for p in props]
+    inner = np.array([p.area for p, b in zip(props, border) if not b], dtype=np.float64)
+    res = dict(thresholds=ts, class_fractions=(np.bincount(classes.ravel(), minlength=len(ts) + 1)
+                                               / z.size).tolist(),
+               area_fraction=float(mask.sum() / z.size), count=len(props), touching_border=sum(border),
+               mean_area_px=float(inner.mean()) if len(inner) else None,
+               median_area_px=float(np.median(inner)) if len(inner) else None)
+    dt = time.perf_counter() - t0
+    out(constant=False, input=dtype, **res, compute_s=dt)
+
+
 def main():
     task, args = sys.argv[1], sys.argv[2:]
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
            "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
            "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree,
-           "wbw_vis": wbw_vis}
+           "wbw_vis": wbw_vis, "skimage_phase": skimage_phase}
     fns[task](*args)
 
 

@@ -717,6 +717,521 @@ def bench_network(cfg):
                (same_answer, f"{other}: nodes, edges = {bs['answer']}"), note=bs["error"] or "")
 
 
+# ---------------------------------------------------------------- phase (carbide area fraction)
+
+PHASE_MODES = ("otsu", "multi-otsu:3")
+SK_PRS = "scikit-image PRs #6596 and #8252 (open)"
+
+
+def sem_bins(z, lo, hi):
+    """semvis' histogram bin of every pixel (crates/semvis-image/src/threshold.rs): 256 bins over
+    [min, max], bin = floor((v - lo) / (hi - lo) * 256) in f64, the maximum in the last bin."""
+    return np.minimum(((np.asarray(z, dtype=np.float64) - lo) / (hi - lo) * 256).astype(np.int64), 255)
+
+
+def is_8bit(z):
+    """Integer grey levels in 0..255: the field of an 8-bit micrograph (skimage's uint8 path)."""
+    return bool(np.all(z == np.round(z)) and z.min() >= 0 and z.max() <= 255)
+
+
+def grey_offsets(z, lo):
+    """The pixels' grey levels relative to the minimum, as semvis sums them (`v - lo`), scaled by a
+    power of two 2^p to integers (float32 values are dyadic): (q, p, exact), exact when every q is
+    an integer and their total is below 2^53 (so float64 sums of them are exact)."""
+    d = z.astype(np.float64) - lo  # exact for float32 values
+    for p in range(31):
+        q = d * 2.0 ** p
+        if np.all(q == np.floor(q)):
+            return q, p, bool(q.sum() < 2.0 ** 53)
+    return d, None, False
+
+
+def split_score(q, classes, k):
+    """Otsu's criterion of a partition of the pixels, exactly: sum over the classes of S_c^2 / W_c
+    (W_c pixels, S_c the sum of their grey levels q; an empty class adds 0). For two classes this
+    is the between-class variance w0 w1 (mu0 - mu1)^2 up to terms that do not depend on the split,
+    and it does not change when every level is shifted by a constant."""
+    from fractions import Fraction
+
+    w = np.bincount(classes.ravel(), minlength=k)
+    s = np.bincount(classes.ravel(), weights=q.ravel(), minlength=k)
+    return sum((Fraction(float(si)) ** 2 / int(wi) for wi, si in zip(w, s) if wi), Fraction(0))
+
+
+def best_splits(counts, sums, k, first_extra=0, empty_adds_zero=False):
+    """The k - 1 cuts (last bin of each darker class) maximising sum_c S_c^2 / W_c over a histogram
+    of pixel counts and per-bin sums of grey levels; ties to the darkest split. Empty classes are
+    not allowed (semvis' rule) unless empty_adds_zero (skimage's multi-Otsu: they add 0).
+    first_extra is added to the first class's first moment: `counts[0]` reproduces skimage's
+    multi-Otsu, which starts its first moment at `first_moment[0] = prob[0]` (bin 0 scored as level
+    1, not 0). Candidates in float64 (vectorised), the best decided exactly (Fractions).
+    Returns (cuts, exact best score)."""
+    from fractions import Fraction
+
+    counts = np.asarray(counts, dtype=np.float64)
+    sums = np.asarray(sums, dtype=np.float64)
+    n = len(counts)
+    W = np.concatenate([[0.0], np.cumsum(counts)])
+    S = np.concatenate([[0.0], np.cumsum(sums)])
+    empty = 0.0 if empty_adds_zero else -np.inf
+
+    def f(a, b):  # classes of bins a..b (arrays), float64
+        w = W[b + 1] - W[a]
+        s = S[b + 1] - S[a] + np.where(a == 0, float(first_extra), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(w > 0, s * s / np.where(w > 0, w, 1), empty)
+
+    if k == 2:
+        i = np.arange(n - 1)
+        cuts = np.stack([i], axis=1)
+        fs = f(np.zeros_like(i), i) + f(i + 1, np.full_like(i, n - 1))
+    elif k == 3:
+        i, j = np.triu_indices(n - 1, k=1)  # 0 <= i < j <= n - 2
+        cuts = np.stack([i, j], axis=1)
+        fs = f(np.zeros_like(i), i) + f(i + 1, j) + f(j + 1, np.full_like(j, n - 1))
+    else:
+        raise ValueError("2 or 3 classes")
+
+    def exact(c):
+        edges = [-1, *[int(x) for x in c], n - 1]
+        tot = Fraction(0)
+        for q, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+            w = int(W[b + 1] - W[a + 1])
+            s = Fraction(float(S[b + 1] - S[a + 1])) + (int(first_extra) if q == 0 else 0)
+            if w:
+                tot += s * s / w
+            elif not empty_adds_zero:
+                return None
+        return tot
+
+    top = fs.max()
+    near = [tuple(int(x) for x in c) for c in cuts[fs >= top - abs(top) * 1e-9]]
+    scored = [(exact(c), c) for c in near]
+    scored = [(e, c) for e, c in scored if e is not None]
+    best = max(e for e, _ in scored)
+    return min(c for e, c in scored if e == best), best
+
+
+def level_histogram(z, lo, p):
+    """The distinct grey levels of z with their pixel counts and the sums of their offsets
+    (v - lo) 2^p: Otsu's criterion over the grey levels themselves."""
+    u, c = np.unique(z, return_counts=True)
+    return u, c, c * ((u.astype(np.float64) - lo) * 2.0 ** (p or 0))
+
+
+def exact_level_otsu(z, k, lo, p, max_levels=1024):
+    """Otsu (k = 2) or multi-Otsu (k = 3) over the distinct grey levels of z, exactly, by brute
+    force over every split between them: the largest grey level of each darker class. None when
+    there are more than max_levels levels (a 16-bit field)."""
+    u, c, s = level_histogram(z, lo, p)
+    if len(u) > max_levels or len(u) < k:
+        return None
+    cuts, _ = best_splits(c, s, k)
+    return [float(u[i]) for i in cuts]
+
+
+def classes_of(z, ts):
+    """Class of every pixel by the rule both sides state: class j holds t_{j-1} < z <= t_j."""
+    return sum((z > t).astype(np.int64) for t in ts)
+
+
+def skimage_u8_bug(z, k, tk):
+    """skimage's multi-Otsu on a uint8 array: its histogram has one bin per grey level from the
+    image's minimum to its maximum (`source_range='image'`), bin i = level lo + i, the indices i its
+    levels (an affine image of the grey levels, so the right criterion), but
+    `first_moment[0] = prob[0]` scores bin 0 (the minimum, never empty) as index 1. The split that
+    criterion gives, exactly, against the correct one, and whether it is skimage's answer."""
+    u = z.astype(np.int64)
+    lo = int(u.min())
+    h = np.bincount((u - lo).ravel())
+    idx = np.arange(len(h), dtype=np.float64)
+    bugged, _ = best_splits(h, idx * h, k, first_extra=int(h[0]), empty_adds_zero=True)
+    right, _ = best_splits(h, idx * h, k, empty_adds_zero=True)
+    bt, rt = [float(lo + i) for i in bugged], [float(lo + i) for i in right]
+    return {"bin0_grey": float(lo), "bin0_px": int(h[0]), "bin0_share": float(h[0] / z.size),
+            "bugged_thresholds": bt, "correct_thresholds": rt,
+            "reproduces_skimage": bt == [float(t) for t in tk],
+            "changes_answer": not np.array_equal(classes_of(z, bt), classes_of(z, rt))}
+
+
+def float_path(z, mode, sem_cls, h_sem):
+    """For reference, skimage on the field as float32 (its float path: 256 bins over [min, max],
+    the bin CENTRES as levels, i.e. Otsu over bin indices, semvis' convention before its bins kept
+    the sums of their values; the threshold returned is the centre of the split bin)."""
+    from skimage.filters import threshold_multiotsu, threshold_otsu
+
+    k = 2 if mode == "otsu" else int(mode.split(":")[1])
+    zf = z.astype(np.float32)
+    tf = ([float(threshold_otsu(zf))] if k == 2 else
+          [float(t) for t in threshold_multiotsu(zf, classes=k)])
+    h_np, edges = np.histogram(zf, bins=256)
+    centres = (edges[:-1] + edges[1:]) / 2
+    idx = [int(np.argmin(np.abs(centres - t))) for t in tf]
+    ii = np.arange(256, dtype=np.float64)
+    by_index, _ = best_splits(h_np, ii * h_np, k)
+    d = {"thresholds": tf, "bins": idx, "same_histogram_as_semvis": bool(np.array_equal(h_np, h_sem)),
+         "index_criterion_best_bins": list(by_index),
+         "class_px_differing_from_semvis": int((classes_of(z, tf) != sem_cls).sum()),
+         "area_fraction": float((z > tf[-1]).mean())}
+    if k > 2:
+        bug, _ = best_splits(h_np, ii * h_np, k, first_extra=int(h_np[0]), empty_adds_zero=True)
+        d["index_criterion_with_bin0_bug_bins"] = list(bug)
+    d["explained"] = idx == d.get("index_criterion_with_bin0_bug_bins", d["index_criterion_best_bins"])
+    return d
+
+
+def phase_verify(z, sem, sk, mode, sk_input):
+    """Everything the phase table says about one field and one threshold mode: semvis' answer
+    against NumPy counts and scikit-image's labelling of semvis' own phase; semvis' split against
+    the exact maximum of its criterion and the exact Otsu over the grey levels; scikit-image's
+    pipeline (on the uint8 array for 8-bit fields) against semvis', and where they differ, which
+    side the criterion prefers (exactly) and why."""
+    from skimage.measure import label, regionprops
+
+    k = len(sem["thresholds"]) + 1
+    n = z.size
+    lo, hi = float(z.min()), float(z.max())
+    q, p, exact = grey_offsets(z, lo)
+    bins = sem_bins(z, lo, hi)
+    h_sem = np.bincount(bins.ravel(), minlength=256)
+    sums = np.bincount(bins.ravel(), weights=q.ravel(), minlength=256)
+    u = np.unique(z)
+    ts, tk = sem["thresholds"], sk["thresholds"]
+    cls_s, cls_k = classes_of(z, ts), classes_of(z, tk)
+    mask_s, mask_k = cls_s == k - 1, cls_k == k - 1
+    d = {"mode": mode, "shape": list(z.shape), "grey_range": [lo, hi], "distinct_levels": int(len(u)),
+         "skimage_input": sk_input, "bin_width": (hi - lo) / 256,
+         "levels_per_bin_max": int(np.bincount(sem_bins(u, lo, hi), minlength=256).max()),
+         "semvis_thresholds": ts, "semvis_bins": [int(sem_bins(np.array([t]), lo, hi)[0]) for t in ts],
+         "skimage_thresholds": tk,
+         "class_px_differing": int((cls_s != cls_k).sum()),
+         "mask_px_differing": int((mask_s != mask_k).sum()),
+         "area_fraction": {"semvis": sem["area_fraction"], "numpy": float(mask_s.sum() / n),
+                           "skimage": sk["area_fraction"]},
+         "class_fractions": {"semvis": sem["class_fractions"],
+                             "numpy": (np.bincount(cls_s.ravel(), minlength=k) / n).tolist(),
+                             "skimage": sk["class_fractions"]}}
+    d["same_classes"] = d["class_px_differing"] == 0
+    if not d["same_classes"]:
+        d["grey_levels_differing"] = [float(v) for v in np.unique(z[cls_s != cls_k])[:8]]
+    # semvis' particles against skimage's labelling of semvis' own phase
+    props = regionprops(label(mask_s, connectivity=2))
+    hh, ww = mask_s.shape
+    border = [p_.bbox[0] == 0 or p_.bbox[1] == 0 or p_.bbox[2] == hh or p_.bbox[3] == ww for p_ in props]
+    inner = np.array([p_.area for p_, b in zip(props, border) if not b], dtype=np.float64)
+    sp = sem["particles"]
+    d["particles"] = {
+        "semvis": [sp["count"], sp["touching_border"], sp["mean_area_px"], sp["median_area_px"]],
+        "skimage_on_semvis_phase": [len(props), int(sum(border)),
+                                    float(inner.mean()) if len(inner) else None,
+                                    float(np.median(inner)) if len(inner) else None],
+        "skimage_pipeline": [sk["count"], sk["touching_border"], sk["mean_area_px"], sk["median_area_px"]]}
+    close = lambda a, b: (a is None and b is None) or (a is not None and b is not None and abs(a - b) <= 1e-12 * max(1, abs(b)))
+    d["semvis_consistent"] = (
+        d["area_fraction"]["semvis"] == d["area_fraction"]["numpy"]
+        and d["class_fractions"]["semvis"] == d["class_fractions"]["numpy"]
+        and all(close(a, b) for a, b in zip(d["particles"]["semvis"], d["particles"]["skimage_on_semvis_phase"])))
+    # Otsu's criterion with the pixels' own grey levels (semvis' per-bin sums), exactly
+    best, best_score = best_splits(h_sem, sums, k)
+    s_sem, s_k = split_score(q, cls_s, k), split_score(q, cls_k, k)
+    d["criterion"] = {"exact": exact, "scale_log2": p, "exact_best_bins": list(best),
+                      "semvis_is_best": s_sem == best_score, "skimage_is_best": s_k == best_score,
+                      "skimage_rel_below_best": float((best_score - s_k) / best_score)}
+    # Otsu over the distinct grey levels themselves, brute force (independent of semvis' bins)
+    tl = exact_level_otsu(z, k, lo, p)
+    d["exact_level_otsu"] = tl
+    d["semvis_equals_level_otsu"] = None if tl is None else bool(np.array_equal(classes_of(z, tl), cls_s))
+    d["skimage_equals_level_otsu"] = None if tl is None else bool(np.array_equal(classes_of(z, tl), cls_k))
+    if sk_input == "uint8" and k > 2:
+        d["skimage_bug"] = skimage_u8_bug(z, k, tk)
+    pipe_equal = all(close(a, b) for a, b in zip(d["particles"]["semvis"], d["particles"]["skimage_pipeline"]))
+    d["equal"] = (d["same_classes"] and d["semvis_consistent"] and pipe_equal
+                  and d["area_fraction"]["skimage"] == d["area_fraction"]["semvis"])
+    causes = []
+    if not d["same_classes"]:
+        bug = d.get("skimage_bug")
+        right = ("semvis' split" if d["criterion"]["semvis_is_best"] else
+                 "neither side's split" if not d["criterion"]["skimage_is_best"] else "skimage's split")
+        if bug and bug["reproduces_skimage"] and bug["changes_answer"]:
+            d["tag"] = "skimage's multi-Otsu first-moment bug"
+            causes.append(
+                f"skimage's thresholds {fmt_t(tk)} are not the maximum of Otsu's criterion over the "
+                f"grey levels (exactly {d['criterion']['skimage_rel_below_best']:.2e} below it; the "
+                f"maximum is {right}, exact grey-level Otsu {fmt_t(tl or [])}): its multi-Otsu "
+                f"starts the first moment at `first_moment[0] = prob[0]`, scoring bin 0 (grey "
+                f"{bug['bin0_grey']:g}, {bug['bin0_px']} px, {bug['bin0_share']:.1%}) as level "
+                f"{bug['bin0_grey'] + 1:g}; that criterion, exactly, gives skimage's thresholds; {SK_PRS}")
+        elif sk_input != "uint8":
+            d["tag"] = "skimage's float path scores bin centres"
+            causes.append(f"skimage's float path scores the bin centres (not the grey values) and "
+                          f"returns a bin centre; by the criterion over the grey values the maximum "
+                          f"is {right}")
+        elif d["criterion"]["semvis_is_best"] and d["criterion"]["skimage_is_best"]:
+            d["tag"] = "a tie"
+            causes.append("both splits score the maximum exactly (a tie; semvis takes the darkest)")
+        else:
+            d["tag"] = "another split"
+            causes.append(f"skimage's classes score {d['criterion']['skimage_rel_below_best']:.2e} "
+                          f"below the maximum; the maximum is {right}")
+        if k > 2 and not d["mask_px_differing"]:
+            causes.append("the phase itself (the brightest class) is the same mask: A_A and "
+                          "particles equal, the class fractions below it differ")
+    elif not pipe_equal:
+        d["tag"] = "particles differ"
+        causes.append("same classes but skimage's pipeline counts other particles")
+    if not d["criterion"]["semvis_is_best"]:
+        d["tag"] = "semvis not the maximum"
+        causes.append(f"semvis' split is not the exact maximum of its criterion (bins "
+                      f"{list(best)}, semvis {d['semvis_bins']})")
+    if not d["semvis_consistent"]:
+        d["tag"] = "semvis inconsistent"
+        causes.append("semvis' own numbers do not match NumPy / skimage's labelling of its phase")
+    d["causes"] = causes
+    if sk_input == "uint8":
+        d["float_path"] = float_path(z, mode, cls_s, h_sem)
+    return d
+
+
+def sem_fields(tmp):
+    """(label, tif, page, npy of the cropped height field, heightfield JSON) for every page of
+    every shared micrograph; [] when the folder is absent."""
+    if not SEM_DIR.is_dir():
+        return []
+    out = []
+    for f in sorted(SEM_DIR.glob("*.tif")):
+        page, pages = 1, 1
+        while page <= pages:
+            npy = Path(tmp) / f"{f.stem}_p{page}.npy"
+            _, hf, err = run([SEMVIS, "heightfield", f, "--page", page, "--json", "--save-npy", npy])
+            if err:
+                print(f"  {f.name} page {page}: heightfield failed: {err}", flush=True)
+                break
+            pages = hf.get("page_count") or 1
+            label = f.name + (f" page {page}" if pages > 1 else "")
+            out.append((label, f, page, npy, hf))
+            page += 1
+    return out
+
+
+def bench_phase(cfg):
+    """semvis phase against scikit-image on the pixels semvis analyses: every page of every shared
+    micrograph, the cropped height field `semvis heightfield --save-npy` writes (into a temporary
+    folder outside the repository, removed after); skimage on it as uint8 where it is 8-bit (one
+    bin per grey level, what a user of an 8-bit micrograph runs), else as float32."""
+    import tempfile
+
+    print("phase (carbide area fraction) vs scikit-image", flush=True)
+    tmp = tempfile.mkdtemp(prefix="semvis-phase-")
+    try:
+        fields = sem_fields(tmp)
+        ups = []
+        for _ in range(5):
+            t = time.perf_counter()
+            subprocess.run([SEMVIS, "--version"], capture_output=True)
+            ups.append(time.perf_counter() - t)
+        startup = statistics.median(ups)
+        try:
+            torch = "torch" in subprocess.run(["ldd", SEMVIS], capture_output=True, text=True).stdout
+        except OSError:
+            torch = None
+        if not fields:
+            msg = f"skipped: no micrographs in {shown(SEM_DIR)} (set SEMVIS_SEM_DIR)"
+            print(f"  {msg}", flush=True)
+            dummy = {"label": "semvis CLI", "cmd": "", "runs": 0, "wall_s": [], "median_wall_s": None,
+                     "median_compute_s": None, "answer": None, "algorithm": None, "error": msg}
+            row = record("phase", "no micrographs", dummy, None, None, (None, msg))
+            row["phase"] = {"skipped": msg}
+            return
+        for label, f, page, npy, hf in fields:
+            z = np.load(npy)
+            sk_input = "uint8" if is_8bit(z) else "float32"
+            for mode in PHASE_MODES:
+                sem = Side("semvis CLI", [SEMVIS, "phase", f, "--page", page, "--threshold", mode, "--json"],
+                           lambda o: o["area_fraction"], compute_key="-")
+                sk = Side(f"skimage threshold + label + regionprops ({sk_input})",
+                          peer("skimage_phase", npy, mode, sk_input), lambda o: o.get("area_fraction"))
+                constant = bool(np.ptp(z) == 0)
+                res = alternate([sem, sk], 1 if constant else cfg["reps"])
+                ss, ks = res
+                case = f"{mode} on {label}"
+                if constant or (ss["error"] and "constant" in ss["error"]):
+                    o = sk.result or {}
+                    reason = (ss["error"] or "").split("error: ")[-1].split(": ", 1)[-1].strip()
+                    ok = bool(constant and ss["error"] and "constant" in ss["error"] and o.get("constant"))
+                    txt = (f"skipped, constant field {z.shape[1]}x{z.shape[0]} (value {float(z.flat[0]):g}): "
+                           f"semvis refuses ({reason!r}); skimage sees it constant too "
+                           f"(threshold_otsu returns the value, {o.get('phase_pixels')} phase px; "
+                           f"threshold_multiotsu: {o.get('multiotsu_error', '')[:60]}...)"
+                           if ok else f"constant {constant}, semvis {ss['error']!r}, skimage {o}")
+                    row = record("phase", case, ss, ks, None, (ok, txt))
+                    row["phase"] = {"file": label, "mode": mode, "skipped": "constant", "reason": reason,
+                                    "shape": list(z.shape), "ok": ok}
+                    continue
+                if ss["error"] or ks["error"]:
+                    row = record("phase", case, ss, ks, None,
+                                 (False, f"failed: semvis {ss['error']!r} skimage {ks['error']!r}"))
+                    row["phase"] = {"file": label, "mode": mode, "failed": True}
+                    continue
+                so, ko = sem.result, sk.result
+                shape_ok = [so["height"], so["width"]] == list(z.shape)
+                d = phase_verify(z, so, ko, mode, sk_input)
+                d.update(file=label, shape_equals_phase=shape_ok, semvis_startup_s=startup,
+                         semvis_links_libtorch=torch,
+                         crop=hf.get("crop_detail"), semvis_wall_s=ss["median_wall_s"],
+                         skimage_compute_s=ks["median_compute_s"], skimage_wall_s=ks["median_wall_s"])
+                d["ratio_compute_over_semvis_wall"] = (
+                    ks["median_compute_s"] / ss["median_wall_s"]
+                    if ks["median_compute_s"] and ss["median_wall_s"] else None)
+                if not shape_ok:
+                    d["causes"].append(f"heightfield's field {z.shape} is not phase's "
+                                       f"{so['height']}x{so['width']}")
+                ok = d["equal"] and shape_ok
+                txt = (f"skimage on {sk_input}; thresholds semvis {fmt_t(d['semvis_thresholds'])} skimage "
+                       f"{fmt_t(d['skimage_thresholds'])} exact grey-level Otsu "
+                       f"{fmt_t(d['exact_level_otsu']) if d['exact_level_otsu'] else '-'}; "
+                       f"px in another class {d['class_px_differing']}; A_A semvis "
+                       f"{so['area_fraction']:.6f} skimage {ko['area_fraction']:.6f}; particles "
+                       f"{so['particles']['count']} / {ko['count']}" + ("" if ok else "; " + "; ".join(d["causes"])))
+                row = record("phase", case, ss, ks, None, (ok, txt))
+                row["phase"] = d
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def fmt_t(ts):
+    return "[" + ", ".join(f"{t:.6g}" for t in ts) + "]"
+
+
+def phase_report():
+    """The phase section of RESULTS.md from the rows (so a later --only run keeps it)."""
+    rows = [r for r in ROWS if r["group"] == "phase"]
+    if not rows:
+        return []
+    lines = ["", "## Phase (carbide area fraction) vs scikit-image", "",
+             "`semvis phase FILE [--page P] --threshold otsu|multi-otsu:3 --json` against scikit-image on "
+             "exactly the pixels semvis analyses: the cropped height field of `semvis heightfield "
+             "--save-npy` (its shape checked equal to phase's width x height). semvis' Otsu scores its "
+             "256-bin histogram over [min, max] with each bin's sum of grey values, so the class means "
+             "are those of the pixels' own grey levels: on an 8-bit field (at most 256 levels, each bin "
+             "holding one level at most) that is exactly Otsu over the grey values. skimage runs on "
+             "the field as a uint8 array where it is 8-bit (\"skimage on\": one bin per grey level, "
+             "what a user of an 8-bit micrograph gets; the same criterion, so the classes must be "
+             "equal pixel for pixel), else as float32. Thresholds: both report the largest grey level "
+             "of the darker class (skimage's uint8 thresholds are grey levels), the phase is `z > t` "
+             "(the brightest class). \"exact\" is Otsu over the distinct grey levels computed by "
+             "brute force in rational arithmetic (NumPy + Fractions). Particles: 8-connected "
+             "(`label(connectivity=2)`), those whose bounding box touches the border counted but left "
+             "out of the mean and median area (semvis' rule). Cells read semvis / skimage; \"on "
+             "semvis' phase\" is skimage's labelling of semvis' own mask (the labelling check "
+             "independent of the threshold), \"pipeline\" is skimage's threshold, mask, label and "
+             "regionprops end to end. A_A NumPy: the count of semvis' mask / all pixels.", "",
+             "| field | threshold | skimage on | t semvis | t skimage | t exact | px in another class | particles semvis / on semvis' phase / pipeline | touching border | mean area px | median area px | A_A semvis / NumPy / skimage | verdict |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    notes, timing, startups = [], [], []
+    for r in rows:
+        d = r.get("phase") or {}
+        if "skipped" in d and "file" not in d:
+            lines.append(f"| - | - | - | - | - | - | - | - | - | - | - | - | {d['skipped']} |")
+            continue
+        if d.get("skipped"):
+            lines.append(f"| {d['file']} ({d['shape'][1]}x{d['shape'][0]}) | {d['mode']} | - | refused: constant | "
+                         f"constant | - | - | - | - | - | - | - | skipped: constant field "
+                         f"({'both see it constant' if d['ok'] else '**check failed**'}) |")
+            continue
+        if d.get("failed"):
+            lines.append(f"| {d['file']} | {d['mode']} | | failed | | | | | | | | | **failed** |")
+            continue
+        p = d["particles"]
+        f3 = lambda i, fmt="{}": " / ".join("-" if x[i] is None else fmt.format(x[i])
+                                            for x in (p["semvis"], p["skimage_on_semvis_phase"], p["skimage_pipeline"]))
+        af = d["area_fraction"]
+        verdict = "equal" if r.get("check_ok") else f"**differs**: {d.get('tag', 'see below')}"
+        lines.append(
+            f"| {d['file']} ({d['shape'][1]}x{d['shape'][0]}) | {d['mode']} | {d['skimage_input']} | "
+            f"{fmt_t(d['semvis_thresholds'])} | {fmt_t(d['skimage_thresholds'])} | "
+            f"{fmt_t(d['exact_level_otsu']) if d['exact_level_otsu'] else '-'} | "
+            f"{d['class_px_differing']} | {f3(0)} | {f3(1)} | "
+            f"{f3(2, '{:.4f}')} | {f3(3, '{:g}')} | {af['semvis']:.6f} / {af['numpy']:.6f} / "
+            f"{af['skimage']:.6f} | {verdict} |")
+        if d["causes"]:
+            notes.append(f"- {d['file']}, {d['mode']}: " + "; ".join(d["causes"]) + ".")
+        rc = d.get("ratio_compute_over_semvis_wall")
+        startups.append((d.get("semvis_startup_s"), d.get("semvis_links_libtorch")))
+        timing.append(f"| {d['file']} | {d['mode']} | {d['skimage_input']} | {fmt_s(d['semvis_wall_s'])} | "
+                      f"{fmt_s(d['skimage_compute_s'])} | {fmt_s(d['skimage_wall_s'])} | "
+                      f"{'-' if rc is None else f'{rc:.1f}x'} | {ratio_txt(r.get('ratio'))} |")
+    checks = [r.get("phase") or {} for r in rows]
+    full = [c for c in checks if c.get("file") and not c.get("skipped") and not c.get("failed")]
+    if not full:
+        return lines
+    allof = lambda xs: "all" if all(xs) else "**not all**"
+    u8 = [c for c in full if c["skimage_input"] == "uint8"]
+    lev = [c for c in full if c.get("semvis_equals_level_otsu") is not None]
+    ex = [c for c in full if c["criterion"]["exact"]]
+    lines += ["", "Checks on every analysed field: "
+              + (f"8-bit fields ({len(u8)} of {len(full)} rows) with at most one grey level in each of "
+                 f"semvis' 256 bins ({allof(c['levels_per_bin_max'] <= 1 for c in u8)}); " if u8 else "")
+              + "semvis' A_A and class fractions equal to NumPy counts and its particles equal to "
+              f"skimage's labelling of its phase ({allof(c['semvis_consistent'] for c in full)}); "
+              "semvis' split the exact maximum of Otsu's criterion (sum over classes of S^2 / W) over "
+              "its 256-bin histogram with each bin's sum of the pixels' grey values, two and three "
+              f"classes, in rational arithmetic ({len([c for c in full if c['criterion']['semvis_is_best']])} "
+              f"of {len(full)}{'' if len(ex) == len(full) else f'; exact sums on {len(ex)}'}); "
+              "semvis' classes equal to those of the exact grey-level Otsu (brute force over the "
+              f"distinct levels) ({len([c for c in lev if c['semvis_equals_level_otsu']])} of {len(lev)}); "
+              f"height field shape = phase's ({allof(c['shape_equals_phase'] for c in full)})."]
+    bugs = [c for c in full if c.get("skimage_bug")]
+    if bugs:
+        lines += ["", "skimage's multi-Otsu first-moment error on the uint8 path: its histogram there "
+                  "starts at the image's minimum (`source_range='image'`), so bin 0 is the minimum grey "
+                  "level (never empty, not necessarily 0) and the indices are the grey levels minus the "
+                  "minimum (an affine image, so the right criterion), but `first_moment[0] = prob[0]` "
+                  f"scores bin 0 as index 1, not 0 ({SK_PRS}). Reproduced exactly on every field "
+                  "(criterion with the error: its thresholds = skimage's) and whether it changes the "
+                  "answer (against the same criterion without the error): " + "; ".join(
+                      f"{c['file']}: bin 0 = grey {c['skimage_bug']['bin0_grey']:g} "
+                      f"({c['skimage_bug']['bin0_px']} px, {c['skimage_bug']['bin0_share']:.3g} of the pixels), with the error "
+                      f"{fmt_t(c['skimage_bug']['bugged_thresholds'])}, without "
+                      f"{fmt_t(c['skimage_bug']['correct_thresholds'])}: reproduces skimage "
+                      f"{'yes' if c['skimage_bug']['reproduces_skimage'] else '**no**'}, changes the "
+                      f"answer {'**yes**' if c['skimage_bug']['changes_answer'] else 'no'}"
+                      for c in bugs) + "."]
+    if notes:
+        lines += ["", "Where they differ, and why:", ""] + notes
+    fp = [c for c in full if c.get("float_path")]
+    if fp:
+        def fptxt(c):
+            f = c["float_path"]
+            why = ("the maximum over bin indices" + (" with bin 0 scored as 1" if c["mode"] != "otsu" else "")
+                   + (": yes" if f["explained"] else ": **no**"))
+            return (f"{c['file']} {c['mode']}: {fmt_t(f['thresholds'])} (bins {f['bins']}; {why}), "
+                    f"{f['class_px_differing_from_semvis']} px in another class than semvis', A_A "
+                    f"{f['area_fraction']:.6f}")
+        lines += ["", "For reference only (not in the verdicts): skimage on the same 8-bit fields as "
+                  "float32, its float path, which makes 256 bins over [min, max] and scores the bin "
+                  "centres (an affine image of the bin indices) as levels and returns the centre of "
+                  "the split bin: where max - min < 255 the bins are narrower than a grey level, some "
+                  "stay empty and the index is not an affine function of the grey level, so this is "
+                  "not Otsu over the grey values (it is semvis' convention before its bins kept the "
+                  "sums of their values). Its split explained by that criterion, and its classes "
+                  "against semvis': " + "; ".join(fptxt(c) for c in fp) + "."]
+    ups = [u for u, _ in startups if u is not None]
+    lines += ["", "Time: semvis is the whole `semvis phase` process (start-up, TIFF decoding, databar "
+              "crop, the threshold, labelling and every statistic incl. the E562 grid and nearest "
+              "neighbours; its JSON reports no timing); skimage's compute is in-process threshold, mask, "
+              "label and regionprops only (no import, no reading, no conversion to uint8). Ratio = "
+              "skimage compute / semvis whole process (a lower bound of semvis' advantage); "
+              "whole-process ratio beside it (skimage's includes Python and its imports). "
+              + (f"Start-up of this semvis in the same run (`semvis --version`, median of 5): "
+                 f"{fmt_s(statistics.median(ups))}"
+                 + ("; this build links libtorch (ldd), whose loading is most of semvis' time here "
+                    "(the `startup` row: a build without it starts in about 2 ms)"
+                    if any(t for _, t in startups) else "") + "." if ups else ""), "",
+              "| field | threshold | skimage on | semvis CLI (whole process) | skimage compute | skimage whole process | ratio compute / semvis | ratio whole process |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"] + timing
+    return lines
+
+
 # ---------------------------------------------------------------- scaling
 
 
@@ -846,11 +1361,11 @@ def fit_and_plot(scaling, out_docs):
 def versions(gdal_py):
     v = {"python": platform.python_version()}
     for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib",
-                "whitebox_workflows"):
+                "whitebox_workflows", "skimage"):
         try:
             from importlib.metadata import version as mv
             name = {"sklearn": "scikit-learn", "igraph": "igraph",
-                    "whitebox_workflows": "whitebox-workflows"}.get(mod, mod)
+                    "whitebox_workflows": "whitebox-workflows", "skimage": "scikit-image"}.get(mod, mod)
             v[mod] = mv(name)
         except Exception as e:  # noqa: BLE001  (record what is missing rather than fail)
             v[mod] = f"missing ({e})"
@@ -934,6 +1449,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
     if ARBITRATION:
         lines += ["", "NVG disagreements with ts2vg, decided by the definition in exact rational "
                   "arithmetic: " + "; ".join(ARBITRATION) + "."]
+    lines += phase_report()
     lines += ["", "## Scaling", ""]
     sn, st = scaling.get("network"), scaling.get("triads")
     sa = scaling.get("network_all_cells")
@@ -973,6 +1489,14 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
               "MEM driver) is the work a GIS user would do; it does not implement this network's "
               "definition, so its counts are shown, not required equal. The NumPy reference implements "
               "the definition exactly (int64, multiplied through by the denominators) and must equal.",
+              "- Phase: semvis' Otsu and multi-Otsu score the 256-bin histogram over [min, max] with "
+              "each bin's sum of its pixels' grey values, so the class means are those of the grey "
+              "levels themselves (crates/semvis-image/src/threshold.rs): on 8-bit fields exactly Otsu "
+              "over the grey values, which skimage computes on the uint8 array (one bin per level), "
+              "so skimage runs on uint8 for 8-bit fields and on float32 otherwise; the threshold is "
+              "the largest grey level of the darker class and the phase the brightest class, `z > t`; "
+              "the field is the databar-cropped height field semvis analyses. Micrographs: every "
+              "page of every file in the shared folder, the constant (blank) ones recorded as skipped.",
               f"- GDAL: {gdal_note or 'Debian python3-gdal ' + vers.get('gdal (python3-gdal)', '')}.",
               "", "## Versions", ""]
     lines += [f"- {k}: {v}" for k, v in vers.items()]
@@ -1027,13 +1551,19 @@ def keep_earlier_groups(groups, scaling):
             scaling.setdefault(key, val)
 
 
+# the executables each group runs
+NEEDS = {"startup": [SEMVIS], "vg1d": [LIB], "triads": [SEMVIS, LIB], "hurst": [LIB],
+         "models": [LIB_MODELS], "terrain": [LIB], "network": [LIB], "phase": [SEMVIS],
+         "scaling": [LIB]}
+
+
 def main():
     if "--rewrite-report" in sys.argv:
         return rewrite_report()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
-    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,scaling",
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,scaling",
                     help="comma-separated groups to run")
     a = ap.parse_args()
     q = a.quick
@@ -1068,10 +1598,14 @@ def main():
     WORK.mkdir(parents=True, exist_ok=True)
     docs = ROOT / "docs"
     docs.mkdir(exist_ok=True)
-    for exe in (SEMVIS, LIB, LIB_MODELS):
+    groups = a.only.split(",")
+    for g in groups:
+        if g not in NEEDS:
+            sys.exit(f"unknown group {g!r}")
+    # only what the chosen groups run (e.g. `--only phase` needs the semvis command alone)
+    for exe in dict.fromkeys(e for g in groups for e in NEEDS[g]):
         if not exe.exists():
             sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and benches/peers/peers*.rs)")
-    groups = a.only.split(",")
     LOAD_AT_START[:] = [round(x, 2) for x in os.getloadavg()]
     t0 = time.perf_counter()
     gdal_py, gdal_note = (gdal_python() if "terrain" in groups else (None, "not run"))
@@ -1092,6 +1626,8 @@ def main():
             bench_terrain(cfg, gdal_py)
         elif g == "network":
             bench_network(cfg)
+        elif g == "phase":
+            bench_phase(cfg)
         elif g == "scaling":
             scaling = bench_scaling(cfg, docs)
         else:

@@ -58,6 +58,9 @@ enum Command {
     Train(cmd::train::Args),
     /// Predict carbide content of new specimens with models saved by `train`.
     Predict(cmd::predict::Args),
+    /// Ground-truth study: synthetic specimens of known carbide content through analyze, join and
+    /// train, scored against the truth (`make validate`, docs/validation.md).
+    Validate(cmd::validate::Args),
     // New commands: one variant here, one arm in `main`, one module in cmd/.
 }
 
@@ -68,6 +71,7 @@ pub enum ModelsCommand {
     Train(cmd::train::Args),
     Predict(cmd::predict::Args),
     Reproduce(cmd::reproduce::Args),
+    Validate(cmd::validate::Args),
 }
 
 /// Runs a [`ModelsCommand`]: in `semvis-models` the command itself, in `semvis` a hand-over.
@@ -114,6 +118,7 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::Train(args) => run_models(ModelsCommand::Train(args)),
         Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
+        Command::Validate(args) => run_models(ModelsCommand::Validate(args)),
         // New command arms above this line.
     };
     match result {

@@ -213,6 +213,8 @@ struct Task {
 pub(crate) struct TableNames {
     features: String,
     errors: String,
+    /// Per-specimen phase statistics: only for whole runs (a shard may hold part of a specimen).
+    specimens: Option<String>,
 }
 
 impl TableNames {
@@ -220,6 +222,7 @@ impl TableNames {
         TableNames {
             features: "features.csv".into(),
             errors: "errors.csv".into(),
+            specimens: Some("specimens.csv".into()),
         }
     }
 
@@ -227,6 +230,7 @@ impl TableNames {
         TableNames {
             features: format!("features.{}.csv", shard.tag()),
             errors: format!("errors.{}.csv", shard.tag()),
+            specimens: None,
         }
     }
 }
@@ -496,6 +500,25 @@ pub(crate) fn write_rows(
     }
     w(&fp, csv_bytes(&header, &features))?;
     w(&ep, csv_bytes(&["file", "stage", "message"], &errors))?;
+    if let Some(name) = &tables.specimens {
+        let col = |c: &str| FEATURE_COLUMNS.iter().position(|n| *n == c).expect(c);
+        let (file, area, point) = (col("file"), col("area_fraction"), col("point_fraction"));
+        let fields: Vec<(String, f64, f64)> = features
+            .iter()
+            .map(|r| {
+                let num = |i: usize| r[i].parse().unwrap_or(f64::NAN);
+                (r[file].clone(), num(area), num(point))
+            })
+            .collect();
+        let rows: Vec<Vec<String>> = super::specimens::specimen_phase_summaries(&fields)
+            .iter()
+            .map(|s| s.cells())
+            .collect();
+        w(
+            &out_dir.join(name),
+            csv_bytes(&super::specimens::SPECIMEN_COLUMNS, &rows),
+        )?;
+    }
     let sidecar = Protocol {
         parameter_hash: Some(parameter_hash(options)),
         semvis_version: Some(crate::VERSION.to_string()),

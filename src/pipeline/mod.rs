@@ -39,6 +39,10 @@
 //! - `errors.csv`: `file,stage,message`, one row per failed image (stages read, network, measures,
 //!   fractal, figures) and per skipped non-micrograph (stage `skipped`; these do not count as
 //!   failures). Both CSVs are rebuilt atomically from the JSONs at the end of a run.
+//! - `specimens.csv`: per specimen (images grouped by [`specimen_of_file`], as `predict
+//!   --features` groups them), the fields' mean area fraction and the ASTM E562 statistics of their
+//!   point fractions (mean, sd, 95 % CI, relative accuracy): [`specimens`], [`SPECIMEN_COLUMNS`].
+//!   Not written per shard; `semvis merge` writes it.
 //! - with figures: `<name>.surface.png`, `<name>.network.png`, `<name>.hurst.png`; with edges:
 //!   `<name>.edges` (the network's edge list, "u v" per line, node ids as in the JSON's node list
 //!   order).
@@ -54,7 +58,7 @@
 //! features row), [`stages`] (one function per stage), [`discover`] (finding micrographs),
 //! [`batch`] (batches, resumable results, the tables), [`manifest`] (frozen file lists and their
 //! shards, for job arrays), [`merge`] (the shards' results into one pair of tables), [`join`]
-//! (image features to specimens).
+//! (image features to specimens), [`specimens`] (per-specimen phase statistics).
 
 pub mod batch;
 pub mod discover;
@@ -62,7 +66,9 @@ pub mod join;
 pub mod manifest;
 pub mod merge;
 pub mod options;
+pub mod predict;
 pub mod record;
+pub mod specimens;
 pub mod stages;
 
 pub use batch::{
@@ -75,10 +81,12 @@ pub use join::{
 pub use manifest::{Manifest, ManifestEntry, ManifestError, ShardSpec};
 pub use merge::{merge_results, MergeError, MergeProblem, MergeSummary};
 pub use options::{image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, PRESETS};
+pub use predict::{predictions_csv, PREDICTION_COLUMNS};
 pub use record::{
     Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId, NetworkInfo, Stage,
     StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS,
 };
+pub use specimens::{specimen_phase_summaries, SpecimenPhase, SPECIMEN_COLUMNS};
 pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};
 
 use std::path::{Path, PathBuf};

@@ -20,8 +20,9 @@ use std::sync::Mutex;
 #[command(after_help = "\
 Per image: height field -> exact 3D visibility network -> network measures -> Hurst exponents and
 box counting. Writes OUT/<name>.json (every number, parameters and their hash, calibration, crop,
-timings, version), OUT/features.csv (one row per image, sorted by file) and OUT/errors.csv
-(file,stage,message; non-micrographs appear with stage `skipped`). Re-running skips images whose
+timings, version), OUT/features.csv (one row per image, sorted by file), OUT/errors.csv
+(file,stage,message; non-micrographs appear with stage `skipped`) and OUT/specimens.csv (per
+specimen, i.e. file-name prefix: mean area fraction, ASTM E562 point-count mean, sd, 95 % CI). Re-running skips images whose
 JSON holds the same parameters and input content; --force recomputes.
 
 Sharded (job arrays): `--manifest M --shard K/N` analyses the K-th of N shards of a manifest made

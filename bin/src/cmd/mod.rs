@@ -24,4 +24,7 @@ pub mod synth;
 #[allow(dead_code)]
 pub mod train;
 pub mod triads;
+// Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
+#[allow(dead_code)]
+pub mod validate;
 pub mod vg1d;

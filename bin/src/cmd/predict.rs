@@ -73,39 +73,6 @@ fn check_protocol(trained: &Trained, features: &std::path::Path, allow: bool) ->
     }
 }
 
-/// The predictions as CSV bytes (shortest round-trip numbers, quoted where a cell needs it).
-fn csv_bytes(rows: &[&RowPrediction], with_specimen: bool) -> Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header = vec![
-        "prediction",
-        "lower",
-        "upper",
-        "mr",
-        "nn",
-        "gp",
-        "in_domain",
-        "leverage",
-        "outside",
-    ];
-    if with_specimen {
-        header.insert(0, "specimen");
-    }
-    w.write_record(&header)?;
-    for r in rows {
-        let p = &r.prediction;
-        let mut record: Vec<String> = Vec::with_capacity(header.len());
-        if with_specimen {
-            record.push(r.specimen.clone().unwrap_or_default());
-        }
-        record.extend([p.hybrid, p.lower, p.upper, p.mr, p.nn, p.gp].map(|v| v.to_string()));
-        record.push(r.domain.in_domain.to_string());
-        record.push(r.domain.leverage.map(|h| h.to_string()).unwrap_or_default());
-        record.push(r.domain.describe());
-        w.write_record(&record)?;
-    }
-    w.into_inner().context("predictions CSV")
-}
-
 pub fn run(args: Args) -> Result<ExitCode> {
     let trained = Trained::load(&args.model)?;
     let mut table = Table::read(&args.csv)?;
@@ -165,7 +132,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .iter()
         .filter(|p| !args.strict_domain || p.domain.in_domain)
         .collect();
-    let csv = csv_bytes(&kept, with_specimen)?;
+    let csv = semvis::pipeline::predictions_csv(&kept, with_specimen);
     match &args.out {
         Some(path) => semvis::output::write_atomic(path, &csv)
             .with_context(|| format!("{}: cannot write predictions", path.display()))?,

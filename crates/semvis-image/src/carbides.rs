@@ -192,16 +192,34 @@ pub fn carbide_grey(
     Ok((grey, truth))
 }
 
-/// A carbide micrograph as an uncompressed grey TIFF (8 or 16 bit, the pixel size in its
-/// resolution tags when given) and its truth.
+/// A carbide micrograph as an uncompressed grey TIFF (8 or 16 bit) as an FEI instrument writes
+/// it: the scanned area, an FEI-like databar below it (`max(rows / 8, 8)` rows) and FEI INI
+/// metadata (tag 34682: `[Image] ResolutionY` = the scanned rows, so `crop auto` removes the bar;
+/// `[Scan] PixelWidth` and the resolution tags = `pixel_size_m` when given; 15 kV, 10 mm), and its
+/// truth (of the scanned area).
 pub fn carbide_tiff(
     spec: &CarbideSpec,
     bits: crate::micrograph::BitDepth,
     pixel_size_m: Option<f64>,
 ) -> Result<(Vec<u8>, CarbideTruth), ImageError> {
-    use crate::micrograph::{grey_tiff_bytes, BitDepth};
-    let (grey, truth) = carbide_grey(spec, bits == BitDepth::Sixteen)?;
-    Ok((grey_tiff_bytes(&grey, bits, pixel_size_m)?, truth))
+    use crate::micrograph::{
+        draw_databar, fei_metadata, grey_tiff_bytes_tagged, BitDepth, DatabarStyle,
+    };
+    let sixteen = bits == BitDepth::Sixteen;
+    let (grey, truth) = carbide_grey(spec, sixteen)?;
+    let bar = (spec.rows / 8).max(8);
+    let mut written = Array2::zeros((spec.rows + bar, spec.cols));
+    written
+        .slice_mut(ndarray::s![..spec.rows, ..])
+        .assign(&grey);
+    let full = if sixteen { u16::MAX } else { 255 };
+    draw_databar(&mut written, spec.rows, DatabarStyle::FeiBand, full);
+    let meta = fei_metadata(spec.cols, spec.rows, pixel_size_m, 15_000.0, 0.01);
+    let tags = [(crate::tiffmeta::TAG_FEI_HELIOS, meta.as_str())];
+    Ok((
+        grey_tiff_bytes_tagged(&written, bits, pixel_size_m, &tags)?,
+        truth,
+    ))
 }
 
 impl CarbideTruth {

@@ -137,28 +137,38 @@ pub fn micrograph_grey(spec: &MicrographSpec) -> Result<Array2<u16>, ImageError>
         });
     let span = if hi > lo { hi - lo } else { 1.0 };
     let h = spec.rows + spec.databar_rows;
-    let (ink, paper) = match spec.databar_style {
-        DatabarStyle::ZeissBox => (0.0, full),
-        DatabarStyle::FeiBand => (full, 0.0),
-    };
-    Ok(Array2::from_shape_fn((h, spec.cols), |(y, x)| {
+    let mut grey = Array2::from_shape_fn((h, spec.cols), |(y, x)| {
         if y < spec.rows {
             let t = (surface[[y, x]] as f64 - lo) / span;
             (full * (0.08 + 0.84 * t)).round() as u16
         } else {
-            let r = y - spec.rows;
-            let rule = r == 0
-                || (spec.databar_style == DatabarStyle::ZeissBox && r + 1 == spec.databar_rows);
+            0
+        }
+    });
+    draw_databar(&mut grey, spec.rows, spec.databar_style, full as u16);
+    Ok(grey)
+}
+
+/// Draws a fake databar over the rows of `grey` from `first_row` down: a rule line and blocks of
+/// "glyphs", black on white (Zeiss) or white on black (FEI), `full` being the white level.
+pub fn draw_databar(grey: &mut Array2<u16>, first_row: usize, style: DatabarStyle, full: u16) {
+    let rows = grey.nrows().saturating_sub(first_row);
+    let (ink, paper) = match style {
+        DatabarStyle::ZeissBox => (0, full),
+        DatabarStyle::FeiBand => (full, 0),
+    };
+    for r in 0..rows {
+        for x in 0..grey.ncols() {
+            let rule = r == 0 || (style == DatabarStyle::ZeissBox && r + 1 == rows);
             // Glyph blocks: 3-pixel cells, a fixed pattern inside a margin of 2 rows.
             let glyph = r >= 2
-                && r + 2 < spec.databar_rows
+                && r + 2 < rows
                 && x % 8 < 5
                 && ((x / 8) * 7 + r / 3) % 3 != 0
                 && (r / 3) % 2 == 0;
-            let v = if rule || glyph { ink } else { paper };
-            v as u16
+            grey[[first_row + r, x]] = if rule || glyph { ink } else { paper };
         }
-    }))
+    }
 }
 
 /// Best rational approximation n/d with both fitting in u32 (d a power of ten).
@@ -180,6 +190,17 @@ pub fn grey_tiff_bytes(
     bits: BitDepth,
     pixel_size_m: Option<f64>,
 ) -> Result<Vec<u8>, ImageError> {
+    grey_tiff_bytes_tagged(grey, bits, pixel_size_m, &[])
+}
+
+/// [`grey_tiff_bytes`] with extra ASCII tags `(tag number, text)`, e.g. a vendor's metadata
+/// (FEI's INI text in tag 34682, [`fei_metadata`]).
+pub fn grey_tiff_bytes_tagged(
+    grey: &Array2<u16>,
+    bits: BitDepth,
+    pixel_size_m: Option<f64>,
+    ascii_tags: &[(u16, &str)],
+) -> Result<Vec<u8>, ImageError> {
     use tiff::encoder::{colortype, TiffEncoder};
     let (h, w) = grey.dim();
     let mut out = std::io::Cursor::new(Vec::new());
@@ -195,6 +216,11 @@ pub fn grey_tiff_bytes(
             if let Some(r) = px_per_cm {
                 img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
             }
+            for &(tag, text) in ascii_tags {
+                img.encoder()
+                    .write_tag(tiff::tags::Tag::Unknown(tag), text)
+                    .map_err(terr)?;
+            }
             img.write_data(&data).map_err(terr)?;
         }
         BitDepth::Sixteen => {
@@ -205,10 +231,47 @@ pub fn grey_tiff_bytes(
             if let Some(r) = px_per_cm {
                 img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
             }
+            for &(tag, text) in ascii_tags {
+                img.encoder()
+                    .write_tag(tiff::tags::Tag::Unknown(tag), text)
+                    .map_err(terr)?;
+            }
             img.write_data(&data).map_err(terr)?;
         }
     }
     Ok(out.into_inner())
+}
+
+/// FEI / Thermo Fisher INI metadata (the text of TIFF tag 34682) for a `cols x rows` scan with
+/// square pixels of `pixel_size_m` metres (no `[Scan]` section when `None`): `[System]`, `[Beam]
+/// HV` (volts), `[Stage] WorkingDistance` (metres), `[Scan] PixelWidth/PixelHeight` (metres),
+/// `[Image] ResolutionX/Y` (the scanned pixels, so a databar below them is cropped by the
+/// metadata).
+pub fn fei_metadata(
+    cols: usize,
+    rows: usize,
+    pixel_size_m: Option<f64>,
+    beam_voltage_v: f64,
+    working_distance_m: f64,
+) -> String {
+    let Some(pixel_size_m) = pixel_size_m else {
+        return format!(
+            "[System]\r\nType=SEM\r\nSystemType=semvis synthetic\r\n\
+             [Beam]\r\nHV={beam_voltage_v}\r\n\
+             [Stage]\r\nWorkingDistance={working_distance_m:e}\r\n\
+             [Image]\r\nResolutionX={cols}\r\nResolutionY={rows}\r\n"
+        );
+    };
+    format!(
+        "[User]\r\nDate=12/16/2026\r\nTime=10:00:00 AM\r\n\
+         [System]\r\nType=SEM\r\nSystemType=semvis synthetic\r\n\
+         [Beam]\r\nHV={beam_voltage_v}\r\nBeam=EBeam\r\n\
+         [EBeam]\r\nHV={beam_voltage_v}\r\nHFW={hfw:e}\r\n\
+         [Stage]\r\nWorkingDistance={working_distance_m:e}\r\n\
+         [Scan]\r\nPixelWidth={pixel_size_m:e}\r\nPixelHeight={pixel_size_m:e}\r\nHorFieldsize={hfw:e}\r\n\
+         [Image]\r\nResolutionX={cols}\r\nResolutionY={rows}\r\n",
+        hfw = pixel_size_m * cols as f64
+    )
 }
 
 /// Encodes the micrograph as a file (bytes). Returns the bytes and the grey levels written.

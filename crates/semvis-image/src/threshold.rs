@@ -4,6 +4,13 @@
 //!
 //! A threshold is the largest grey level of the darker class, so `z > t` is exactly the brighter
 //! class. Ties in the between-class variance go to the first (darkest) split.
+//!
+//! The class means are those of the pixels' own grey levels (each bin keeps the sum of its
+//! values), not of bin indices: an 8-bit image spanning fewer than 256 levels puts its levels on
+//! bins that are not evenly spaced, and index means would move the split (by 2 levels and 3.3
+//! points of area fraction on the shared Zeiss 512 micrograph, against Otsu over the grey values
+//! themselves, which scikit-image computes on the uint8 array). For integer images of at most 256
+//! levels the criterion is then exactly Otsu's over the grey values.
 
 use ndarray::Array2;
 
@@ -30,9 +37,10 @@ pub enum ThresholdError {
     NonFinite,
 }
 
-/// The 256-bin histogram of an image with the largest value seen in each bin.
+/// The 256-bin histogram of an image with the sum and the largest of the values in each bin.
 struct Histogram {
     counts: [f64; BINS],
+    sums: [f64; BINS],
     top: [f64; BINS],
 }
 
@@ -54,11 +62,14 @@ fn histogram(z: &Array2<f32>) -> Result<Histogram, ThresholdError> {
     let bin = |v: f64| (((v - lo) / (hi - lo) * BINS as f64) as usize).min(BINS - 1);
     let mut h = Histogram {
         counts: [0.0; BINS],
+        sums: [0.0; BINS],
         top: [f64::NEG_INFINITY; BINS],
     };
     for &v in z.iter() {
         let b = bin(v as f64);
         h.counts[b] += 1.0;
+        // Relative to the minimum: the sums stay small and exact for integer levels.
+        h.sums[b] += v as f64 - lo;
         h.top[b] = h.top[b].max(v as f64);
     }
     Ok(h)
@@ -75,16 +86,17 @@ impl Histogram {
 }
 
 /// Otsu's threshold: the split of the histogram maximising the between-class variance
-/// `w0 w1 (mu0 - mu1)^2` (bin indices as grey levels); the largest grey level of the dark class.
+/// `w0 w1 (mu0 - mu1)^2` (class means of the pixels' grey levels); the largest grey level of the
+/// dark class.
 pub fn otsu(z: &Array2<f32>) -> Result<f64, ThresholdError> {
     let h = histogram(z)?;
     let total: f64 = h.counts.iter().sum();
-    let sum_all: f64 = (0..BINS).map(|i| i as f64 * h.counts[i]).sum();
+    let sum_all: f64 = h.sums.iter().sum();
     let (mut w0, mut sum0) = (0.0, 0.0);
     let (mut best, mut best_t) = (-1.0, 0);
     for (t, &count) in h.counts.iter().enumerate().take(BINS - 1) {
         w0 += count;
-        sum0 += t as f64 * count;
+        sum0 += h.sums[t];
         let w1 = total - w0;
         if w0 == 0.0 || w1 == 0.0 {
             continue;
@@ -107,12 +119,12 @@ pub fn multi_otsu(z: &Array2<f32>, classes: usize) -> Result<Vec<f64>, Threshold
         return Err(ThresholdError::Classes { classes });
     }
     let h = histogram(z)?;
-    // Prefix sums of weight and of bin-weighted weight: class (a..=b) in O(1).
+    // Prefix sums of weight and of grey level: class (a..=b) in O(1).
     let mut w = [0.0; BINS + 1];
     let mut m = [0.0; BINS + 1];
     for i in 0..BINS {
         w[i + 1] = w[i] + h.counts[i];
-        m[i + 1] = m[i] + i as f64 * h.counts[i];
+        m[i + 1] = m[i] + h.sums[i];
     }
     // A class's share of the criterion; empty classes are not allowed.
     let score = |a: usize, b: usize| {
@@ -171,6 +183,61 @@ mod tests {
         assert_eq!(otsu(&z).unwrap(), 10.0);
         // Three classes: the middle class splits off.
         assert_eq!(multi_otsu(&z, 3).unwrap().len(), 2);
+    }
+
+    /// Otsu over the distinct grey levels themselves, by brute force (ties to the darkest).
+    fn otsu_over_levels(v: &[f32]) -> f64 {
+        let mut levels: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup();
+        let n = v.len() as f64;
+        let (mut best, mut best_t) = (-1.0, levels[0]);
+        for &t in &levels[..levels.len() - 1] {
+            let (dark, bright): (Vec<f64>, Vec<f64>) =
+                v.iter().map(|&x| x as f64).partition(|&x| x <= t);
+            let (w0, w1) = (dark.len() as f64 / n, bright.len() as f64 / n);
+            let mu0 = dark.iter().sum::<f64>() / dark.len() as f64;
+            let mu1 = bright.iter().sum::<f64>() / bright.len() as f64;
+            let between = w0 * w1 * (mu0 - mu1).powi(2);
+            if between > best * (1.0 + 1e-12) {
+                (best, best_t) = (between, t);
+            }
+        }
+        best_t
+    }
+
+    #[test]
+    fn otsu_is_otsu_over_the_grey_levels_when_the_image_spans_few_of_them() {
+        // 8-bit images spanning 20 to 251 levels: bins are narrower than a level and unevenly
+        // filled, yet the split is the one over the levels themselves.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for (case, span) in [20.0, 57.0, 120.0, 170.0, 200.0, 215.0, 229.0, 240.0, 251.0]
+            .iter()
+            .cycle()
+            .take(36)
+            .enumerate()
+        {
+            let v: Vec<f32> = (0..900)
+                .map(|i| {
+                    // Two skewed modes, squared so that the occupied levels are uneven.
+                    let u = next();
+                    let base = if i % 3 == 0 {
+                        0.65 + 0.35 * u
+                    } else {
+                        0.5 * u * u
+                    };
+                    (30.0 + (base * span).round()) as f32
+                })
+                .collect();
+            let z = Array2::from_shape_vec((30, 30), v.clone()).unwrap();
+            assert_eq!(otsu(&z).unwrap(), otsu_over_levels(&v), "case {case}");
+        }
     }
 
     #[test]

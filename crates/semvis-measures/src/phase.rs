@@ -76,7 +76,7 @@ pub struct PhaseOptions {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PhaseError {
     /// No threshold (a constant image, a non-finite grey level).
-    #[error("{0}")]
+    #[error(transparent)]
     Threshold(#[from] ThresholdError),
     /// The grid has no point, or more points than the image has pixels.
     #[error("point grid {rows}x{cols} does not fit a {height}x{width} image")]

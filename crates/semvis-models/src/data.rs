@@ -19,8 +19,12 @@ pub enum ModelError {
     #[error("statistics: {0}")]
     Stats(String),
     /// libtorch reported an error.
+    #[cfg(feature = "torch")]
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
+    /// Training the network needs libtorch, and this build has none (feature `torch`).
+    #[error("training the neural network needs libtorch: this build of semvis-models has no `torch` feature (the semvis-models executable, `semvis train`, has it); loading and predicting need no libtorch")]
+    NeedsLibtorch,
     /// Reading or writing a model file failed.
     #[error("{path}: {message}")]
     File { path: PathBuf, message: String },

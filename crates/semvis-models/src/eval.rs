@@ -509,6 +509,10 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(
+        not(feature = "torch"),
+        ignore = "trains the network: needs --features torch"
+    )]
     fn nested_loo_of_the_stacked_hybrid_equals_a_loop_refitting_it_without_each_row() {
         let d = noisy();
         let s = quick(Combination::Stacked);
@@ -552,6 +556,10 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(
+        not(feature = "torch"),
+        ignore = "trains the network: needs --features torch"
+    )]
     fn interval_coverage_counts_rows_inside_intervals_built_without_them() {
         let d = noisy();
         let s = quick(Combination::Equal);
@@ -574,6 +582,10 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(
+        not(feature = "torch"),
+        ignore = "trains the network: needs --features torch"
+    )]
     fn stacking_puts_all_weight_on_an_exact_learner() {
         // Noiseless linear data: MR's out-of-fold predictions are exact, so the stacked weights
         // are (1, 0, 0, 0) in every fold and the hybrid's CV predictions are MR's.

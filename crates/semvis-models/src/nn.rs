@@ -10,11 +10,7 @@
 //! JSON reloads and predicts the same numbers to the last bit.
 
 use crate::data::{Dataset, MinMax, ModelError};
-use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tch::{Kind, Tensor};
 
 /// Settings of [`Nn::fit`]; the defaults are the article's Table 1.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -116,182 +112,7 @@ impl Nn {
                 s.len()
             )));
         }
-        // Single-threaded libtorch: bit-exact results whatever the machine; the tensors are tiny.
-        tch::set_num_threads(1);
-        let n = data.len();
-        let kn = subsets.len();
-        let n_in = data.features.len();
-        let sizes = [n_in, config.hidden[0], config.hidden[1], 1];
-        let act = config.activation;
-        let mut scalers = Vec::with_capacity(kn);
-        let mut xs_flat = Vec::with_capacity(kn * n * n_in);
-        let mut ys_flat = Vec::with_capacity(kn * n);
-        let mut member = vec![0.0f64; kn * n];
-        for (k, rows) in subsets.iter().enumerate() {
-            let sub = data.subset(rows);
-            let x_scale = MinMax::fit(&sub.x);
-            let y_min = sub.y.iter().copied().fold(f64::INFINITY, f64::min);
-            let y_max = sub.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let y_range = if y_max > y_min { y_max - y_min } else { 1.0 };
-            for r in 0..n {
-                xs_flat.extend(x_scale.scale(&data.x[r]));
-                ys_flat.push((data.y[r] - y_min) / y_range);
-            }
-            for &r in rows {
-                member[k * n + r] = 1.0;
-            }
-            scalers.push((x_scale, y_min, y_range));
-        }
-        let xs = Tensor::from_slice(&xs_flat).reshape([kn as i64, n as i64, n_in as i64]);
-        let ys = Tensor::from_slice(&ys_flat).reshape([kn as i64, n as i64, 1]);
-        let member = Tensor::from_slice(&member).reshape([kn as i64, n as i64, 1]);
-        let xs_rows = xs.reshape([(kn * n) as i64, 1, n_in as i64]);
-        let ys_rows = ys.reshape([(kn * n) as i64, 1, 1]);
-        // Initial weights from our own seeded generator (not libtorch's global one): every network
-        // starts as a lone fit with this seed would, whichever batch it is in.
-        let mut rngs: Vec<ChaCha8Rng> = (0..kn)
-            .map(|_| ChaCha8Rng::seed_from_u64(config.seed))
-            .collect();
-        let mut blocks: Vec<(Vec<f64>, usize)> = Vec::new();
-        for layer in 0..3 {
-            let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
-            let bound = 1.0 / (fan_in as f64).sqrt();
-            let mut w = vec![0.0; kn * fan_in * fan_out];
-            let mut b = vec![0.0; kn * fan_out];
-            for (k, rng) in rngs.iter_mut().enumerate() {
-                // Drawn as w[out][in], stored transposed ([in, out]) for batched matmul.
-                for o in 0..fan_out {
-                    for i in 0..fan_in {
-                        w[k * fan_in * fan_out + i * fan_out + o] = rng.gen_range(-bound..bound);
-                    }
-                }
-                for o in 0..fan_out {
-                    b[k * fan_out + o] = rng.gen_range(-bound..bound);
-                }
-            }
-            blocks.push((w, fan_in * fan_out));
-            blocks.push((b, fan_out));
-        }
-        // All parameters of network k in one row of a leaf tensor [K, total]: one optimiser update
-        // per step instead of six, which matters since libtorch's per-call overhead dominates.
-        let total: usize = blocks.iter().map(|b| b.1).sum();
-        let mut flat_init = Vec::with_capacity(kn * total);
-        for k in 0..kn {
-            for (values, len) in &blocks {
-                flat_init.extend_from_slice(&values[k * len..(k + 1) * len]);
-            }
-        }
-        let mut flat = Tensor::from_slice(&flat_init)
-            .reshape([kn as i64, total as i64])
-            .set_requires_grad(true);
-        let views = |flat: &Tensor| -> Vec<Tensor> {
-            let mut offset = 0i64;
-            let mut out = Vec::with_capacity(6);
-            for layer in 0..3 {
-                let (fan_in, fan_out) = (sizes[layer] as i64, sizes[layer + 1] as i64);
-                out.push(
-                    flat.narrow(1, offset, fan_in * fan_out)
-                        .reshape([kn as i64, fan_in, fan_out]),
-                );
-                offset += fan_in * fan_out;
-                out.push(
-                    flat.narrow(1, offset, fan_out)
-                        .reshape([kn as i64, 1, fan_out]),
-                );
-                offset += fan_out;
-            }
-            out
-        };
-        let mut velocity = flat.zeros_like();
-        let mut active = vec![true; kn];
-        let mut epochs = vec![0usize; kn];
-        let mut max_err = vec![f64::INFINITY; kn];
-        let mut orders: Vec<Vec<usize>> = subsets.to_vec();
-        let steps = subsets.iter().map(Vec::len).max().unwrap_or(0);
-        for epoch in 0..=config.max_epochs {
-            let err = tch::no_grad(|| {
-                ((forward(&views(&flat), &xs, act) - &ys).abs() * &member).amax([1, 2], false)
-            });
-            let err = Vec::<f64>::try_from(err)?;
-            for k in 0..kn {
-                if !active[k] {
-                    continue;
-                }
-                if !err[k].is_finite() {
-                    return Err(ModelError::Numerical("network training diverged".into()));
-                }
-                max_err[k] = err[k];
-                epochs[k] = epoch;
-                if err[k] <= config.tolerance || epoch == config.max_epochs {
-                    active[k] = false;
-                }
-            }
-            if !active.contains(&true) {
-                break;
-            }
-            for k in 0..kn {
-                if active[k] {
-                    orders[k].shuffle(&mut rngs[k]);
-                }
-            }
-            for t in 0..steps {
-                let mut index = vec![0i64; kn];
-                let mut mask = vec![0.0f64; kn];
-                for k in 0..kn {
-                    if active[k] && t < orders[k].len() {
-                        index[k] = (k * n + orders[k][t]) as i64;
-                        mask[k] = 1.0;
-                    }
-                }
-                let index = Tensor::from_slice(&index);
-                let mask = Tensor::from_slice(&mask).reshape([kn as i64, 1, 1]);
-                let x = xs_rows.index_select(0, &index);
-                let y = ys_rows.index_select(0, &index);
-                let loss = ((forward(&views(&flat), &x, act) - y).square() * &mask)
-                    .sum(Kind::Double)
-                    * 0.5;
-                loss.backward();
-                let mask = mask.reshape([kn as i64, 1]);
-                tch::no_grad(|| {
-                    let g = flat.grad();
-                    // PyTorch SGD, v <- momentum v + g; p <- p - lr v, on unmasked networks only.
-                    velocity += (&velocity * (config.momentum - 1.0) + &g) * &mask;
-                    flat -= &velocity * &mask * config.learning_rate;
-                    flat.zero_grad();
-                });
-            }
-        }
-        let params = views(&flat.detach());
-        let mut nets = Vec::with_capacity(kn);
-        for (k, (x_scale, y_min, y_range)) in scalers.into_iter().enumerate() {
-            let mut layers = Vec::new();
-            for layer in 0..3 {
-                let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
-                let w =
-                    Vec::<f64>::try_from(params[2 * layer].get(k as i64).detach().flatten(0, -1))?;
-                let b = Vec::<f64>::try_from(
-                    params[2 * layer + 1].get(k as i64).detach().flatten(0, -1),
-                )?;
-                layers.push(Layer {
-                    w: (0..fan_out)
-                        .map(|o| (0..fan_in).map(|i| w[i * fan_out + o]).collect())
-                        .collect(),
-                    b,
-                });
-            }
-            nets.push(Nn {
-                features: data.features.clone(),
-                config: config.clone(),
-                x_scale,
-                y_min,
-                y_range,
-                layers,
-                epochs: epochs[k],
-                converged: max_err[k] <= config.tolerance,
-                max_scaled_error: max_err[k],
-            });
-        }
-        Ok(nets)
+        fit_many_torch(data, subsets, config)
     }
 
     /// Predicts one row of raw features (target units).
@@ -335,9 +156,202 @@ impl Nn {
     }
 }
 
+/// The batched training of [`Nn::fit_many`] (checked arguments) on libtorch.
+#[cfg(feature = "torch")]
+fn fit_many_torch(
+    data: &Dataset,
+    subsets: &[Vec<usize>],
+    config: &NnConfig,
+) -> Result<Vec<Nn>, ModelError> {
+    use rand::seq::SliceRandom;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use tch::{Kind, Tensor};
+    // Single-threaded libtorch: bit-exact results whatever the machine; the tensors are tiny.
+    tch::set_num_threads(1);
+    let n = data.len();
+    let kn = subsets.len();
+    let n_in = data.features.len();
+    let sizes = [n_in, config.hidden[0], config.hidden[1], 1];
+    let act = config.activation;
+    let mut scalers = Vec::with_capacity(kn);
+    let mut xs_flat = Vec::with_capacity(kn * n * n_in);
+    let mut ys_flat = Vec::with_capacity(kn * n);
+    let mut member = vec![0.0f64; kn * n];
+    for (k, rows) in subsets.iter().enumerate() {
+        let sub = data.subset(rows);
+        let x_scale = MinMax::fit(&sub.x);
+        let y_min = sub.y.iter().copied().fold(f64::INFINITY, f64::min);
+        let y_max = sub.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let y_range = if y_max > y_min { y_max - y_min } else { 1.0 };
+        for r in 0..n {
+            xs_flat.extend(x_scale.scale(&data.x[r]));
+            ys_flat.push((data.y[r] - y_min) / y_range);
+        }
+        for &r in rows {
+            member[k * n + r] = 1.0;
+        }
+        scalers.push((x_scale, y_min, y_range));
+    }
+    let xs = Tensor::from_slice(&xs_flat).reshape([kn as i64, n as i64, n_in as i64]);
+    let ys = Tensor::from_slice(&ys_flat).reshape([kn as i64, n as i64, 1]);
+    let member = Tensor::from_slice(&member).reshape([kn as i64, n as i64, 1]);
+    let xs_rows = xs.reshape([(kn * n) as i64, 1, n_in as i64]);
+    let ys_rows = ys.reshape([(kn * n) as i64, 1, 1]);
+    // Initial weights from our own seeded generator (not libtorch's global one): every network
+    // starts as a lone fit with this seed would, whichever batch it is in.
+    let mut rngs: Vec<ChaCha8Rng> = (0..kn)
+        .map(|_| ChaCha8Rng::seed_from_u64(config.seed))
+        .collect();
+    let mut blocks: Vec<(Vec<f64>, usize)> = Vec::new();
+    for layer in 0..3 {
+        let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
+        let bound = 1.0 / (fan_in as f64).sqrt();
+        let mut w = vec![0.0; kn * fan_in * fan_out];
+        let mut b = vec![0.0; kn * fan_out];
+        for (k, rng) in rngs.iter_mut().enumerate() {
+            // Drawn as w[out][in], stored transposed ([in, out]) for batched matmul.
+            for o in 0..fan_out {
+                for i in 0..fan_in {
+                    w[k * fan_in * fan_out + i * fan_out + o] = rng.gen_range(-bound..bound);
+                }
+            }
+            for o in 0..fan_out {
+                b[k * fan_out + o] = rng.gen_range(-bound..bound);
+            }
+        }
+        blocks.push((w, fan_in * fan_out));
+        blocks.push((b, fan_out));
+    }
+    // All parameters of network k in one row of a leaf tensor [K, total]: one optimiser update
+    // per step instead of six, which matters since libtorch's per-call overhead dominates.
+    let total: usize = blocks.iter().map(|b| b.1).sum();
+    let mut flat_init = Vec::with_capacity(kn * total);
+    for k in 0..kn {
+        for (values, len) in &blocks {
+            flat_init.extend_from_slice(&values[k * len..(k + 1) * len]);
+        }
+    }
+    let mut flat = Tensor::from_slice(&flat_init)
+        .reshape([kn as i64, total as i64])
+        .set_requires_grad(true);
+    let views = |flat: &Tensor| -> Vec<Tensor> {
+        let mut offset = 0i64;
+        let mut out = Vec::with_capacity(6);
+        for layer in 0..3 {
+            let (fan_in, fan_out) = (sizes[layer] as i64, sizes[layer + 1] as i64);
+            out.push(
+                flat.narrow(1, offset, fan_in * fan_out)
+                    .reshape([kn as i64, fan_in, fan_out]),
+            );
+            offset += fan_in * fan_out;
+            out.push(
+                flat.narrow(1, offset, fan_out)
+                    .reshape([kn as i64, 1, fan_out]),
+            );
+            offset += fan_out;
+        }
+        out
+    };
+    let mut velocity = flat.zeros_like();
+    let mut active = vec![true; kn];
+    let mut epochs = vec![0usize; kn];
+    let mut max_err = vec![f64::INFINITY; kn];
+    let mut orders: Vec<Vec<usize>> = subsets.to_vec();
+    let steps = subsets.iter().map(Vec::len).max().unwrap_or(0);
+    for epoch in 0..=config.max_epochs {
+        let err = tch::no_grad(|| {
+            ((forward(&views(&flat), &xs, act) - &ys).abs() * &member).amax([1, 2], false)
+        });
+        let err = Vec::<f64>::try_from(err)?;
+        for k in 0..kn {
+            if !active[k] {
+                continue;
+            }
+            if !err[k].is_finite() {
+                return Err(ModelError::Numerical("network training diverged".into()));
+            }
+            max_err[k] = err[k];
+            epochs[k] = epoch;
+            if err[k] <= config.tolerance || epoch == config.max_epochs {
+                active[k] = false;
+            }
+        }
+        if !active.contains(&true) {
+            break;
+        }
+        for k in 0..kn {
+            if active[k] {
+                orders[k].shuffle(&mut rngs[k]);
+            }
+        }
+        for t in 0..steps {
+            let mut index = vec![0i64; kn];
+            let mut mask = vec![0.0f64; kn];
+            for k in 0..kn {
+                if active[k] && t < orders[k].len() {
+                    index[k] = (k * n + orders[k][t]) as i64;
+                    mask[k] = 1.0;
+                }
+            }
+            let index = Tensor::from_slice(&index);
+            let mask = Tensor::from_slice(&mask).reshape([kn as i64, 1, 1]);
+            let x = xs_rows.index_select(0, &index);
+            let y = ys_rows.index_select(0, &index);
+            let loss =
+                ((forward(&views(&flat), &x, act) - y).square() * &mask).sum(Kind::Double) * 0.5;
+            loss.backward();
+            let mask = mask.reshape([kn as i64, 1]);
+            tch::no_grad(|| {
+                let g = flat.grad();
+                // PyTorch SGD, v <- momentum v + g; p <- p - lr v, on unmasked networks only.
+                velocity += (&velocity * (config.momentum - 1.0) + &g) * &mask;
+                flat -= &velocity * &mask * config.learning_rate;
+                flat.zero_grad();
+            });
+        }
+    }
+    let params = views(&flat.detach());
+    let mut nets = Vec::with_capacity(kn);
+    for (k, (x_scale, y_min, y_range)) in scalers.into_iter().enumerate() {
+        let mut layers = Vec::new();
+        for layer in 0..3 {
+            let (fan_in, fan_out) = (sizes[layer], sizes[layer + 1]);
+            let w = Vec::<f64>::try_from(params[2 * layer].get(k as i64).detach().flatten(0, -1))?;
+            let b =
+                Vec::<f64>::try_from(params[2 * layer + 1].get(k as i64).detach().flatten(0, -1))?;
+            layers.push(Layer {
+                w: (0..fan_out)
+                    .map(|o| (0..fan_in).map(|i| w[i * fan_out + o]).collect())
+                    .collect(),
+                b,
+            });
+        }
+        nets.push(Nn {
+            features: data.features.clone(),
+            config: config.clone(),
+            x_scale,
+            y_min,
+            y_range,
+            layers,
+            epochs: epochs[k],
+            converged: max_err[k] <= config.tolerance,
+            max_scaled_error: max_err[k],
+        });
+    }
+    Ok(nets)
+}
+
+/// Without the `torch` feature the network cannot be trained (prediction needs no libtorch).
+#[cfg(not(feature = "torch"))]
+fn fit_many_torch(_: &Dataset, _: &[Vec<usize>], _: &NnConfig) -> Result<Vec<Nn>, ModelError> {
+    Err(ModelError::NeedsLibtorch)
+}
+
 /// Batched forward pass on libtorch: `x` is `[K, rows, in]`, weights `[K, in, out]`, biases
 /// `[K, 1, out]`; the output unit is logistic.
-fn forward(params: &[Tensor], x: &Tensor, act: Activation) -> Tensor {
+#[cfg(feature = "torch")]
+fn forward(params: &[tch::Tensor], x: &tch::Tensor, act: Activation) -> tch::Tensor {
     let mut a = x.shallow_clone();
     for k in 0..3 {
         let z = params[2 * k + 1].baddbmm(&a, &params[2 * k], 1.0, 1.0);
@@ -359,7 +373,7 @@ pub enum Activation {
     Tanh,
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "torch"))]
 mod tests {
     use super::*;
 

@@ -96,6 +96,10 @@ fn mr_coefficients_equal_normal_equations() {
 }
 
 #[test]
+#[cfg_attr(
+    not(feature = "torch"),
+    ignore = "trains the network: needs --features torch"
+)]
 fn in_sample_at_least_the_article_and_hybrid_wins_leave_one_out() {
     let d = table3();
     let t = train(&d, &Settings::with_seed(0), Cv::Loo, 0.1).unwrap();

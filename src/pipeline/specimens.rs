@@ -1,0 +1,120 @@
+//! Per-specimen phase statistics: the images (fields) of one specimen, grouped as `predict
+//! --features` groups them ([`specimen_of_file`]), summarised as ASTM E562 asks (mean point
+//! fraction, its standard deviation, the 95 % confidence interval from the field-to-field scatter
+//! and the relative accuracy), beside the mean area fraction (E1245). `analyze` writes them as
+//! `specimens.csv`.
+
+use super::join::specimen_of_file;
+use semvis_stats::e562::{e562_summary, E562Summary};
+use serde::Serialize;
+
+/// The phase statistics of one specimen's fields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpecimenPhase {
+    /// The specimen (file-name prefix, see [`specimen_of_file`]).
+    pub specimen: String,
+    /// Mean area fraction of the fields (0..1).
+    pub area_fraction_mean: f64,
+    /// Sample standard deviation of the fields' area fractions (`None` for one field).
+    pub area_fraction_sd: Option<f64>,
+    /// The E562 summary of the fields' point fractions (fields, mean, sd, CI, %RA).
+    pub point_count: E562Summary,
+}
+
+/// The header of `specimens.csv`; point fractions and area fractions are shares (0..1), the
+/// interval is `mean +- ci95`, the relative accuracy in percent.
+pub const SPECIMEN_COLUMNS: [&str; 10] = [
+    "specimen",
+    "fields",
+    "area_fraction_mean",
+    "area_fraction_sd",
+    "point_fraction_mean",
+    "point_fraction_sd",
+    "point_fraction_ci95",
+    "point_fraction_ci95_low",
+    "point_fraction_ci95_high",
+    "point_fraction_relative_accuracy_pct",
+];
+
+/// Groups fields `(file, area fraction, point fraction)` by specimen and summarises each;
+/// specimens in name order.
+pub fn specimen_phase_summaries(fields: &[(String, f64, f64)]) -> Vec<SpecimenPhase> {
+    let mut groups: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
+    for (file, area, point) in fields {
+        groups
+            .entry(specimen_of_file(file))
+            .or_default()
+            .push((*area, *point));
+    }
+    groups
+        .into_iter()
+        .map(|(specimen, v)| {
+            let areas: Vec<f64> = v.iter().map(|p| p.0).collect();
+            let points: Vec<f64> = v.iter().map(|p| p.1).collect();
+            let area = e562_summary(&areas).expect("a group has a field");
+            SpecimenPhase {
+                specimen,
+                area_fraction_mean: area.mean,
+                area_fraction_sd: area.std_dev,
+                point_count: e562_summary(&points).expect("a group has a field"),
+            }
+        })
+        .collect()
+}
+
+impl SpecimenPhase {
+    /// The row of `specimens.csv` ([`SPECIMEN_COLUMNS`]); empty cells where undefined.
+    pub fn cells(&self) -> Vec<String> {
+        let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+        let p = &self.point_count;
+        vec![
+            self.specimen.clone(),
+            p.fields.to_string(),
+            self.area_fraction_mean.to_string(),
+            opt(self.area_fraction_sd),
+            p.mean.to_string(),
+            opt(p.std_dev),
+            opt(p.ci95),
+            opt(p.ci95.map(|c| p.mean - c)),
+            opt(p.ci95.map(|c| p.mean + c)),
+            opt(p.relative_accuracy_pct),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_group_by_specimen_and_follow_e562() {
+        let f = |n: &str, a, p| (n.to_string(), a, p);
+        let fields = [
+            f("S2_a.tif", 0.30, 0.25),
+            f("S1_a.tif", 0.10, 0.12),
+            f("sub/S1-b.png", 0.20, 0.16),
+            f("S1.c.tif", 0.15, 0.14),
+        ];
+        let s = specimen_phase_summaries(&fields);
+        assert_eq!(s.len(), 2);
+        let s1 = &s[0];
+        assert_eq!(s1.specimen, "S1");
+        assert!((s1.area_fraction_mean - 0.15).abs() < 1e-12);
+        // Area fractions 0.10, 0.20, 0.15: deviations -0.05, 0.05, 0: s = sqrt(0.005 / 2).
+        assert!((s1.area_fraction_sd.unwrap() - 0.05).abs() < 1e-12);
+        // Point fractions 0.12, 0.16, 0.14: mean 0.14, s = 0.02, t(0.975, 2) = 4.302653.
+        let p = &s1.point_count;
+        assert_eq!(p.fields, 3);
+        assert!((p.mean - 0.14).abs() < 1e-12);
+        let ci = 4.302653 * 0.02 / 3f64.sqrt();
+        assert!((p.ci95.unwrap() - ci).abs() < 1e-6);
+        let cells = s1.cells();
+        assert_eq!(cells.len(), SPECIMEN_COLUMNS.len());
+        let low: f64 = cells[7].parse().unwrap();
+        assert!((low - (0.14 - ci)).abs() < 1e-6);
+        // One field: no scatter, so no interval.
+        let s2 = &s[1];
+        assert_eq!((s2.specimen.as_str(), s2.point_count.fields), ("S2", 1));
+        assert_eq!(s2.cells()[6], "");
+    }
+}
