@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build test demo check clippy fmt bench bench-peers test-slurm validate clean
+.PHONY: all bootstrap build test test-python demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
 
 all: build
 
@@ -30,6 +30,16 @@ test: build
 	@# The batch report in a real browser (headless Chromium, installed with apt-get when missing).
 	$(CARGO) build --release --bin semvis
 	bash scripts/test-report-browser.sh target/release/semvis
+	$(MAKE) test-python
+
+# The Python package (python/, PyO3 + maturin) in its own virtual environment under target/: the
+# README's pip command, then its pytest suite (each function against the CLI on the same inputs)
+# and the worked example. maturin runs cargo, so cargo's folder goes on PATH.
+PYVENV := target/pyvenv
+test-python: build
+	test -x $(PYVENV)/bin/python || $(PYTHON) -m venv $(PYVENV)
+	PATH="$(dir $(CARGO)):$$PATH" $(PYVENV)/bin/pip install -q ./python pytest networkx matplotlib
+	$(PYVENV)/bin/python -m pytest -q python/tests
 
 # The main job: synthetic micrographs with databars -> `semvis analyze` with figures; models
 # trained on the article's Table 3, their predictions; and predictions from the images' features.
@@ -105,6 +115,19 @@ test-slurm: bootstrap
 # its figures (about 4 minutes on 2 cores).
 validate: build
 	$(SEMVIS) validate --out target/validation --doc docs/validation.md
+
+# Ten 8192 x 8192 16-bit micrographs through analyze --jobs 2: the peak resident memory must stay
+# below 4 GiB (a few minutes and 134 MB of disk; the test is #[ignore]d in make test).
+test-memory: bootstrap
+	$(CARGO) test --release --test cli -- --ignored ten_8192_square --nocapture
+
+# Fuzzing of the readers of hostile input (fuzz/, cargo-fuzz on the nightly toolchain, both
+# installed when missing): each target for FUZZ_SECONDS (default 60) with -rss_limit_mb=2048 and
+# -timeout=5; prints the executions per target, fails on a crash, hang or OOM. Builds in
+# fuzz/target only. `FUZZ_SECONDS=600 make fuzz` for a longer run.
+FUZZ_SECONDS ?= 60
+fuzz:
+	CARGO=$(CARGO) FUZZ_SECONDS=$(FUZZ_SECONDS) bash scripts/fuzz.sh
 
 clean:
 	$(CARGO) clean

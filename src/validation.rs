@@ -595,8 +595,9 @@ impl StudyResult {
             md,
             "\n![(a)](validation_models_article_features.png)\n\n\
              ![(b)](validation_models_area_fraction.png)\n\n\
-             Reading it: x1 and x2 carry the process law (about 0.8 of the variance here), so \
-             the learners do well on the article's features already; the measured area \
+             Reading it: x1 and x2 carry the process law (by construction about nine tenths \
+             of the true content's variance: 87 points² of law against 9 of noise, before \
+             clamping), so the learners do well on the article's features already; the measured area \
              fraction is the quantity itself, up to the field-to-field scatter, and lifts every \
              learner. The equal-weight hybrid gives the training mean a quarter share: that \
              shrinkage paid on the article's 22 noisy rows and costs here, where the learners \
@@ -617,6 +618,15 @@ impl StudyResult {
              ![area fraction](validation_area_fraction.png)\n"
         );
         let _ = writeln!(md, "## Specimens\n");
+        let _ = writeln!(
+            md,
+            "The E562 columns come from {} fields of 16 to 49 grid points each (the standard's \
+             default grid for the measured fraction): far fewer points than E562 asks for a \
+             relative accuracy of 10 %, hence the wide intervals; they hold the truth as often \
+             as a 95 % interval should. The area fraction of the same fields (every pixel \
+             counted) is the precise measurement.\n",
+            s.fields
+        );
         let _ = writeln!(
             md,
             "| specimen | x1 °C | x2 mm/s | true % | area fraction, mean of fields % | E562 point fraction % | 95 % CI +- | CI holds truth | stacked hybrid (a) LOO % | stacked hybrid (b) LOO % |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"

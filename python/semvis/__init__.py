@@ -322,6 +322,7 @@ def predict(model_dir: PathLike, table: Any):
             pd.DataFrame(table).to_csv(p, index=False)
             csv_text = _native.predict(os.fspath(model_dir), p)
     df = pd.read_csv(io.StringIO(csv_text), keep_default_na=False, dtype={"specimen": str})
-    df["in_domain"] = df["in_domain"].map({"true": True, "false": False}).astype(bool)
+    # pandas may already have read true/false as booleans.
+    df["in_domain"] = df["in_domain"].astype(str).str.lower() == "true"
     df["leverage"] = pd.to_numeric(df["leverage"], errors="coerce")
     return df

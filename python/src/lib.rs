@@ -120,19 +120,12 @@ fn network<'py>(
     let spec: NodeSpec = parse("nodes", nodes)?;
     let algorithm: Algorithm = parse("algorithm", algorithm)?;
     let crit = criterion(horizontal);
-    // A view of the caller's array (no copy) when it is C-contiguous float32.
+    // The caller's array itself (a view, no copy); the terrain's own preparation is the first
+    // and only copy, as for the library's callers.
     let z = heights.as_array();
-    let owned;
-    let z = if z.is_standard_layout() {
-        z
-    } else {
-        owned = z.to_owned();
-        owned.view()
-    };
     let result = py.detach(|| -> Result<_, String> {
-        let z = z.to_owned();
-        let node_list: Vec<Node> = spec.build(&z, seed).map_err(|e| chain(&e))?;
-        let terrain = Terrain::new(&z).map_err(|e| chain(&e))?;
+        let node_list: Vec<Node> = spec.build(z, seed).map_err(|e| chain(&e))?;
+        let terrain = Terrain::new(z).map_err(|e| chain(&e))?;
         if counts_only {
             let (c, stats) = terrain
                 .counts_with(&node_list, crit, algorithm)
@@ -211,6 +204,9 @@ fn resample<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// An edge list `(m, 2)` and the degrees of a graph, as NumPy arrays.
+type EdgesAndDegrees<'py> = (Bound<'py, PyArray2<u32>>, Bound<'py, PyArray1<u32>>);
+
 /// The natural (or horizontal) visibility graph of a series: `(edges (m, 2) uint32, degrees)`.
 #[pyfunction]
 #[pyo3(signature = (series, horizontal=false))]
@@ -218,7 +214,7 @@ fn vg1d<'py>(
     py: Python<'py>,
     series: PyReadonlyArray1<'py, f64>,
     horizontal: bool,
-) -> PyResult<(Bound<'py, PyArray2<u32>>, Bound<'py, PyArray1<u32>>)> {
+) -> PyResult<EdgesAndDegrees<'py>> {
     let y: Vec<f64> = series.as_array().to_vec();
     let g = py
         .detach(|| semvis::visibility::series::visibility_graph(&y, criterion(horizontal)))

@@ -73,6 +73,8 @@ pub struct BatchSummary {
     pub errors_csv: PathBuf,
     /// Skipped files and folders, in words.
     pub notes: Vec<String>,
+    /// Images of one specimen acquired differently (magnification, detector), in words.
+    pub warnings: Vec<String>,
 }
 
 /// Why a batch could not start.
@@ -289,6 +291,14 @@ fn run_tasks(
     let found: Vec<&Found> = images.iter().map(|t| &t.found).collect();
     let (features_csv, errors_csv, failed) =
         write_tables(out_dir, &found, skipped, options, tables)?;
+    let acquired: Vec<(String, semvis_image::acquisition::Acquisition)> = found
+        .iter()
+        .filter_map(|f| {
+            let r = read_record(&out_dir.join(json_name(&f.name)))?;
+            Some((f.name.clone(), r.result?.image.acquisition))
+        })
+        .collect();
+    summary.warnings = super::specimens::acquisition_warnings(&acquired);
     summary.failed = failed;
     summary.features_csv = features_csv;
     summary.errors_csv = errors_csv;

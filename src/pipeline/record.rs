@@ -125,6 +125,10 @@ pub struct ImageInfo {
     pub mean: f64,
     /// Metadata problems that did not stop the analysis.
     pub warnings: Vec<String>,
+    /// How the micrograph was acquired (magnification, beam, detector, stage, date; nulls
+    /// where the metadata is silent). Absent in results written before it was recorded.
+    #[serde(default)]
+    pub acquisition: semvis_image::acquisition::Acquisition,
 }
 
 impl From<&HeightField> for ImageInfo {
@@ -152,6 +156,7 @@ impl From<&HeightField> for ImageInfo {
             max,
             mean,
             warnings: f.warnings.clone(),
+            acquisition: p.acquisition.clone(),
         }
     }
 }

@@ -82,6 +82,46 @@ impl SpecimenPhase {
     }
 }
 
+/// Warnings for specimens whose images differ in magnification (by more than 1 %) or detector:
+/// such fields are not comparable. `images` are `(file, acquisition)` pairs.
+pub fn acquisition_warnings(
+    images: &[(String, semvis_image::acquisition::Acquisition)],
+) -> Vec<String> {
+    let mut groups: std::collections::BTreeMap<String, Vec<&(String, _)>> = Default::default();
+    for im in images {
+        groups.entry(specimen_of_file(&im.0)).or_default().push(im);
+    }
+    let mut out = Vec::new();
+    for (specimen, ims) in groups {
+        let mags: Vec<(&str, f64)> = ims
+            .iter()
+            .filter_map(|(f, a)| a.magnification.map(|m| (f.as_str(), m)))
+            .collect();
+        let (lo, hi) = mags.iter().fold((f64::INFINITY, 0.0f64), |(a, b), (_, m)| {
+            (a.min(*m), b.max(*m))
+        });
+        if mags.len() > 1 && hi > lo * 1.01 {
+            let list: Vec<String> = mags.iter().map(|(f, m)| format!("{f} {m}x")).collect();
+            out.push(format!(
+                "specimen {specimen}: its images differ in magnification ({})",
+                list.join(", ")
+            ));
+        }
+        let dets: Vec<(&str, &str)> = ims
+            .iter()
+            .filter_map(|(f, a)| a.detector.as_deref().map(|d| (f.as_str(), d)))
+            .collect();
+        if dets.iter().any(|(_, d)| *d != dets[0].1) {
+            let list: Vec<String> = dets.iter().map(|(f, d)| format!("{f} {d}")).collect();
+            out.push(format!(
+                "specimen {specimen}: its images differ in detector ({})",
+                list.join(", ")
+            ));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,5 +156,27 @@ mod tests {
         let s2 = &s[1];
         assert_eq!((s2.specimen.as_str(), s2.point_count.fields), ("S2", 1));
         assert_eq!(s2.cells()[6], "");
+    }
+
+    #[test]
+    fn differing_magnification_or_detector_within_a_specimen_is_warned() {
+        use semvis_image::acquisition::Acquisition;
+        let a = |mag: f64, det: &str| Acquisition {
+            magnification: Some(mag),
+            detector: Some(det.into()),
+            ..Default::default()
+        };
+        let images = vec![
+            ("S1_a.tif".to_string(), a(1000.0, "InLens")),
+            ("S1_b.tif".to_string(), a(1005.0, "InLens")),
+            ("S2_a.tif".to_string(), a(1000.0, "SE2")),
+            ("S2_b.tif".to_string(), a(2000.0, "InLens")),
+            ("S3_a.tif".to_string(), Acquisition::default()),
+        ];
+        let w = acquisition_warnings(&images);
+        // S1 within 1 %: nothing; S2 both; S3 says nothing to compare.
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].starts_with("specimen S2") && w[0].contains("S2_b.tif 2000x"));
+        assert!(w[1].contains("detector") && w[1].contains("S2_a.tif SE2"));
     }
 }

@@ -713,3 +713,132 @@ fn the_article_preset_on_a_field_worked_by_hand() {
     assert_eq!(row["x3_complexity_2d"], row["d2_box"]);
     assert_eq!(row["x4_complexity_3d"], row["d3"]);
 }
+
+/// A zlib stream of `data` in one stored (uncompressed) deflate block.
+fn zlib_stored(data: &[u8]) -> Vec<u8> {
+    let mut z = vec![0x78, 0x01, 0x01];
+    let n = data.len() as u16;
+    z.extend(n.to_le_bytes());
+    z.extend((!n).to_le_bytes());
+    z.extend(data);
+    let (mut a, mut b) = (1u32, 0u32);
+    for &d in data {
+        a = (a + d as u32) % 65521;
+        b = (b + a) % 65521;
+    }
+    z.extend(((b << 16) | a).to_be_bytes());
+    z
+}
+
+/// A PNG chunk with its CRC.
+fn png_chunk(kind: &[u8; 4], data: &[u8]) -> Vec<u8> {
+    let mut crc = 0xffff_ffffu32;
+    for &byte in kind.iter().chain(data) {
+        crc ^= byte as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    let mut c = (data.len() as u32).to_be_bytes().to_vec();
+    c.extend(kind);
+    c.extend(data);
+    c.extend((!crc).to_be_bytes());
+    c
+}
+
+#[test]
+fn decompression_bombs_are_refused_before_allocation() {
+    // Files of a few hundred bytes whose headers declare 60000 x 60000 pixels (3.6 GB of 8-bit
+    // grey once inflated): a PNG and a deflate-compressed TIFF.
+    let dir = tempdir();
+    let (w, h) = (60_000u32, 60_000u32);
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(png_chunk(b"IHDR", &ihdr));
+    png.extend(png_chunk(b"IDAT", &zlib_stored(&[0u8; 256])));
+    png.extend(png_chunk(b"IEND", &[]));
+    let strip = zlib_stored(&[0u8; 512]);
+    let entries: [(u16, u16, u32); 9] = [
+        (256, 4, w),
+        (257, 4, h),
+        (258, 3, 8),
+        (259, 3, 8), // Adobe deflate
+        (262, 3, 1),
+        (273, 4, 8 + 2 + 9 * 12 + 4),
+        (277, 3, 1),
+        (278, 4, h),
+        (279, 4, strip.len() as u32),
+    ];
+    let mut tif = b"II*\0".to_vec();
+    tif.extend(8u32.to_le_bytes());
+    tif.extend((entries.len() as u16).to_le_bytes());
+    for (tag, typ, value) in entries {
+        tif.extend(tag.to_le_bytes());
+        tif.extend(typ.to_le_bytes());
+        tif.extend(1u32.to_le_bytes());
+        tif.extend(value.to_le_bytes());
+    }
+    tif.extend(0u32.to_le_bytes());
+    tif.extend(&strip);
+    for (name, bytes) in [("bomb.png", png), ("bomb.tif", tif)] {
+        assert!(bytes.len() < 1024, "{name}: {} bytes", bytes.len());
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let out = semvis().args(["heightfield", s(&p)]).output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains(name) && err.contains("3600000000 pixels") && err.contains("limit"),
+            "{err}"
+        );
+        let (code, peak) = run_measuring_memory(&["heightfield", s(&p)]);
+        assert_eq!(code, 1);
+        // Refused from the header: nothing near the declared 3.6 GB is allocated.
+        assert!(peak < 64 << 20, "{name}: peak memory {peak} bytes");
+    }
+}
+
+/// `make test-memory` (minutes, not in `make test`): ten 8192 x 8192 16-bit micrographs through
+/// `analyze --jobs 2` stay below 4 GiB of peak resident memory.
+#[test]
+#[ignore = "minutes and 134 MB of disk: run by make test-memory"]
+fn ten_8192_square_16_bit_images_with_two_jobs_stay_below_4_gib() {
+    use semvis::image::micrograph::{grey_tiff_bytes, BitDepth};
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    let n = 8192;
+    // A rough surface (an LCG's noise over a ramp): every stage has real work.
+    let mut state = 1u64;
+    let grey = ndarray::Array2::from_shape_fn((n, n), |(y, x)| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (((x + y) * 3) as u64 % 40000 + (state >> 49) % 25000) as u16
+    });
+    let bytes = grey_tiff_bytes(&grey, BitDepth::Sixteen, Some(10e-9)).unwrap();
+    drop(grey);
+    let first = input.join("large_00.tif");
+    std::fs::write(&first, bytes).unwrap();
+    // Ten names of one file (hard links): ten analyses, one file's disk space.
+    for i in 1..10 {
+        std::fs::hard_link(&first, input.join(format!("large_{i:02}.tif"))).unwrap();
+    }
+    let out = dir.path().join("out");
+    let (code, peak) =
+        run_measuring_memory(&["analyze", s(&input), "--out", s(&out), "--jobs", "2"]);
+    assert_eq!(code, 0);
+    eprintln!(
+        "peak resident memory: {:.2} GiB",
+        peak as f64 / (1u64 << 30) as f64
+    );
+    assert!(peak < 4 << 30, "peak memory {peak} bytes");
+    let features = std::fs::read_to_string(out.join("features.csv")).unwrap();
+    assert_eq!(features.lines().count(), 11);
+}

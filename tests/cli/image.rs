@@ -183,3 +183,134 @@ fn bad_input_exits_non_zero_naming_the_file() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("256x192"));
 }
+
+/// A grey 8-bit TIFF of `cols x rows` with the given ASCII tags (vendor metadata).
+fn tagged_tiff(
+    dir: &Path,
+    name: &str,
+    cols: usize,
+    rows: usize,
+    tags: &[(u16, &str)],
+) -> std::path::PathBuf {
+    use semvis::image::micrograph::{grey_tiff_bytes_tagged, BitDepth};
+    let grey =
+        ndarray::Array2::from_shape_fn((rows, cols), |(y, x)| ((x * 7 + y * 3) % 200) as u16);
+    let bytes = grey_tiff_bytes_tagged(&grey, BitDepth::Eight, None, tags).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+#[test]
+fn tescan_and_hitachi_files_are_calibrated_with_their_acquisition_record() {
+    // Minimal files built from the documented formats (no real Tescan or Hitachi file here).
+    let dir = tempdir();
+    let tescan = tagged_tiff(
+        dir.path(),
+        "tescan.tif",
+        64,
+        48,
+        &[(
+            50431,
+            "[MAIN]\r\nDevice=VEGA3\r\nPixelSizeX=1.25e-007\r\nPixelSizeY=1.25e-007\r\nHV=20000\r\n\
+             WD=0.015\r\nMagnification=1000\r\nDetector=BSE\r\nDate=2020-03-04\r\nTime=08:09:10\r\n",
+        )],
+    );
+    let v = json_of(&heightfield(&["--json"], &tescan));
+    assert_eq!(v["calibration_source"], "tescan-metadata");
+    assert_eq!(v["pixel_size_m"].as_f64(), Some(1.25e-7));
+    let a = &v["acquisition"];
+    assert_eq!(a["magnification"].as_f64(), Some(1000.0));
+    assert_eq!(a["beam_voltage_v"].as_f64(), Some(20000.0));
+    assert_eq!(a["detector"], "BSE");
+    assert_eq!(a["date_time"], "2020-03-04T08:09:10");
+    assert_eq!(a["instrument"], "Tescan VEGA3");
+    assert!(a["dwell_time_s"].is_null() && a["stage"]["tilt_deg"].is_null());
+
+    let hitachi = tagged_tiff(dir.path(), "S1_hitachi.tif", 64, 48, &[]);
+    std::fs::write(
+        dir.path().join("S1_hitachi.txt"),
+        "[SemImageFile]\r\nInstructName=SU8230\r\nDataSize=64x48\r\nPixelSize=250\r\n\
+         AcceleratingVoltage=5000 Volt\r\nMagnification=500\r\nWorkingDistance=4000 um\r\n\
+         SignalName=SE(L)\r\nDate=2021/07/08\r\nTime=16:17:18\r\n",
+    )
+    .unwrap();
+    let v = json_of(&heightfield(&["--json"], &hitachi));
+    assert_eq!(v["calibration_source"], "hitachi-sidecar");
+    assert!((v["pixel_size_m"].as_f64().unwrap() - 250e-9).abs() < 1e-20);
+    let a = &v["acquisition"];
+    assert_eq!(a["magnification"].as_f64(), Some(500.0));
+    assert_eq!(a["detector"], "SE(L)");
+    assert!((a["working_distance_m"].as_f64().unwrap() - 4e-3).abs() < 1e-15);
+    assert_eq!(a["date_time"], "2021-07-08T16:17:18");
+
+    // analyze warns when one specimen's images were taken at other magnifications.
+    let other = tagged_tiff(
+        dir.path(),
+        "S1_tescan.tif",
+        64,
+        48,
+        &[(
+            50431,
+            "[MAIN]\r\nPixelSizeX=1e-7\r\nMagnification=2000\r\nDetector=SE(L)\r\n",
+        )],
+    );
+    std::fs::remove_file(&tescan).unwrap();
+    let out = semvis()
+        .args(["analyze", dir.path().to_str().unwrap(), "--out"])
+        .arg(dir.path().join("out"))
+        .args(["--nodes", "random:50", "-q"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: specimen S1: its images differ in magnification")
+            && err.contains("S1_hitachi.tif 500x")
+            && err.contains("S1_tescan.tif 2000x"),
+        "{err}"
+    );
+    assert!(!err.contains("differ in detector"), "{err}");
+    let _ = other;
+}
+
+#[test]
+fn every_shared_real_file_reports_its_acquisition() {
+    let Some(dir) = sem_dir() else {
+        eprintln!("skipped: no shared SEM files (SEMVIS_SEM_DIR or ../shared/data/sem)");
+        return;
+    };
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().and_then(|e| e.to_str()) != Some("tif") {
+            continue;
+        }
+        let v = json_of(&heightfield(&["--json"], &p));
+        let a = &v["acquisition"];
+        assert!(a.is_object(), "{}: {v}", p.display());
+        for key in [
+            "magnification",
+            "beam_voltage_v",
+            "beam_current_a",
+            "working_distance_m",
+            "dwell_time_s",
+            "detector",
+            "stage",
+            "date_time",
+            "instrument",
+            "serial",
+        ] {
+            assert!(a.get(key).is_some(), "{}: no {key}", p.display());
+        }
+        // Every shared file (Zeiss and FEI) states its date and instrument.
+        assert!(
+            a["date_time"].as_str().is_some_and(|d| d.len() == 19),
+            "{}: {a}",
+            p.display()
+        );
+        assert!(a["instrument"].is_string(), "{}", p.display());
+        seen += 1;
+    }
+    assert!(seen >= 5, "{seen} files");
+}

@@ -303,6 +303,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             eprintln!("note: {n}");
         }
     }
+    for w in &summary.warnings {
+        eprintln!("semvis analyze: warning: {w}");
+    }
     eprintln!(
         "semvis analyze: {} micrographs: {} analysed, {} up to date, {} failed; {} other files skipped; {:.1} s. Results: {}, {}",
         summary.images,

@@ -639,12 +639,17 @@ pub fn dfa_fluctuation(y: &[f64], s: usize) -> f64 {
 /// constant or not finite.
 pub fn dfa(x: &[f64], opt: &DfaOptions) -> Result<HurstEstimate, FractalError> {
     check_series(x)?;
-    let scales = dfa_scales(x.len(), opt)?;
-    let y = profile(x);
+    dfa_of_profile(&profile(x), opt)
+}
+
+/// [`dfa`] given the noise's [`profile`] (so that a caller holding it needs no second copy of a
+/// long series); the profile is one value per noise sample.
+pub fn dfa_of_profile(y: &[f64], opt: &DfaOptions) -> Result<HurstEstimate, FractalError> {
+    let scales = dfa_scales(y.len(), opt)?;
     let f: Vec<(usize, f64)> = scales
         .iter()
         .copied()
-        .zip(dfa_fluctuations(&y, &scales))
+        .zip(dfa_fluctuations(y, &scales))
         .filter(|&(_, f)| f > 0.0)
         .collect();
     if f.len() < 3 {
@@ -727,14 +732,30 @@ pub fn estimate(
     opt: &HurstOptions,
 ) -> Result<HurstReport, FractalError> {
     check_series(x)?;
-    let (noise, path) = match kind {
-        SeriesKind::Noise => (x.to_vec(), profile(x)),
-        SeriesKind::Path => (increments(x), x.to_vec()),
+    // No copies of the series beyond the one it needs (a 8192^2 micrograph's rows are 0.5 GB of
+    // f64): a noise is used as it is and its profile serves both DFA and the variogram; a path
+    // is used as it is, with its increments and their profile for R/S and DFA.
+    let ((rs, dfa), variogram) = match kind {
+        SeriesKind::Noise => {
+            let path = profile(x);
+            rayon::join(
+                || {
+                    rayon::join(
+                        || rescaled_range(x, &opt.rs),
+                        || dfa_of_profile(&path, &opt.dfa),
+                    )
+                },
+                || variogram(&path, &opt.variogram),
+            )
+        }
+        SeriesKind::Path => {
+            let noise = increments(x);
+            rayon::join(
+                || rayon::join(|| rescaled_range(&noise, &opt.rs), || dfa(&noise, &opt.dfa)),
+                || variogram(x, &opt.variogram),
+            )
+        }
     };
-    let ((rs, dfa), variogram) = rayon::join(
-        || rayon::join(|| rescaled_range(&noise, &opt.rs), || dfa(&noise, &opt.dfa)),
-        || variogram(&path, &opt.variogram),
-    );
     Ok(HurstReport {
         kind,
         len: x.len(),

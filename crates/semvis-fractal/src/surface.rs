@@ -139,16 +139,18 @@ pub fn per_line_options(opt: &HurstOptions) -> HurstOptions {
     o
 }
 
+/// The estimates of the lines of `joined` (lines of `line_len` samples laid end to end): of the
+/// whole series and the mean of the per-line ones.
 fn direction(
-    lines: Vec<Vec<f64>>,
+    joined: Vec<f64>,
+    line_len: usize,
     kind: SeriesKind,
     opt: &HurstOptions,
 ) -> Result<DirectionHurst, FractalError> {
-    let joined: Vec<f64> = lines.iter().flatten().copied().collect();
     let concatenated = estimate(&joined, kind, opt)?;
     let line_opt = per_line_options(opt);
-    let results: Vec<Result<HurstReport, FractalError>> = lines
-        .par_iter()
+    let results: Vec<Result<HurstReport, FractalError>> = joined
+        .par_chunks(line_len)
         .map(|l| estimate(l, kind, &line_opt))
         .collect();
     let ok: Vec<&HurstReport> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
@@ -189,10 +191,14 @@ fn direction(
     })
 }
 
-fn lines_of(z: &Array2<f32>, axis: Axis) -> Vec<Vec<f64>> {
-    z.axis_iter(axis)
-        .map(|l| l.iter().map(|&v| v as f64).collect())
-        .collect()
+/// The lines along `axis` (rows for `Axis(0)`) as f64, laid end to end, and their length.
+fn lines_of(z: &Array2<f32>, axis: Axis) -> (Vec<f64>, usize) {
+    let line_len = z.len_of(Axis(1 - axis.index()));
+    let joined = z
+        .axis_iter(axis)
+        .flat_map(|l| l.into_iter().map(|&v| v as f64))
+        .collect();
+    (joined, line_len)
 }
 
 /// The article's 3D Hurst method (see the module docs) on heights `z[[row, col]]`, read as `kind`,
@@ -207,11 +213,17 @@ pub fn surface_hurst(
 ) -> Result<SurfaceHurst, FractalError> {
     check_surface(z)?;
     let rows = match order {
-        Order::Rows | Order::Both => Some(direction(lines_of(z, Axis(0)), kind, opt)?),
+        Order::Rows | Order::Both => {
+            let (joined, len) = lines_of(z, Axis(0));
+            Some(direction(joined, len, kind, opt)?)
+        }
         Order::Columns => None,
     };
     let columns = match order {
-        Order::Columns | Order::Both => Some(direction(lines_of(z, Axis(1)), kind, opt)?),
+        Order::Columns | Order::Both => {
+            let (joined, len) = lines_of(z, Axis(1));
+            Some(direction(joined, len, kind, opt)?)
+        }
         Order::Rows => None,
     };
     let hs: Vec<f64> = [&rows, &columns]

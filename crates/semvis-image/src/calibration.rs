@@ -19,6 +19,7 @@
 //!
 //! Malformed values never fail the read: they become warnings and the value is ignored.
 
+use crate::acquisition::{iso_date_time, magnification, si_value, Acquisition};
 use crate::tiffmeta::{self, TiffInfo};
 use std::path::Path;
 
@@ -31,6 +32,10 @@ pub enum CalibrationSource {
     Fei,
     /// JEOL sidecar `.txt`.
     Jeol,
+    /// Tescan TIFF tag 50431.
+    Tescan,
+    /// Hitachi sidecar `.txt` (`[SemImageFile]`).
+    Hitachi,
     /// TIFF XResolution + ResolutionUnit.
     TiffResolution,
     /// Given by the user (`ReadOptions::pixel_size_m`, `--pixel-size`).
@@ -47,6 +52,8 @@ impl CalibrationSource {
             CalibrationSource::Zeiss => "zeiss-cz-sem",
             CalibrationSource::Fei => "fei-metadata",
             CalibrationSource::Jeol => "jeol-sidecar",
+            CalibrationSource::Tescan => "tescan-metadata",
+            CalibrationSource::Hitachi => "hitachi-sidecar",
             CalibrationSource::TiffResolution => "tiff-resolution",
             CalibrationSource::User => "user",
             CalibrationSource::Uncalibrated => "uncalibrated",
@@ -79,6 +86,9 @@ pub struct Calibration {
     pub beam_voltage_v: Option<f64>,
     /// Working distance (metres), when stated.
     pub working_distance_m: Option<f64>,
+    /// The acquisition record (magnification, beam, detector, stage, date; see
+    /// [`crate::acquisition`]).
+    pub acquisition: Acquisition,
     /// Malformed or inconsistent metadata, in words.
     pub warnings: Vec<String>,
 }
@@ -166,6 +176,40 @@ pub(crate) fn zeiss(text: &str, columns: usize) -> Calibration {
     if let Some(wd) = get("WD") {
         c.working_distance_m = parse_length_m(wd);
     }
+    // "Date :23 Dec 2015" and "Time :9:40:32" have no " = ".
+    let colon = |k: &str| {
+        text.split(['\r', '\n']).find_map(|l| {
+            let rest = l.trim().strip_prefix(k)?.trim_start();
+            rest.strip_prefix(':').map(|v| v.trim().to_string())
+        })
+    };
+    let length_of = |k: &str| get(k).and_then(parse_length_m);
+    let degrees = |k: &str| get(k).and_then(|v| si_value(v.trim_end_matches('°'), "", 1.0));
+    c.acquisition = Acquisition {
+        magnification: get("Mag").and_then(magnification),
+        beam_voltage_v: c.beam_voltage_v,
+        beam_current_a: get("I Probe").and_then(|v| si_value(v, "A", 1.0)),
+        working_distance_m: c.working_distance_m,
+        dwell_time_s: get("Dwell Time").and_then(|v| si_value(v, "s", 1.0)),
+        // Older records have no "Detector", only the signal of channel A.
+        detector: get("Detector")
+            .or_else(|| get("Signal A"))
+            .filter(|d| !d.is_empty())
+            .map(str::to_string),
+        stage: crate::acquisition::Stage {
+            x_m: length_of("Stage at X"),
+            y_m: length_of("Stage at Y"),
+            z_m: length_of("Stage at Z"),
+            tilt_deg: degrees("Stage at T"),
+            rotation_deg: degrees("Stage at R"),
+        },
+        date_time: colon("Date").and_then(|d| iso_date_time(&d, colon("Time").as_deref())),
+        instrument: c.instrument.clone(),
+        serial: get("Serial No.")
+            .filter(|s| !s.is_empty())
+            .map(str::to_string),
+        scan_speed: get("Scan Speed").and_then(|v| v.trim().parse().ok()),
+    };
     if let Some(w) = width {
         let p = w / columns as f64;
         c.pixel_size_m = Some(p);
@@ -277,6 +321,39 @@ pub(crate) fn fei(text: &str, columns: usize, rows: usize) -> Calibration {
     let res_y = num("Image", "ResolutionY", &mut c);
     c.beam_voltage_v = num("Beam", "HV", &mut c);
     c.working_distance_m = num("Stage", "WorkingDistance", &mut c);
+    let beam = get("Beam", "Beam")
+        .filter(|b| !b.is_empty())
+        .unwrap_or("EBeam");
+    let text_of = |s: &str, k: &str| get(s, k).filter(|v| !v.is_empty()).map(str::to_string);
+    let detector = text_of("Detectors", "Name").map(|name| match text_of("Detectors", "Mode") {
+        Some(mode) => format!("{name} ({mode})"),
+        None => name,
+    });
+    let hfw = num(beam, "HFW", &mut c).or_else(|| num("Scan", "HorFieldsize", &mut c));
+    let canvas = num("Image", "MagCanvasRealWidth", &mut c);
+    let radians = |k: &str, c: &mut Calibration| num("Stage", k, c).map(f64::to_degrees);
+    c.acquisition = Acquisition {
+        magnification: match (canvas, hfw) {
+            (Some(w), Some(h)) if w > 0.0 && h > 0.0 => Some(w / h),
+            _ => None,
+        },
+        beam_voltage_v: c.beam_voltage_v,
+        beam_current_a: num(beam, "BeamCurrent", &mut c),
+        working_distance_m: c.working_distance_m,
+        dwell_time_s: num("Scan", "Dwelltime", &mut c),
+        detector,
+        stage: crate::acquisition::Stage {
+            x_m: num("Stage", "StageX", &mut c),
+            y_m: num("Stage", "StageY", &mut c),
+            z_m: num("Stage", "StageZ", &mut c),
+            tilt_deg: radians("StageT", &mut c),
+            rotation_deg: radians("StageR", &mut c),
+        },
+        date_time: get("User", "Date").and_then(|d| iso_date_time(d, get("User", "Time"))),
+        instrument: c.instrument.clone(),
+        serial: text_of("System", "Dnumber"),
+        scan_speed: None,
+    };
     let scan_px = num("Scan", "PixelWidth", &mut c).filter(|&p| p > 0.0);
     let frame_cols = res_x
         .filter(|&x| x >= 1.0 && x.fract() == 0.0)
@@ -363,6 +440,18 @@ pub(crate) fn jeol(text: &str, columns: usize, rows: usize) -> Calibration {
     if let Some(m) = get("$CM_INSTRUMENT") {
         c.instrument = Some(format!("JEOL {m}"));
     }
+    c.beam_voltage_v = get("$CM_ACCEL_VOLT").and_then(|v| si_value(&v, "V", 1e3));
+    c.working_distance_m = get("$SM_WD").and_then(|v| si_value(&v, "m", 1e-3));
+    c.acquisition = Acquisition {
+        magnification: get("$CM_MAG").and_then(|m| magnification(&m)),
+        beam_voltage_v: c.beam_voltage_v,
+        working_distance_m: c.working_distance_m,
+        detector: get("$CM_SIGNAL").filter(|s| !s.is_empty()),
+        date_time: get("$CM_DATE").and_then(|d| iso_date_time(&d, get("$CM_TIME").as_deref())),
+        instrument: c.instrument.clone(),
+        serial: get("$CM_SERIAL").filter(|s| !s.is_empty()),
+        ..Acquisition::default()
+    };
     let full: Option<(usize, usize)> = get("$CM_FULL_SIZE").and_then(|v| {
         let mut it = v.split_whitespace().map(|s| s.parse::<usize>().ok());
         Some((it.next()??, it.next()??))
@@ -420,6 +509,142 @@ pub(crate) fn jeol(text: &str, columns: usize, rows: usize) -> Calibration {
     c
 }
 
+/// Tescan metadata (TIFF tag 50431): INI text, section `[MAIN]`, SI units (`PixelSizeX` in
+/// metres, `HV` in volts, `WD` in metres, `DwellTime` in seconds).
+pub(crate) fn tescan(text: &str) -> Calibration {
+    let kv = ini(text);
+    let get = |k: &str| {
+        kv.iter()
+            .find(|(sec, key, v)| (sec == "MAIN" || sec.is_empty()) && key == k && !v.is_empty())
+            .map(|(_, _, v)| v.as_str())
+    };
+    let mut c = Calibration {
+        source: CalibrationSource::Tescan,
+        instrument: Some(match get("Device") {
+            Some(d) => format!("Tescan {d}"),
+            None => "Tescan".into(),
+        }),
+        ..Default::default()
+    };
+    let num = |k: &str, c: &mut Calibration| -> Option<f64> {
+        let v = get(k)?;
+        match crate::acquisition::number_and_unit(v) {
+            Some((x, _)) => Some(x),
+            None => {
+                c.warnings.push(format!(
+                    "Tescan metadata {k}={v:?} is not a number; ignored"
+                ));
+                None
+            }
+        }
+    };
+    let px = num("PixelSizeX", &mut c).filter(|&p| p > 0.0);
+    if let (Some(x), Some(y)) = (px, num("PixelSizeY", &mut c)) {
+        if ((y - x) / x).abs() > 0.02 {
+            c.warnings.push(format!(
+                "Tescan PixelSizeX {x:e} m and PixelSizeY {y:e} m differ (non-square pixels); \
+                 the x value is used"
+            ));
+        }
+    }
+    match px {
+        Some(p) => {
+            c.pixel_size_m = Some(p);
+            c.detail = format!("Tescan PixelSizeX = {p:e} m");
+        }
+        None => {
+            c.source = CalibrationSource::Uncalibrated;
+            c.warnings
+                .push("Tescan metadata states no PixelSizeX; uncalibrated".into());
+        }
+    }
+    c.beam_voltage_v = num("HV", &mut c);
+    c.working_distance_m = num("WD", &mut c);
+    c.acquisition = Acquisition {
+        magnification: get("Magnification").and_then(magnification),
+        beam_voltage_v: c.beam_voltage_v,
+        beam_current_a: num("BeamCurrent", &mut c).or_else(|| num("EmissionCurrent", &mut c)),
+        working_distance_m: c.working_distance_m,
+        dwell_time_s: num("DwellTime", &mut c),
+        detector: get("Detector").map(str::to_string),
+        stage: crate::acquisition::Stage {
+            x_m: num("StageX", &mut c),
+            y_m: num("StageY", &mut c),
+            z_m: num("StageZ", &mut c),
+            tilt_deg: num("StageTilt", &mut c),
+            rotation_deg: num("StageRotation", &mut c),
+        },
+        date_time: get("Date").and_then(|d| iso_date_time(d, get("Time"))),
+        instrument: c.instrument.clone(),
+        serial: get("SerialNumber").map(str::to_string),
+        scan_speed: None,
+    };
+    c
+}
+
+/// Hitachi sidecar (`[SemImageFile]` section): `PixelSize` in nm, `AcceleratingVoltage` in volts
+/// (or with a unit), `WorkingDistance` in µm (or with a unit), `EmissionCurrent` in nA.
+pub(crate) fn hitachi(text: &str, columns: usize) -> Calibration {
+    let kv = ini(text);
+    let get = |k: &str| {
+        kv.iter()
+            .find(|(sec, key, v)| sec == "SemImageFile" && key == k && !v.is_empty())
+            .map(|(_, _, v)| v.as_str())
+    };
+    let mut c = Calibration {
+        source: CalibrationSource::Hitachi,
+        instrument: Some(match get("InstructName") {
+            Some(m) => format!("Hitachi {m}"),
+            None => "Hitachi".into(),
+        }),
+        ..Default::default()
+    };
+    let px = get("PixelSize").map(|v| (v, si_value(v, "m", 1e-9).filter(|&p| p > 0.0)));
+    match px {
+        Some((_, Some(p))) => {
+            c.pixel_size_m = Some(p);
+            c.detail = format!("Hitachi PixelSize = {}", fmt_len(p));
+        }
+        Some((v, None)) => {
+            c.source = CalibrationSource::Uncalibrated;
+            c.warnings.push(format!(
+                "Hitachi PixelSize={v:?} is not a length; uncalibrated"
+            ));
+        }
+        None => {
+            c.source = CalibrationSource::Uncalibrated;
+            c.warnings
+                .push("Hitachi sidecar states no PixelSize; uncalibrated".into());
+        }
+    }
+    if let Some(dx) =
+        get("DataSize").and_then(|d| d.split('x').next()?.trim().parse::<usize>().ok())
+    {
+        if dx != columns {
+            c.warnings.push(format!(
+                "Hitachi DataSize has {dx} columns but the stored image has {columns}"
+            ));
+        }
+    }
+    c.beam_voltage_v = get("AcceleratingVoltage").and_then(|v| {
+        let v = v.replace("Volt", "V");
+        si_value(&v, "V", 1.0)
+    });
+    c.working_distance_m = get("WorkingDistance").and_then(|v| si_value(v, "m", 1e-6));
+    c.acquisition = Acquisition {
+        magnification: get("Magnification").and_then(magnification),
+        beam_voltage_v: c.beam_voltage_v,
+        beam_current_a: get("EmissionCurrent").and_then(|v| si_value(v, "A", 1e-9)),
+        working_distance_m: c.working_distance_m,
+        detector: get("SignalName").map(str::to_string),
+        date_time: get("Date").and_then(|d| iso_date_time(d, get("Time"))),
+        instrument: c.instrument.clone(),
+        serial: get("SerialNumber").map(str::to_string),
+        ..Acquisition::default()
+    };
+    c
+}
+
 /// TIFF XResolution / ResolutionUnit: pixels per inch (2) or per centimetre (3).
 pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibration> {
     // Only an explicit unit counts: XResolution alone (e.g. a bare 72) says nothing physical.
@@ -453,7 +678,7 @@ pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibratio
     Some(c)
 }
 
-/// Finds the JEOL sidecar of an image: same stem, extension `.txt` or `.TXT`.
+/// Finds the JEOL or Hitachi sidecar of an image: same stem, extension `.txt` or `.TXT`.
 pub(crate) fn jeol_sidecar(image: &Path) -> Option<std::path::PathBuf> {
     ["txt", "TXT"]
         .iter()
@@ -478,17 +703,49 @@ pub(crate) fn from_metadata(
                 return Some(fei(&tiffmeta::vendor_text(raw), columns, rows));
             }
         }
+        if let Some(raw) = info.raw(page, tiffmeta::TAG_TESCAN) {
+            return Some(tescan(&tiffmeta::vendor_text(raw)));
+        }
     }
     if let Some(side) = jeol_sidecar(path) {
-        if let Ok(bytes) = std::fs::read(&side) {
+        // A sidecar larger than any real one is not read (a hostile or wrong file).
+        let small = std::fs::metadata(&side).is_ok_and(|m| m.len() <= 1 << 20);
+        if let Ok(bytes) = std::fs::read(&side).map(|b| if small { b } else { Vec::new() }) {
+            // JEOL and Hitachi write Latin-1 (or ASCII).
+            let text: String = bytes.iter().map(|&b| b as char).collect();
+            if text.contains("[SemImageFile]") {
+                return Some(hitachi(&text, columns));
+            }
             if bytes.windows(4).any(|w| w == b"$CM_" || w == b"$$SM") {
-                // JEOL writes Latin-1.
-                let text: String = bytes.iter().map(|&b| b as char).collect();
                 return Some(jeol(&text, columns, rows));
             }
         }
     }
     None
+}
+
+/// The fuzzing entry point of the vendor text parsers (target `vendor_text` in `fuzz/`), not an
+/// API to build on: parses `text` as the metadata that `vendor` writes, for a stored frame of
+/// `columns` x `rows` pixels, with the parser the reader uses (Zeiss CZ_SEM records, FEI and
+/// Tescan INI text, Hitachi and JEOL sidecars). `None` for the sources that have no text format
+/// (TIFF resolution tags, user, uncalibrated).
+#[doc(hidden)]
+pub fn parse_vendor_text(
+    vendor: CalibrationSource,
+    text: &str,
+    columns: usize,
+    rows: usize,
+) -> Option<Calibration> {
+    match vendor {
+        CalibrationSource::Zeiss => Some(zeiss(text, columns)),
+        CalibrationSource::Fei => Some(fei(text, columns, rows)),
+        CalibrationSource::Tescan => Some(tescan(text)),
+        CalibrationSource::Hitachi => Some(hitachi(text, columns)),
+        CalibrationSource::Jeol => Some(jeol(text, columns, rows)),
+        CalibrationSource::TiffResolution
+        | CalibrationSource::User
+        | CalibrationSource::Uncalibrated => None,
+    }
 }
 
 #[cfg(test)]
@@ -545,5 +802,134 @@ mod tests {
         assert_eq!(c.scanned_rows, Some(960));
         let half = jeol(text, 640, 512);
         assert!((half.pixel_size_m.unwrap() - 2.0 * 5e-6 / 256.0).abs() < 1e-18);
+    }
+
+    #[test]
+    fn zeiss_acquisition_record() {
+        let text = "Sem = Merlin\r\nWidth = 5.965 \u{b5}m\r\nMag =   1.00 K X\r\nEHT = 25.00 kV\r\n\
+                    I Probe =    1.0 nA\r\nWD = 14.808 mm\r\nDwell Time = 50 ns\r\n\
+                    Detector = HE-SE2\r\nStage at X = 75.6442 mm\r\nStage at Y = 60.4901 mm\r\n\
+                    Stage at Z = 25.193 mm\r\nStage at T =  -0.0 \u{b0}\r\nStage at R =  10.2 \u{b0}\r\n\
+                    Date :23 Dec 2015\r\nTime :9:40:32\r\nSerial No. = Merlin-61-08\r\nScan Speed = 10\r\n";
+        let a = zeiss(text, 512).acquisition;
+        assert_eq!(a.magnification, Some(1000.0));
+        assert_eq!(a.beam_voltage_v, Some(25000.0));
+        assert_eq!(a.beam_current_a, Some(1e-9));
+        assert!((a.working_distance_m.unwrap() - 0.014808).abs() < 1e-15);
+        assert_eq!(a.dwell_time_s, Some(50e-9));
+        assert_eq!(a.detector.as_deref(), Some("HE-SE2"));
+        assert!((a.stage.x_m.unwrap() - 0.0756442).abs() < 1e-15);
+        assert_eq!(
+            (a.stage.tilt_deg, a.stage.rotation_deg),
+            (Some(-0.0), Some(10.2))
+        );
+        assert_eq!(a.date_time.as_deref(), Some("2015-12-23T09:40:32"));
+        assert_eq!(a.serial.as_deref(), Some("Merlin-61-08"));
+        assert_eq!(a.instrument.as_deref(), Some("Zeiss Merlin"));
+        assert_eq!(a.scan_speed, Some(10.0));
+    }
+
+    #[test]
+    fn fei_acquisition_record() {
+        let text = "[User]\r\nDate=06/13/2016\r\nTime=05:06:40 PM\r\n[System]\r\nDnumber=9922607\r\n\
+                    SystemType=Helios\r\n[Beam]\r\nHV=5000\r\nBeam=EBeam\r\n[EBeam]\r\nHFW=0.002\r\n\
+                    BeamCurrent=6.25e-012\r\n[Scan]\r\nDwelltime=1e-005\r\nPixelWidth=4e-6\r\n\
+                    [Stage]\r\nStageX=2.5e-005\r\nStageY=-1e-4\r\nStageZ=0.008\r\nStageR=3.14159265358979\r\n\
+                    StageT=0\r\nWorkingDistance=0.004\r\n[Image]\r\nResolutionX=500\r\n\
+                    MagCanvasRealWidth=0.2\r\n[Detectors]\r\nName=ETD\r\nMode=SE\r\n";
+        let a = fei(text, 500, 400).acquisition;
+        // Magnification: the reference display's width over the field width, 0.2 / 0.002.
+        assert!((a.magnification.unwrap() - 100.0).abs() < 1e-9);
+        assert_eq!(
+            (a.beam_voltage_v, a.beam_current_a),
+            (Some(5000.0), Some(6.25e-12))
+        );
+        assert_eq!(
+            (a.dwell_time_s, a.working_distance_m),
+            (Some(1e-5), Some(0.004))
+        );
+        assert_eq!(a.detector.as_deref(), Some("ETD (SE)"));
+        // Radians in the file, degrees in the record.
+        assert!((a.stage.rotation_deg.unwrap() - 180.0).abs() < 1e-9);
+        assert_eq!((a.stage.x_m, a.stage.z_m), (Some(2.5e-5), Some(0.008)));
+        assert_eq!(a.date_time.as_deref(), Some("2016-06-13T17:06:40"));
+        assert_eq!(a.serial.as_deref(), Some("9922607"));
+    }
+
+    #[test]
+    fn tescan_metadata_calibrates_and_records_the_acquisition() {
+        let text = "[MAIN]\r\nDevice=MIRA3\r\nSerialNumber=MI 1234\r\nDate=2019-01-31\r\n\
+                    Time=14:02:03\r\nHV=15000\r\nWD=0.0101\r\nMagnification=5000\r\n\
+                    PixelSizeX=5.5e-008\r\nPixelSizeY=5.5e-008\r\nDetector=SE\r\nDwellTime=3.2e-006\r\n\
+                    BeamCurrent=2.5e-10\r\nStageX=0.01\r\nStageY=0.02\r\nStageZ=0.03\r\n\
+                    StageTilt=15\r\nStageRotation=90\r\n";
+        let c = tescan(text);
+        assert_eq!(c.source, CalibrationSource::Tescan);
+        assert_eq!(c.pixel_size_m, Some(5.5e-8));
+        assert_eq!(c.instrument.as_deref(), Some("Tescan MIRA3"));
+        let a = c.acquisition;
+        assert_eq!(
+            (a.magnification, a.beam_voltage_v),
+            (Some(5000.0), Some(15000.0))
+        );
+        assert_eq!(
+            (a.working_distance_m, a.dwell_time_s),
+            (Some(0.0101), Some(3.2e-6))
+        );
+        assert_eq!(
+            (a.beam_current_a, a.detector.as_deref()),
+            (Some(2.5e-10), Some("SE"))
+        );
+        assert_eq!(
+            (a.stage.tilt_deg, a.stage.rotation_deg),
+            (Some(15.0), Some(90.0))
+        );
+        assert_eq!(a.date_time.as_deref(), Some("2019-01-31T14:02:03"));
+        assert_eq!(a.serial.as_deref(), Some("MI 1234"));
+        let bad = tescan("[MAIN]\r\nPixelSizeX=wide\r\n");
+        assert_eq!(bad.source, CalibrationSource::Uncalibrated);
+        assert!(bad.warnings[0].contains("PixelSizeX"), "{:?}", bad.warnings);
+    }
+
+    #[test]
+    fn hitachi_sidecar_calibrates_and_records_the_acquisition() {
+        let text = "[SemImageFile]\r\nInstructName=S-4800\r\nSerialNumber=4800-01\r\n\
+                    DataSize=640x480\r\nPixelSize=49.6094\r\nAcceleratingVoltage=15000 Volt\r\n\
+                    Magnification=2000\r\nWorkingDistance=8700 um\r\nEmissionCurrent=10000 nA\r\n\
+                    SignalName=SE(U)\r\nDate=2019/02/20\r\nTime=14:30:50\r\n";
+        let c = hitachi(text, 640);
+        assert_eq!(c.source, CalibrationSource::Hitachi);
+        assert!((c.pixel_size_m.unwrap() - 49.6094e-9).abs() < 1e-20);
+        assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+        let a = c.acquisition;
+        assert_eq!(
+            (a.magnification, a.beam_voltage_v),
+            (Some(2000.0), Some(15000.0))
+        );
+        assert!((a.working_distance_m.unwrap() - 8.7e-3).abs() < 1e-15);
+        assert!((a.beam_current_a.unwrap() - 1e-5).abs() < 1e-18);
+        assert_eq!(a.detector.as_deref(), Some("SE(U)"));
+        assert_eq!(a.date_time.as_deref(), Some("2019-02-20T14:30:50"));
+        assert_eq!(a.instrument.as_deref(), Some("Hitachi S-4800"));
+        // Another frame than the stored one is said.
+        assert!(hitachi(text, 320).warnings[0].contains("640"));
+    }
+
+    #[test]
+    fn jeol_acquisition_record() {
+        let text = "$CM_FORMAT JEOL/SEM\n$CM_INSTRUMENT JSM-7800F\n$CM_MAG 5000\n\
+                    $CM_ACCEL_VOLT 15.00\n$CM_SIGNAL SEI\n$CM_DATE 2019/01/31\n$CM_TIME 12:00:00\n\
+                    $SM_WD 10.0\n$CM_FULL_SIZE 1280 960\n$$SM_MICRON_BAR 128\n$$SM_MICRON_MARKER 5um\n";
+        let c = jeol(text, 1280, 1024);
+        let a = c.acquisition;
+        assert_eq!(
+            (a.magnification, a.beam_voltage_v),
+            (Some(5000.0), Some(15000.0))
+        );
+        assert_eq!(a.working_distance_m, Some(0.01));
+        assert_eq!(a.detector.as_deref(), Some("SEI"));
+        assert_eq!(a.date_time.as_deref(), Some("2019-01-31T12:00:00"));
+        assert_eq!(a.instrument.as_deref(), Some("JEOL JSM-7800F"));
+        assert_eq!(c.beam_voltage_v, Some(15000.0));
     }
 }

@@ -48,6 +48,7 @@
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
 
+pub mod acquisition;
 pub mod calibration;
 pub mod carbides;
 pub mod crop;
@@ -101,6 +102,9 @@ pub struct Provenance {
     pub beam_voltage_v: Option<f64>,
     /// Working distance (metres), if the metadata states it.
     pub working_distance_m: Option<f64>,
+    /// The acquisition record (magnification, beam, detector, stage, date; see
+    /// [`acquisition`]).
+    pub acquisition: acquisition::Acquisition,
     /// Source pixels per output pixel along each axis after resampling (1 = not resampled).
     pub resample_factor: f64,
     /// Whether the least-squares plane was subtracted.
@@ -328,6 +332,7 @@ pub fn height_field_from_bytes(
             scan_height_m: cal.scan_height_m,
             beam_voltage_v: cal.beam_voltage_v,
             working_distance_m: cal.working_distance_m,
+            acquisition: cal.acquisition,
             resample_factor: 1.0,
             levelled: false,
         },

@@ -45,6 +45,7 @@ pub(crate) const TAG_TILE_BYTES: u16 = 325;
 pub(crate) const TAG_ZEISS: u16 = 34118;
 pub(crate) const TAG_FEI_SFEG: u16 = 34680;
 pub(crate) const TAG_FEI_HELIOS: u16 = 34682;
+pub(crate) const TAG_TESCAN: u16 = 50431;
 
 /// Upper bound on pages followed, against IFD chains that loop or never end.
 const MAX_IFDS: usize = 4096;

@@ -58,7 +58,7 @@ use crate::graph::{Counts, Csr};
 use crate::nodes::{validate, Node};
 use crate::series::Criterion;
 use crate::VisibilityError;
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
@@ -528,8 +528,10 @@ pub struct Terrain {
 }
 
 impl Terrain {
-    /// Prepares `z` (finite heights, at most 2^24 pixels per side).
-    pub fn new(z: &Array2<f32>) -> Result<Terrain, VisibilityError> {
+    /// Prepares `z` (finite heights, at most 2^24 pixels per side; an array or a view of one, not
+    /// copied before this preparation).
+    pub fn new<'a>(z: impl Into<ArrayView2<'a, f32>>) -> Result<Terrain, VisibilityError> {
+        let z: ArrayView2<'a, f32> = z.into();
         let (rows, cols) = z.dim();
         if rows > 1 << 24 || cols > 1 << 24 || rows.saturating_mul(cols) > 1 << 31 {
             return Err(VisibilityError::TooLarge { rows, cols });

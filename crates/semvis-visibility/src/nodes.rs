@@ -4,7 +4,7 @@
 //! in every network and output is the position in the node list returned here.
 
 use crate::VisibilityError;
-use ndarray::Array2;
+use ndarray::ArrayView2;
 use rand::Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -26,7 +26,8 @@ pub struct Extrema {
 /// The strict local extrema of `z`: a pixel is a strict local maximum (minimum) if it is interior
 /// (not on the border) and strictly higher (lower) than all 8 neighbours. Equal neighbours disqualify,
 /// so plateaus of an 8-bit micrograph contribute nothing. Both lists are row-major.
-pub fn strict_local_extrema(z: &Array2<f32>) -> Extrema {
+pub fn strict_local_extrema<'a>(z: impl Into<ArrayView2<'a, f32>>) -> Extrema {
+    let z: ArrayView2<'a, f32> = z.into();
     let (rows, cols) = z.dim();
     let mut out = Extrema::default();
     if rows < 3 || cols < 3 {
@@ -138,7 +139,12 @@ impl std::fmt::Display for NodeSpec {
 
 impl NodeSpec {
     /// The node list of this spec over the field `z`; `seed` is used by `Random` only.
-    pub fn build(&self, z: &Array2<f32>, seed: u64) -> Result<Vec<Node>, VisibilityError> {
+    pub fn build<'a>(
+        &self,
+        z: impl Into<ArrayView2<'a, f32>>,
+        seed: u64,
+    ) -> Result<Vec<Node>, VisibilityError> {
+        let z: ArrayView2<'a, f32> = z.into();
         let (rows, cols) = z.dim();
         match *self {
             NodeSpec::All => all(rows, cols),
@@ -236,7 +242,7 @@ pub fn random(
 }
 
 /// The strict local extrema of `z` as a node list: maxima (row-major), then minima (row-major).
-pub fn extrema(z: &Array2<f32>) -> Vec<Node> {
+pub fn extrema<'a>(z: impl Into<ArrayView2<'a, f32>>) -> Vec<Node> {
     let e = strict_local_extrema(z);
     let mut v = e.maxima;
     v.extend(e.minima);
@@ -270,6 +276,7 @@ pub fn validate(nodes: &[Node], rows: usize, cols: usize) -> Result<(), Visibili
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ndarray::Array2;
 
     #[test]
     fn extrema_of_a_hand_made_field() {
