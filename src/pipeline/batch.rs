@@ -260,21 +260,38 @@ fn run_tasks(
             jobs: batch.jobs,
             message: e.to_string(),
         })?;
-    let outcomes: Vec<Result<Outcome, BatchError>> = pool.install(|| {
-        use rayon::prelude::*;
-        images
-            .par_iter()
-            .with_max_len(1)
-            .map(|t| {
-                let o = run_one(t, out_dir, options, &hash, batch.force)?;
-                progress(Progress::Finished {
-                    name: t.found.name.clone(),
-                    outcome: o.clone(),
-                });
-                Ok(o)
-            })
-            .collect()
+    // At most `jobs` images in flight: plain threads take the images one at a time, and each
+    // image's own parallel work runs in the pool. (Images as rayon tasks of the same pool let a
+    // thread waiting inside one image's join start another image: ten 8192^2 micrographs with
+    // two jobs had four or more in memory at once, 5.9 GiB instead of 3.)
+    let workers = pool.current_num_threads().clamp(1, images.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<Outcome, BatchError>>>> =
+        images.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(t) = images.get(i) else { break };
+                let r = pool.install(|| run_one(t, out_dir, options, &hash, batch.force));
+                if let Ok(o) = &r {
+                    progress(Progress::Finished {
+                        name: t.found.name.clone(),
+                        outcome: o.clone(),
+                    });
+                }
+                *slots[i].lock().expect("no panics while held") = Some(r);
+            });
+        }
     });
+    let outcomes: Vec<Result<Outcome, BatchError>> = slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .expect("no panics while held")
+                .expect("every image was taken")
+        })
+        .collect();
     let mut summary = BatchSummary {
         images: images.len(),
         not_images: skipped.len(),
