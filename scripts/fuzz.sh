@@ -21,7 +21,10 @@ all_targets=(micrograph vendor_text npy edge_list csv_table)
 if [ $# -gt 0 ]; then targets=("$@"); else targets=("${all_targets[@]}"); fi
 
 if ! "$cargo" +nightly --version >/dev/null 2>&1; then
-  command -v rustup >/dev/null || { echo "fuzz: no nightly toolchain and no rustup to install it" >&2; exit 1; }
+  if ! command -v rustup >/dev/null; then
+    echo "fuzz: no nightly toolchain and no rustup to install it" >&2
+    exit 1
+  fi
   echo "fuzz: installing the nightly toolchain with rustup"
   rustup toolchain install nightly --profile minimal
 fi
@@ -46,19 +49,19 @@ for t in "${targets[@]}"; do
   [ -d "regressions/$t" ] && inputs+=("regressions/$t")
   log="target/fuzz-logs/$t.log"
   echo "fuzz: $t for $seconds s (log: fuzz/$log)"
-  start=$(date +%s)
   status=0
   "$cargo" +nightly fuzz run "${flags[@]}" "$t" "${inputs[@]}" -- \
     -max_total_time="$seconds" -rss_limit_mb="$rss_limit_mb" -timeout="$timeout_s" \
     -print_final_stats=1 >"$log" 2>&1 || status=$?
-  elapsed=$(( $(date +%s) - start ))
+  # libFuzzer's final stats, and its "Done N runs in S second(s)" for the time spent fuzzing.
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
   rss=$(sed -n 's/^stat::peak_rss_mb: *//p' "$log" | tail -n 1)
-  line="$t: ${execs:-?} executions in $elapsed s (peak RSS ${rss:-?} MB)"
+  secs=$(sed -n 's/^Done [0-9]* runs in \([0-9]*\) second.*/\1/p' "$log" | tail -n 1)
+  line="$t: ${execs:-?} executions in ${secs:-?} s (peak RSS ${rss:-?} MB)"
   if [ "$status" -ne 0 ]; then
     line="$line: FAILED (exit $status)"
     failed+=("$t")
-    grep -E "^==[0-9]+== ERROR|panicked at|^SUMMARY|Test unit written to|out-of-memory|timeout" "$log" \
+    grep -A1 -E "^==[0-9]+== ERROR|panicked at|Test unit written to|out-of-memory|ALARM" "$log" \
       | head -n 20 >&2 || true
   fi
   echo "fuzz: $line"

@@ -12,6 +12,8 @@ Tasks (each reads the same input file semvis reads):
   gdal_vis FIELD.npy               (GDAL's viewshed from every cell; run under the python with osgeo)
   wbw_vis FIELD.npy                (whitebox_workflows' visibility_index: every cell a station)
   skimage_phase FIELD.npy otsu|multi-otsu:K [uint8|float32]   (scikit-image: threshold, label, regionprops)
+  rsciio_metadata FILE.tif PAGE    (RosettaSciIO's TIFF reader: its metadata mapping, the axes, and the
+                                   vendor records the comparison's notes cite)
 """
 import json
 import sys
@@ -456,13 +458,122 @@ def skimage_phase(path, mode, dtype="float32"):
     out(constant=False, input=dtype, **res, compute_s=dt)
 
 
+def jsonable(v):
+    """Original-metadata values as JSON (tuples as lists, NumPy scalars as numbers)."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    return str(v)
+
+
+def dotted(d, path):
+    """d["a"]["b"] for "a.b", KeyError when absent (HyperSpy's DictionaryTreeBrowser item paths)."""
+    for k in path.split("."):
+        if not isinstance(d, dict) or k not in d:
+            raise KeyError(path)
+        d = d[k]
+    return d
+
+
+# Zeiss CZ_SEM records the notes cite (their text as written, for the digits they carry)
+ZEISS_TEXT = ("AP_WIDTH", "AP_HEIGHT", "AP_PIXEL_SIZE", "AP_IMAGE_PIXEL_SIZE", "AP_MAG", "AP_IPROBE",
+              "AP_WD", "AP_ACTUALKV", "DP_DETECTOR_TYPE", "DP_DETECTOR_CHANNEL", "DP_SEM",
+              "SV_SERIAL_NUMBER", "DP_DWELL_TIME", "DP_IMAGE_STORE", "DP_USE_REF_MAG")
+FEI_RECORDS = ("Beam.Beam", "Beam.HV", "Image.MagCanvasRealWidth", "Image.ResolutionX",
+               "Image.ResolutionY", "System.DisplayWidth", "System.SystemType", "System.Dnumber",
+               "Scan.HorFieldsize", "Scan.PixelWidth", "Scan.PixelHeight", "Scan.Dwelltime",
+               "Detectors.Name", "Detectors.Mode", "Stage.WorkingDistance", "EBeam.BeamCurrent")
+
+
+def rsciio_metadata(path, page="1"):
+    """RosettaSciIO's TIFF reader as a HyperSpy user gets it: `rsciio.tiff.file_reader` (every page
+    its own dict, `multipage_as_list=True`, as HyperSpy's own multipage test reads the Zeiss file),
+    then the reader's `mapping` applied to `original_metadata` exactly as HyperSpy's
+    `io.dict2signal` does (value = function(value) where a function is given, set when not None).
+    Also the source value of every mapped key and the vendor records the notes cite (read
+    separately, not timed)."""
+    import re
+
+    import logging
+
+    import tifffile
+    from rsciio.tiff import file_reader
+
+    # RosettaSciIO logs to stdout: its messages go to stderr (stdout is this task's JSON) and are kept
+    logger, said = logging.getLogger("rsciio"), []
+    for h in logger.handlers:
+        if isinstance(h, logging.StreamHandler):
+            h.setStream(sys.stderr)
+
+    class Keep(logging.Handler):
+        def emit(self, r):
+            said.append(f"{r.levelname}: {r.getMessage()}")
+
+    logger.addHandler(Keep(logging.WARNING))
+    page = int(page)
+    t = time.perf_counter()
+    dicts = file_reader(path, multipage_as_list=True)
+    d = dicts[page - 1]
+    md = d["metadata"]
+    om = d["original_metadata"]
+    sources = {}
+    for opattr, (mpattr, function) in d.get("mapping", {}).items():
+        try:
+            value = dotted(om, opattr)
+        except KeyError:
+            continue
+        sources[opattr] = jsonable(value)
+        if function is not None:
+            value = function(value)
+        if value is not None:
+            node = md
+            keys = mpattr.split(".")
+            for k in keys[:-1]:
+                node = node.setdefault(k, {})
+            node[keys[-1]] = value
+    dt = time.perf_counter() - t
+    keys = list(d.get("mapping", {}))
+    vendor = ("fei" if keys and keys[0].startswith("fei_metadata.") else
+              "zeiss" if keys and keys[0].startswith("CZ_SEM.") else None)
+    records = {}
+    if vendor == "zeiss":
+        cz = om.get("CZ_SEM", {})
+        records["unnamed"] = jsonable(list(cz.get("", ()))[:10])  # the leading block of bare numbers
+        with tifffile.TiffFile(path) as tf:
+            tag = tf.pages[page - 1].tags.get(34118)
+            tf.filehandle.seek(tag.valueoffset)
+            text = tf.filehandle.read(tag.count).decode("latin-1")
+        for key in ZEISS_TEXT:
+            m = re.search(key + r"\r?\n([^\r\n]*)", text)
+            if m:
+                records[key] = m.group(1).strip()
+    elif vendor == "fei":
+        fm = om.get("fei_metadata", {})
+        beam = (fm.get("Beam") or {}).get("Beam") or "EBeam"
+        for key in FEI_RECORDS + (f"{beam}.HFW", f"{beam}.VFW", f"{beam}.BeamCurrent"):
+            try:
+                records[key] = jsonable(dotted(fm, key))
+            except KeyError:
+                pass
+        records["sections"] = list(fm)
+    axes = [{k: jsonable(a.get(k)) for k in ("name", "scale", "units", "size")} for a in d["axes"]]
+    out(vendor=vendor, pages=len(dicts), page=page, shape=list(d["data"].shape),
+        metadata=jsonable(md), axes=axes, sources=sources, records=records, warnings=said, compute_s=dt)
+
+
 def main():
     task, args = sys.argv[1], sys.argv[2:]
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
            "igraph_census": igraph_census, "nx_census": nx_census, "nolds_rs": nolds_rs,
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
            "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree,
-           "wbw_vis": wbw_vis, "skimage_phase": skimage_phase}
+           "wbw_vis": wbw_vis, "skimage_phase": skimage_phase,
+           "rsciio_metadata": rsciio_metadata}
     fns[task](*args)
 
 

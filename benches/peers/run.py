@@ -29,6 +29,9 @@ WORK = HERE / "work"
 SEMVIS = ROOT / "target" / "release" / "semvis"
 LIB = ROOT / "target" / "release" / "examples" / "peers"
 LIB_MODELS = ROOT / "target" / "release" / "examples" / "peers_models"
+# the Python package's interpreter (`make test-python` installs ./python there) and its side
+PYVENV_PY = ROOT / "target" / "pyvenv" / "bin" / "python"
+PY_NETWORK = HERE / "py_network.py"
 PEER = HERE / "peer.py"
 PY = sys.executable
 # the real micrographs: beside the checkout as in the project layout, or where SEMVIS_SEM_DIR says
@@ -80,6 +83,7 @@ class Side:
         self.timeout, self.compute_key, self.max_runs = timeout, compute_key, max_runs
         self.slow_s = SLOW_S if slow_s is None else slow_s
         self.walls, self.computes, self.result, self.error = [], [], None, None
+        self.outs = []  # every run's JSON, in order
 
     def once(self):
         if self.error:  # a side that failed or timed out is not rerun
@@ -95,6 +99,7 @@ class Side:
         self.walls.append(wall)
         self.computes.append(out.get(self.compute_key))
         self.result = out
+        self.outs.append(out)
 
     def summary(self):
         return {
@@ -122,9 +127,14 @@ ROWS = []
 REWRITTEN = []  # set by --rewrite-report: said after the date of the run
 
 
-def record(group, case, semvis, peer, goal=None, check=None, note=""):
-    """One row: semvis (a summary) against a peer (a summary or None); goal = (min ratio, text)."""
+def record(group, case, semvis, peer, goal=None, check=None, note="", basis="wall"):
+    """One row: semvis (a summary) against a peer (a summary or None); goal = (kind, value, text):
+    "ratio" (peer / semvis whole process at least value), "max_s" (semvis at most value seconds)
+    or "max_ratio_compute" (peer / semvis in-process compute at most value). basis "compute": the
+    row's headline ratio is the in-process one (ratio_compute; "ratio" stays whole process)."""
     row = {"group": group, "case": case, "semvis": semvis, "peer": peer, "note": note}
+    if basis != "wall":
+        row["ratio_basis"] = basis
     sw = semvis["median_wall_s"]
     pw = peer["median_wall_s"] if peer else None
     row["ratio"] = pw / sw if (sw and pw) else None
@@ -144,6 +154,8 @@ def record(group, case, semvis, peer, goal=None, check=None, note=""):
             row["met"] = None if row["ratio"] is None else row["ratio"] >= value
             if row.get("ratio_lower_bound", 0) >= value:
                 row["met"] = True
+        elif kind == "max_ratio_compute":
+            row["met"] = None if row["ratio_compute"] is None else row["ratio_compute"] <= value
         else:  # "max_s": absolute time limit for semvis
             row["met"] = None if sw is None else sw <= value
             if sw is None and (semvis.get("error") or "").startswith("timeout after"):
@@ -152,7 +164,7 @@ def record(group, case, semvis, peer, goal=None, check=None, note=""):
         row["check_ok"], row["check"] = check
     ROWS.append(row)
     print(f"  {group} | {case} | semvis {fmt_s(sw)} | {peer['label'] if peer else '-'} "
-          f"{fmt_s(pw)} | ratio {ratio_txt(row['ratio'], row)}"
+          f"{fmt_s(pw)} | ratio {row_ratio_txt(row)}"
           f"{' | goal ' + row['goal'] + {True: ' met', False: ' NOT met', None: ' unknown'}[row.get('met')] if goal else ''}"
           f"{' | check ' + {True: 'ok', False: 'FAILED', None: 'n/a'}[row.get('check_ok')] + ': ' + row['check'] if check else ''}",
           flush=True)
@@ -164,6 +176,15 @@ def ratio_txt(r, row=None):
         est = f", est. {row['ratio_estimate']:.0f}x" if row.get("ratio_estimate") else ""
         return f">= {row['ratio_lower_bound']:.0f}x (peer timed out{est})"
     return "-" if r is None else f"{r:.1f}x"
+
+
+def row_ratio_txt(row):
+    """A row's ratio as shown: whole process, or for basis "compute" rows in-process first."""
+    if row.get("ratio_basis") == "compute":
+        rc, rw = row.get("ratio_compute"), row.get("ratio")
+        return ("-" if rc is None else f"{rc:.3f}x in-process") + (
+            f" ({rw:.2f}x whole process)" if rw else "")
+    return ratio_txt(row["ratio"], row)
 
 
 def fmt_s(s):
@@ -717,6 +738,166 @@ def bench_network(cfg):
                (same_answer, f"{other}: nodes, edges = {bs['answer']}"), note=bs["error"] or "")
 
 
+# ---------------------------------------------------------------- the Python package
+
+PY_MODES = (("network", "semvis.network (Python)"),
+            ("counts", "semvis.network counts_only (Python)"),
+            ("native", "semvis._native.network (Python)"),
+            ("pieces", "semvis.network step by step (Python)"))
+
+
+def python_field(quick):
+    """The field of the network group's random-N row as a float32 .npy, which both sides read
+    (label, path): the micrograph read and block-mean resampled by the package's own reader (the
+    library's read_height_field, as `peers network IMAGE ... RESAMPLE`), made once."""
+    label, path, resample = micrographs(quick)["big"]
+    if path.suffix == ".npy" and not resample:
+        return label, path
+
+    def make(p):
+        code = ("import sys, numpy as np, semvis; "
+                "m = semvis.read_micrograph(sys.argv[1], resample=int(sys.argv[2]) or None); "
+                "np.save(sys.argv[3], np.ascontiguousarray(m.heights, dtype=np.float32))")
+        subprocess.run([str(PYVENV_PY), "-c", code, str(path), str(resample or 0), str(p)], check=True)
+    return label, save_once(WORK / f"{path.stem}_page1_resampled_{resample}.npy", make)
+
+
+def bench_python(cfg):
+    """The issue's goal "calling semvis.network from Python costs at most 5 % more than the library
+    call on a 6000-node network": the library (peers.rs: node set + Terrain + counts_with, in
+    process) against the package's call timed in the Python process (py_network.py), fresh
+    processes alternating, on the same .npy field, seed and algorithm (auto)."""
+    print("Python package against the library (in-process times)", flush=True)
+    label, f = python_field(cfg["quick"])
+    spec, seed, alg = f"random:{cfg['random_nodes']}", 1, "auto"
+    shape = list(np.load(f, mmap_mode="r").shape)
+    tmo = cfg["network_timeout"]
+    sides = [Side("semvis lib", lib("network", f, spec, seed, "-", alg), lambda o: o["edges"],
+                  timeout=tmo)]
+    sides += [Side(lab, [PYVENV_PY, PY_NETWORK, mode, f, spec, seed, alg], lambda o: o["edges"],
+                   timeout=tmo) for mode, lab in PY_MODES]
+    res = alternate(sides, cfg["python_reps"])
+    lib_s, py = res[0], dict(zip((m for m, _ in PY_MODES), res[1:]))
+    lo = sides[0].result or {}
+    what = f"{spec} (seed {seed}, {alg}) over {label} as .npy {shape[0]}x{shape[1]}"
+
+    def check(sd, how):
+        o = sd.result
+        if o is None or not lo:
+            return (None, f"no answer: {sd.error or sides[0].error}")
+        ok = (o["edges"] == lo["edges"] == o["edges_info"] and o["nodes"] == lo["nodes"]
+              and [o["rows"], o["cols"]] == [lo["rows"], lo["cols"]] == shape
+              and o["algorithm"] == lo["algorithm"] and o["degree_sum_ok"])
+        return (ok, f"edges library {lo['edges']}, Python {o['edges']} ({how}); nodes "
+                f"{lo['nodes']}/{o['nodes']}; field {lo['rows']}x{lo['cols']}/{o['rows']}x{o['cols']}; "
+                f"algorithm {lo['algorithm']}/{o['algorithm']}; degree sum = 2 m: {o['degree_sum_ok']}")
+
+    def meds(sd, key):
+        return med([o.get(key) for o in sd.outs])
+
+    goal = ("max_ratio_compute", 1.05, "<= 1.05x (Python / library, in-process)")
+    c = {m: py[m]["median_compute_s"] for m, _ in PY_MODES}
+    lc = lib_s["median_compute_s"]
+    pieces = {
+        "library_compute_s": [o["compute_s"] for o in sides[0].outs],
+        **{f"{m}_compute_s": [o["compute_s"] for o in sd.outs] for (m, _), sd in zip(PY_MODES, sides[1:])},
+        "median_heights_check_s": meds(sides[1], "heights_check_s"),
+        "median_json_loads_s": meds(sides[1], "json_s"),
+        # the wrapper's steps, each timed in the first call of a fresh process (pieces mode)
+        **{f"pieces_median_{k}": meds(sides[4], k)
+           for k in ("heights_check_s", "native_s", "json_s", "dataclass_s")},
+        "median_import_s": meds(sides[1], "import_s"),
+        "edge_array": (sides[1].result or {}).get("edge_array"),
+    }
+    # each round's Python / library, in order (the sides alternate, so a round shares the load)
+    for (m, _), sd in zip(PY_MODES, sides[1:]):
+        pairs = [a / b for a, b in zip(sd.computes, sides[0].computes) if a and b]
+        pieces[f"{m}_paired_ratio_median"] = med(pairs)
+    if lc and all(c.values()):
+        pieces.update({
+            "wrapper_minus_native_s": c["network"] - c["native"],
+            "native_minus_counts_s": c["native"] - c["counts"],
+            "counts_minus_library_s": c["counts"] - lc,
+        })
+    record("python", f"{what}: semvis.network(z, nodes, seed) with the edge list, against the "
+           "library's counts (the Python side does more: neighbour lists, CSR, (m, 2) edges)",
+           lib_s, py["network"], goal, check(sides[1], "len(net.edges)"), basis="compute")
+    ROWS[-1]["breakdown"] = pieces
+    record("python", f"{what}: semvis.network(..., counts_only=True), the library's work exactly "
+           "(node set + Terrain + counts_with)", lib_s, py["counts"], goal,
+           check(sides[2], "net.info['edges'], no edge list"), basis="compute")
+    record("python", f"{what}: semvis._native.network (the extension alone, edge list, no wrapper)",
+           lib_s, py["native"], None, check(sides[3], "rows of the edges array"), basis="compute")
+    record("python", f"{what}: semvis.network's body step by step (py_network.py pieces: a timer "
+           "around each step, their sum)", lib_s, py["pieces"], None,
+           check(sides[4], "rows of the edges array"), basis="compute")
+    if lc:
+        print("  in-process medians: library " + fmt_s(lc) + "; " + "; ".join(
+            f"{m} {fmt_s(v)} ({v / lc:.3f}x)" for m, v in c.items() if v), flush=True)
+
+
+def python_report():
+    """RESULTS.md's "Python package" section, from the python rows (this run's or kept)."""
+    rows = [r for r in ROWS if r["group"] == "python"]
+    if not rows:
+        return []
+    out = ["", "## Python package", "",
+           "The issue's goal: calling `semvis.network` from Python costs at most 5 % more than the "
+           "library call on a 6000-node network. Both sides read the same float32 .npy field (the "
+           "`network` group's random-6000 micrograph, made once into work/ by the package's reader) "
+           "in a fresh process per run, alternating, and are compared on in-process time:",
+           "- library: `target/release/examples/peers network FIELD.npy random:6000 1 - auto`; its "
+           "`compute_s` (benches/peers/peers.rs) is node set + `Terrain::new` + `counts_with` "
+           "(degrees and edge count only: no neighbour lists, no CSR, no triad census), the .npy "
+           "reading excluded;",
+           "- Python (`benches/peers/py_network.py` in target/pyvenv/bin/python): the field loaded "
+           "with NumPy (float32, C-contiguous, not timed), then time.perf_counter around the one "
+           "call: `semvis.network(z, nodes='random:6000', seed=1)` (600 nodes with --quick; the wrapper's array check, "
+           "argument conversion, the Rust computation with the GIL released, edges, degrees and "
+           "positions back as NumPy arrays, the JSON info parsed), the same with "
+           "`counts_only=True` (the library's work exactly), `semvis._native.network` alone, and "
+           "the wrapper's body step by step (`pieces`, a timer around each step).",
+           "Whole-process times (in the table) add interpreter start-up and imports on the Python "
+           "side; the goal is on the in-process ratio.", ""]
+    out += ["| Python call | in-process median | Python / library | goal | met |",
+            "| --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lib_c = r["semvis"]["median_compute_s"]
+        p = r["peer"]
+        met = {True: "yes", False: "**no**", None: "unknown"}[r.get("met")] if "goal" in r else ""
+        out.append(f"| {p['label']} | {fmt_s(p['median_compute_s'])} (library {fmt_s(lib_c)}) | "
+                   f"{row_ratio_txt(r)} | {r.get('goal', '')} | {met} |")
+    b = next((r["breakdown"] for r in rows if r.get("breakdown")), None)
+    if b and b.get("wrapper_minus_native_s") is not None:
+        ea = b.get("edge_array")
+        out += ["", "Where the time goes (differences of medians of separate processes, so a few ms "
+                "of noise): wrapper around the extension (`network` - `_native.network`) "
+                f"{b['wrapper_minus_native_s'] * 1e3:+.1f} ms, of which the array check "
+                f"(`_heights_of`: dtype, contiguity, `np.isfinite(z).all()`) "
+                f"{b['median_heights_check_s'] * 1e3:.2f} ms and `json.loads` of the info "
+                f"{b['median_json_loads_s'] * 1e3:.3f} ms when timed alone; the edge list "
+                f"(`_native.network` with edges - `counts_only`: neighbour lists, CSR, the (m, 2) "
+                f"array{f' {ea[0][0]} x 2 {ea[1]}' if ea else ''}) "
+                f"{b['native_minus_counts_s'] * 1e3:+.1f} ms; the binding on the library's own work "
+                f"(`counts_only` - library) {b['counts_minus_library_s'] * 1e3:+.1f} ms."]
+        if b.get("pieces_median_native_s") is not None:
+            out += ["", "semvis.network's steps timed one by one in the first call of a fresh "
+                    "process (medians, `pieces`): `_heights_of` "
+                    f"{b['pieces_median_heights_check_s'] * 1e3:.2f} ms, `_native.network` "
+                    f"{fmt_s(b['pieces_median_native_s'])}, `json.loads` "
+                    f"{b['pieces_median_json_s'] * 1e3:.3f} ms, `Network(...)` "
+                    f"{b['pieces_median_dataclass_s'] * 1e3:.3f} ms."]
+        pr = [f"{m} {b[m + '_paired_ratio_median']:.3f}x" for m, _ in PY_MODES
+              if b.get(m + "_paired_ratio_median")]
+        if pr:
+            out += ["", "Median of each round's own ratio (Python / library of the same round): "
+                    + ", ".join(pr) + "."]
+        runs = {k: [round(x, 3) for x in v] for k, v in b.items() if k.endswith("_compute_s")}
+        out += ["", "Every run's in-process seconds, in order: " + "; ".join(
+            f"{k[:-len('_compute_s')]} {v}" for k, v in runs.items()) + "."]
+    return out
+
+
 # ---------------------------------------------------------------- phase (carbide area fraction)
 
 PHASE_MODES = ("otsu", "multi-otsu:3")
@@ -1232,6 +1413,462 @@ def phase_report():
     return lines
 
 
+# ---------------------------------------------------------------- acquisition metadata vs RosettaSciIO
+
+
+MD_RTOL = 1e-6  # numbers: relative tolerance; strings: equal after trimming
+# (key, label, semvis' SI unit): the fields compared, in the table's order
+MD_FIELDS = (("pixel_size", "pixel size", "m"), ("beam_voltage", "beam voltage", "V"),
+             ("beam_current", "beam current", "A"), ("working_distance", "working distance", "m"),
+             ("magnification", "magnification", ""), ("dwell_time", "dwell time", "s"),
+             ("detector", "detector", None), ("stage_x", "stage x", "m"), ("stage_y", "stage y", "m"),
+             ("stage_z", "stage z", "m"), ("stage_tilt", "stage tilt", "deg"),
+             ("stage_rotation", "stage rotation", "deg"), ("date_time", "date and time", None),
+             ("instrument", "instrument / microscope", None), ("serial", "serial number", None))
+# units to semvis' SI (angles to degrees)
+TO_SI = {"V": 1.0, "kV": 1e3, "MV": 1e6, "A": 1.0, "mA": 1e-3, "µA": 1e-6, "nA": 1e-9, "pA": 1e-12,
+         "m": 1.0, "mm": 1e-3, "µm": 1e-6, "nm": 1e-9, "s": 1.0, "ms": 1e-3, "µs": 1e-6, "ns": 1e-9,
+         "rad": 180.0 / math.pi, "°": 1.0, "deg": 1.0, "X": 1.0, "x": 1.0, "": 1.0}
+# RosettaSciIO's metadata key of each field (Acquisition_instrument.SEM.*), and the unit its tiff
+# mapping (rsciio/tiff/_api.py: mapping_fei, mapping_cz_sem) leaves the value in: a unit where the
+# mapping function converts or the vendor's value has a fixed unit, ("record", key) where the Zeiss
+# value passes through with the unit its CZ_SEM record states (read from each file)
+RS_KEYS = {"beam_voltage": "beam_energy", "beam_current": "beam_current",
+           "working_distance": "working_distance", "magnification": "magnification",
+           "dwell_time": "dwell_time", "detector": "Detector.detector_type", "stage_x": "Stage.x",
+           "stage_y": "Stage.y", "stage_z": "Stage.z", "stage_tilt": "Stage.tilt",
+           "stage_rotation": "Stage.rotation", "instrument": "microscope", "serial": "microscope"}
+RS_UNITS = {
+    "fei": {"beam_voltage": "kV", "beam_current": "nA", "working_distance": "mm", "dwell_time": "s",
+            "stage_x": "m", "stage_y": "m", "stage_z": "m", "stage_tilt": "rad", "stage_rotation": "rad"},
+    "zeiss": {"beam_voltage": ("record", "CZ_SEM.ap_actualkv"), "beam_current": "nA",
+              "working_distance": "mm", "dwell_time": "s", "magnification": ("record", "CZ_SEM.ap_mag"),
+              "stage_x": "mm", "stage_y": "mm", "stage_z": "mm",
+              "stage_tilt": ("record", "CZ_SEM.ap_stage_at_t"),
+              "stage_rotation": ("record", "CZ_SEM.ap_stage_at_r")}}
+# what the databars of the shared files print (rendered from the rows below the scanned area and read;
+# the FEI navcam files' databars are blank, the multipage Zeiss file has none)
+DATABAR = {
+    "FEI-Helios-Ebeam-8bits.tif": "HV 5.00 kV | curr 6.3 pA | mag ⊞ 120 x | HFW 1.73 mm | mode SE | det ETD | WD 4.0 mm",
+    "FEI-Helios-Ebeam-16bits.tif": "HV 5.00 kV | curr 6.3 pA | mag ⊞ 120 x | HFW 1.73 mm | mode SE | det ETD | WD 4.0 mm",
+    "test_tiff_Zeiss_SEM_1k.tif": "EHT = 25.00 kV | Signal A = HE-SE2 | WD = 14.8 mm | Mag = 105 X",
+    "test_tiff_Zeiss_SEM_512pix.tif": "EHT = 5.00 kV | WD = 3.9 mm | Signal A = InLens | Mag = 50.00 KX | Date :25 Sep 2018",
+}
+
+
+# the cause of each kind of difference or one-sided field, for the summary under the table (each
+# row's note has the file's own records)
+MD_CAUSES = {
+    ("zeiss", "pixel_size", "differs"):
+        "semvis divides the 'Width' record (4 significant digits) by the columns; RosettaSciIO takes the "
+        "leading unnamed CZ_SEM record's 4th number (the 'Pixel Size' record at 7 digits, referred to "
+        "1024 columns) x 1024 / columns. The same quantity (1024 x that number rounds to Width on every "
+        "file), so the difference is Width's rounding, and where the file has an 'Image Pixel Size' "
+        "record (4 digits) it is the rounding of RosettaSciIO's value, not of semvis': by the file's own "
+        "text semvis' pixel size is the less precise",
+    ("zeiss", "magnification", "differs"):
+        "both read the 'Mag' record; written with a K prefix ('4.53 K X', '50.00 K X') tifffile keeps it "
+        "as one text value and RosettaSciIO's float() fails, so it maps the text unparsed; read as written "
+        "it equals semvis' number",
+    ("zeiss", "instrument", "differs"):
+        "a definition: RosettaSciIO's microscope is the 'Serial No.' record (equal to semvis' serial, "
+        "next field); semvis' instrument is 'Zeiss' + the 'Sem' record",
+    ("fei", "instrument", "differs"):
+        "a definition: semvis prefixes the vendor ('FEI ' + [System] SystemType); RosettaSciIO maps "
+        "SystemType alone",
+    ("fei", "magnification", "absent in RosettaSciIO"):
+        "FEI files state no magnification and RosettaSciIO maps none; semvis' [Image] MagCanvasRealWidth "
+        "/ HFW is what the Ebeam databar prints ('mag ⊞ 120 x'; [System] DisplayWidth / HFW would be 300)",
+    ("fei", "detector", "absent in RosettaSciIO"): "RosettaSciIO's FEI mapping has no detector ([Detectors] Name, Mode)",
+    ("fei", "serial", "absent in RosettaSciIO"): "RosettaSciIO's FEI mapping has no serial ([System] Dnumber)",
+    ("zeiss", "detector", "absent in both"):
+        "no 'Detector' record; the file's 'Signal A = InLens' (printed in the databar too) is read by neither",
+}
+
+
+def dig(d, path):
+    for k in path.split("."):
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+def unit_of(u):
+    return None if u is None else str(u).replace("μ", "µ").strip()
+
+
+def semvis_fields(hf):
+    a = hf.get("acquisition") or {}
+    st = a.get("stage") or {}
+    return {"pixel_size": hf.get("pixel_size_m"), "beam_voltage": a.get("beam_voltage_v"),
+            "beam_current": a.get("beam_current_a"), "working_distance": a.get("working_distance_m"),
+            "magnification": a.get("magnification"), "dwell_time": a.get("dwell_time_s"),
+            "detector": a.get("detector"), "stage_x": st.get("x_m"), "stage_y": st.get("y_m"),
+            "stage_z": st.get("z_m"), "stage_tilt": st.get("tilt_deg"),
+            "stage_rotation": st.get("rotation_deg"), "date_time": a.get("date_time"),
+            "instrument": a.get("instrument"), "serial": a.get("serial")}
+
+
+def rsciio_fields(p):
+    """field -> (value in semvis' unit or text, or None; RosettaSciIO's value as mapped, with its unit)."""
+    v = p.get("vendor")
+    sem = dig(p["metadata"], "Acquisition_instrument.SEM") or {}
+    gen = p["metadata"].get("General") or {}
+    out = {}
+    width = next((a for a in p["axes"] if a.get("name") == "width"), None)
+    if width and unit_of(width.get("units")) in TO_SI:
+        u = unit_of(width["units"])
+        out["pixel_size"] = (width["scale"] * TO_SI[u], f"width axis scale {width['scale']:.10g} {u}")
+    else:
+        out["pixel_size"] = (None, "width axis scale {} without units (uncalibrated)".format(
+            width.get("scale") if width else "-"))
+    for f, key in RS_KEYS.items():
+        if f == "serial" and v != "zeiss":
+            out[f] = (None, "-")  # FEI: RosettaSciIO's microscope is SystemType, no serial is mapped
+            continue
+        if f == "instrument" or f == "serial" or f == "detector":
+            val = sem.get(key) if "." not in key else dig(sem, key)
+            out[f] = (None if val is None else str(val), "-" if val is None else f"{key} {val!r}")
+            continue
+        val = dig(sem, key)
+        if val is None:
+            out[f] = (None, "-")
+            continue
+        u = (RS_UNITS.get(v) or {}).get(f, "")
+        if isinstance(u, tuple):  # the unit the file's record states (the value passes through)
+            rec = p["sources"].get(u[1]) or []
+            u = rec[2] if len(rec) > 2 else ""
+        u = unit_of(u)
+        if isinstance(val, str) or u not in TO_SI:
+            out[f] = (str(val), f"{key} {val!r} (text)")
+            continue
+        si = float(val) * TO_SI[u]
+        out[f] = (si, f"{key} {val:.10g} {u}".rstrip())
+    d, t = gen.get("date"), gen.get("time")
+    out["date_time"] = ((f"{d}T{t}" if t else d) if d else None,
+                        f"General.date {d!r}, General.time {t!r}" if d else "-")
+    return out
+
+
+def md_verdict(a, b):
+    if a is None and b is None:
+        return "absent in both"
+    if a is None:
+        return "absent in semvis"
+    if b is None:
+        return "absent in RosettaSciIO"
+    if isinstance(a, str) or isinstance(b, str):
+        return "equal" if str(a).strip() == str(b).strip() else "differs"
+    if a == b or abs(a - b) <= MD_RTOL * max(abs(a), abs(b)):
+        return "equal"
+    return "differs"
+
+
+def fmt_md(v, unit):
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return repr(v)
+    return f"{v:.10g}" + (f" {unit}" if unit else "")
+
+
+def mag_text(s):
+    """A magnification written as text ('50.00 K X') as a number, for the note only."""
+    import re
+
+    m = re.fullmatch(r"\s*([0-9.]+)\s*([kKM]?)\s*[xX]\s*", s or "")
+    return None if not m else float(m.group(1)) * {"": 1, "k": 1e3, "K": 1e3, "M": 1e6}[m.group(2)]
+
+
+def last_digit_half(text):
+    """'Width = 2.677 mm' -> (2.677e-3 m, half a unit of its last written digit in m)."""
+    import re
+
+    m = re.search(r"=\s*([0-9.]+)\s*(\S+)", text or "")
+    if not m or unit_of(m.group(2)) not in TO_SI:
+        return None, None
+    num, u = m.group(1), TO_SI[unit_of(m.group(2))]
+    dec = len(num.split(".")[1]) if "." in num else 0
+    return float(num) * u, 0.5 * 10 ** -dec * u
+
+
+def md_note(f, verdict, sv, rv, p, hf, name):
+    """Why a field is as it is: what each side reads and, where they differ, the cause (from the
+    file's own records)."""
+    v, rec, src = p.get("vendor"), p.get("records") or {}, p.get("sources") or {}
+    cols = hf.get("original_width") or hf.get("width")
+    if v == "zeiss":
+        txt = lambda k: rec.get(k) and f"'{rec[k]}'"
+        un = rec.get("unnamed") or []
+        if f == "pixel_size":
+            w, half = last_digit_half(rec.get("AP_WIDTH"))
+            if len(un) > 3 and w:
+                precise = un[3] * 1024
+                n = (f"RosettaSciIO: the leading (unnamed) CZ_SEM record's 4th number {un[3]:.7g} m "
+                     f"(the 'Pixel Size' record, {txt('AP_PIXEL_SIZE')}, at 7 digits, referred to 1024 "
+                     f"columns) x 1024 / {cols}; semvis: {txt('AP_WIDTH')} / {cols} columns")
+                if verdict == "differs":
+                    ok = abs(precise - w) <= half * (1 + 1e-9)
+                    n += (f". Zeiss writes Width to 4 significant digits: 1024 x {un[3]:.7g} m = "
+                          f"{precise / TO_SI['mm'] if w >= 1e-3 else precise / TO_SI['µm']:.7g} "
+                          f"{'mm' if w >= 1e-3 else 'µm'}, which {'rounds to' if ok else '**does not round to**'} "
+                          f"Width's {rec['AP_WIDTH'].split('=')[1].strip()}: "
+                          + ("the same quantity; RosettaSciIO's value carries 7 digits, semvis' the "
+                             f"rounding of Width ({abs(sv - rv) / rv:.1e} relative, within Width's "
+                             f"+-{half / w:.1e})" if ok else "the records disagree"))
+                if rec.get("AP_IMAGE_PIXEL_SIZE") and sv and rv:
+                    ip, iph = last_digit_half(rec["AP_IMAGE_PIXEL_SIZE"])
+                    agree = [who for who, x in (("RosettaSciIO's", rv), ("semvis'", sv))
+                             if abs(ip - x) <= iph * (1 + 1e-9)]
+                    n += (f"; {txt('AP_IMAGE_PIXEL_SIZE')} (4 digits, this image's) is the rounding of "
+                          + (" and ".join(agree) if agree else "neither") + " value"
+                          + (f" (semvis' {sv / TO_SI['nm' if ip < 1e-6 else 'µm']:.6g} "
+                             f"{'nm' if ip < 1e-6 else 'µm'} rounds to "
+                             f"{sv / TO_SI['nm' if ip < 1e-6 else 'µm']:.4g})" if "semvis'" not in agree else ""))
+                return n
+        if f == "magnification":
+            tail = (f"; the leading record's 5th number is {un[4]:.7g}" if len(un) > 4 else "")
+            if verdict == "differs" and isinstance(rv, str):
+                m = mag_text(rv)
+                return (f"both read {txt('AP_MAG')}; tifffile keeps it as one text value when it "
+                        "carries the K prefix and RosettaSciIO's _parse_tuple_Zeiss (float(), else "
+                        "the text) maps the text unparsed"
+                        + (f"; read as written it is {m:.10g}, " + ("semvis' value" if sv is not None and
+                           abs(m - sv) <= MD_RTOL * m else "**not** semvis' value") if m else "") + tail)
+            return f"both read {txt('AP_MAG')} (3 significant digits)" + tail
+        if f == "detector":
+            if verdict == "absent in both":
+                return ("no 'Detector' record; the file has "
+                        + (f"{txt('DP_DETECTOR_CHANNEL')} (the databar prints it too), read by neither"
+                           if rec.get("DP_DETECTOR_CHANNEL") else "no detector channel either"))
+            return f"both read {txt('DP_DETECTOR_TYPE')}"
+        if f == "instrument":
+            return ("RosettaSciIO's microscope is the 'Serial No.' record "
+                    f"({txt('SV_SERIAL_NUMBER')}); semvis' instrument is 'Zeiss' + the 'Sem' record"
+                    + (f" ({txt('DP_SEM')})" if rec.get("DP_SEM") else " (this file has none: 'Zeiss' alone)")
+                    + " and its serial is 'Serial No.' (next row): a different definition")
+        if f == "serial":
+            return f"both read {txt('SV_SERIAL_NUMBER')} (RosettaSciIO calls it microscope)"
+        if f == "date_time":
+            return f"both read 'Date :{src.get('CZ_SEM.ap_date', ['', '?'])[1]}' and 'Time :{src.get('CZ_SEM.ap_time', ['', '?'])[1]}'"
+        recs = {"beam_voltage": ("AP_ACTUALKV", "EHT"), "beam_current": ("AP_IPROBE", "I Probe"),
+                "working_distance": ("AP_WD", "WD"), "dwell_time": ("DP_DWELL_TIME", "Dwell Time")}
+        if f in recs:
+            key, shown_as = recs[f]
+            return f"both read {txt(key)}" if rec.get(key) else f"no '{shown_as}' record"
+        if f.startswith("stage"):
+            key = {"stage_x": "x", "stage_y": "y", "stage_z": "z", "stage_tilt": "t", "stage_rotation": "r"}[f]
+            r = src.get(f"CZ_SEM.ap_stage_at_{key}")
+            return f"both read '{r[0]} = {r[1]} {r[2]}'" if r else "no record"
+        return ""
+    if v == "fei":
+        beam = rec.get("Beam.Beam") or "EBeam"
+        if f == "pixel_size":
+            if rec.get("Scan.PixelWidth") is not None:
+                return f"both read [Scan] PixelWidth = {rec['Scan.PixelWidth']}"
+            if rec.get(f"{beam}.HFW") is not None:
+                h = next((a for a in p["axes"] if a.get("name") == "height"), {})
+                n = (f"no [Scan] section: both take [{beam}] HFW / [Image] ResolutionX = "
+                     f"{rec[f'{beam}.HFW']} / {rec.get('Image.ResolutionX')}")
+                if h.get("scale") and rv and abs(h["scale"] - rv) > MD_RTOL * rv:
+                    n += (f"; RosettaSciIO's height axis is VFW / ResolutionY = {h['scale']:.7g} m "
+                          f"({abs(h['scale'] - rv) / rv:.1e} from the width's: VFW's rounding; "
+                          "semvis states one pixel size)")
+                return n
+            return (f"[Beam] Beam = {beam!r} but no [{beam}] section and no [Scan] section: no pixel size "
+                    "on either side (RosettaSciIO: scale 1, no units)")
+        if f == "magnification":
+            canvas, hfw, disp = rec.get("Image.MagCanvasRealWidth"), rec.get(f"{beam}.HFW"), rec.get("System.DisplayWidth")
+            if sv is not None and canvas and hfw:
+                n = (f"FEI files state no magnification and RosettaSciIO maps none; semvis: [Image] "
+                     f"MagCanvasRealWidth / [{beam}] HFW = {canvas} / {hfw} = {canvas / hfw:.6g}"
+                     + (f" (the whole display, [System] DisplayWidth / HFW = {disp} / {hfw}, would give "
+                        f"{disp / hfw:.6g})" if disp else ""))
+                said = [x.strip() for x in DATABAR.get(name, "").split("|") if x.strip().startswith("mag")]
+                if said:
+                    n += f"; the databar prints '{said[0]}': semvis' definition"
+                return n
+            return (f"no HFW ([Beam] Beam = {beam!r}, no [{beam}] section, no [Scan] HorFieldsize): "
+                    "semvis states none; RosettaSciIO maps no FEI magnification")
+        if f == "detector":
+            return (f"RosettaSciIO maps no FEI detector; semvis: [Detectors] Name (Mode) = "
+                    f"{rec.get('Detectors.Name')} ({rec.get('Detectors.Mode')})")
+        if f == "instrument":
+            return ("semvis: 'FEI' + [System] SystemType (vendor and model); RosettaSciIO: SystemType; "
+                    + ("equal without semvis' vendor prefix" if sv and rv and sv.strip() == f"FEI {rv.strip()}"
+                       else "**not only the prefix**"))
+        if f == "serial":
+            return f"semvis: [System] Dnumber = {rec.get('System.Dnumber')}; RosettaSciIO maps no serial"
+        if f == "date_time":
+            return (f"both read [User] Date = {src.get('fei_metadata.User.Date')!r}, Time = "
+                    f"{src.get('fei_metadata.User.Time')!r}")
+        raw = {"beam_voltage": ("Beam", "HV"), "beam_current": (beam, "BeamCurrent"),
+               "working_distance": ("Stage", "WorkingDistance"), "dwell_time": ("Scan", "Dwelltime"),
+               "stage_x": ("Stage", "StageX"), "stage_y": ("Stage", "StageY"), "stage_z": ("Stage", "StageZ"),
+               "stage_tilt": ("Stage", "StageT"), "stage_rotation": ("Stage", "StageR")}[f]
+        val = src.get(f"fei_metadata.{raw[0]}.{raw[1]}", rec.get(f"{raw[0]}.{raw[1]}"))
+        if f == "beam_current":
+            if beam != "EBeam":
+                return (f"[Beam] Beam = {beam!r}, "
+                        + (f"whose section has no BeamCurrent" if beam in rec.get("sections", []) else f"no [{beam}] section")
+                        + "; RosettaSciIO reads [EBeam] BeamCurrent"
+                        + (" (absent too)" if "EBeam" not in rec.get("sections", []) else ""))
+            val = rec.get("EBeam.BeamCurrent")
+        if val is None:
+            return f"no [{raw[0]}] {raw[1]}" + ("" if raw[0] in rec.get("sections", []) else f" (no [{raw[0]}] section)")
+        n = f"both read [{raw[0]}] {raw[1]} = {val!r}"
+        if val == "" or (isinstance(val, str) and verdict == "absent in both"):
+            n += " (not a number: neither states it)"
+        if f in ("stage_tilt", "stage_rotation") and verdict != "absent in both":
+            n += (f" (radians); RosettaSciIO keeps the radians under Stage.{'tilt' if f == 'stage_tilt' else 'rotation'}, "
+                  "whose HyperSpy convention is degrees (and tilt_alpha); compared after x 180/pi")
+        if f in ("stage_x", "stage_y", "stage_z") and verdict != "absent in both":
+            n += " (m); RosettaSciIO keeps metres, HyperSpy's convention (and its Zeiss mapping) is mm"
+        return n
+    return ""
+
+
+def bench_metadata(cfg):
+    """semvis' acquisition record (`semvis heightfield FILE --page P --json`) against what
+    RosettaSciIO maps from the same file (peer.py rsciio_metadata), field by field after converting
+    units: every page of every TIFF in the shared folder; skipped with a message when it is absent."""
+    print("acquisition metadata vs RosettaSciIO", flush=True)
+    tifs = sorted(SEM_DIR.glob("*.tif")) if SEM_DIR.is_dir() else []
+    try:
+        from importlib.metadata import version as mv
+        rs_version = mv("rosettasciio")
+    except Exception as e:  # noqa: BLE001
+        rs_version = None
+        why = f"RosettaSciIO is not installed in {sys.executable} ({e}): pip install -r benches/peers/requirements.txt"
+    if not tifs or not rs_version:
+        msg = (f"skipped: no micrographs in {shown(SEM_DIR)} (set SEMVIS_SEM_DIR)" if not tifs else why)
+        print(f"  {msg}", flush=True)
+        dummy = {"label": "semvis CLI", "cmd": "", "runs": 0, "wall_s": [], "median_wall_s": None,
+                 "median_compute_s": None, "answer": None, "algorithm": None, "error": msg}
+        row = record("metadata", "no micrographs" if not tifs else "no RosettaSciIO", dummy, None, None, (None, msg))
+        row["metadata"] = {"skipped": msg}
+        return
+    for f in tifs:
+        page, pages = 1, 1
+        while page <= pages:
+            sem = Side("semvis CLI", [SEMVIS, "heightfield", f, "--page", page, "--json"],
+                       lambda o: (o.get("acquisition") or {}).get("date_time"), compute_key="-")
+            rs = Side("RosettaSciIO tiff.file_reader", peer("rsciio_metadata", f, page),
+                      lambda o: (o.get("metadata") or {}).get("General", {}).get("time"))
+            ss, rss = alternate([sem, rs], 1)
+            pages = max((sem.result or {}).get("page_count") or 1, (rs.result or {}).get("pages") or 1)
+            label = f.name + (f" page {page}" if pages > 1 else "")
+            if ss["error"] or rss["error"]:
+                row = record("metadata", label, ss, rss, None,
+                             (False, f"failed: semvis {ss['error']!r} RosettaSciIO {rss['error']!r}"))
+                row["metadata"] = {"file": label, "failed": True}
+                page += 1
+                continue
+            hf, p = sem.result, rs.result
+            svals, rvals = semvis_fields(hf), rsciio_fields(p)
+            fields = []
+            for key, lab, unit in MD_FIELDS:
+                sv, (rv, rtxt) = svals[key], rvals[key]
+                verdict = md_verdict(sv, rv)
+                fields.append({"field": key, "label": lab, "unit": unit, "semvis": sv, "rsciio": rv,
+                               "rsciio_as_mapped": rtxt, "verdict": verdict,
+                               "note": md_note(key, verdict, sv, rv, p, hf, f.name)})
+            counts = {}
+            for x in fields:
+                counts[x["verdict"]] = counts.get(x["verdict"], 0) + 1
+            differ = [x["label"] for x in fields if x["verdict"] == "differs"]
+            one_sided = [x["label"] for x in fields if x["verdict"] in ("absent in semvis", "absent in RosettaSciIO")]
+            txt = (f"{p['vendor']}: " + ", ".join(f"{n} {k}" for k, n in counts.items())
+                   + (f"; differ: {', '.join(differ)}" if differ else "")
+                   + (f"; in one only: {', '.join(one_sided)}" if one_sided else ""))
+            row = record("metadata", label, ss, rss, None, (not differ, txt))
+            row["metadata"] = {"file": label, "vendor": p["vendor"], "fields": fields,
+                               "rsciio_version": rs_version, "semvis_warnings": hf.get("warnings", []),
+                               "rsciio_warnings": p.get("warnings", []),
+                               "semvis_wall_s": ss["median_wall_s"], "rsciio_wall_s": rss["median_wall_s"],
+                               "rsciio_compute_s": rss["median_compute_s"]}
+            page += 1
+
+
+def metadata_report():
+    """The metadata section of RESULTS.md from the rows (so a later --only run keeps it)."""
+    rows = [r for r in ROWS if r["group"] == "metadata"]
+    if not rows:
+        return []
+    ver = next((r["metadata"].get("rsciio_version") for r in rows if r.get("metadata", {}).get("rsciio_version")), "?")
+    lines = ["", "## Acquisition metadata vs RosettaSciIO", "",
+             f"`semvis heightfield FILE [--page P] --json` (its `acquisition` record and `pixel_size_m`) "
+             f"against RosettaSciIO {ver} (`rsciio.tiff.file_reader(FILE, multipage_as_list=True)`, its "
+             "`mapping` applied to `original_metadata` as HyperSpy's `io.dict2signal` does; the pixel size "
+             "is the width axis' scale), on every page of every TIFF in the shared folder. RosettaSciIO's "
+             "values are converted to semvis' units (V, A, m, s, degrees) from the unit each is in: FEI "
+             "beam_energy kV, beam_current nA, working_distance mm, dwell_time s, Stage x/y/z **m** and "
+             "rotation/tilt **radians** (the file's own values, passed through); Zeiss beam_current nA, "
+             "working_distance and Stage x/y/z mm, dwell_time s (converted by its mapping), beam_energy, "
+             "magnification and Stage tilt/rotation in the unit their CZ_SEM record states (passed "
+             "through: kV, X, ° in these files). Date and time: `General.date` + `T` + `General.time`. "
+             f"Numbers equal within {MD_RTOL:g} relative, strings equal after trimming. Cells: semvis' "
+             "value; RosettaSciIO's as mapped, then in semvis' unit.", ""]
+    allf = [x for r in rows for x in (r.get("metadata") or {}).get("fields", [])]
+    if allf:
+        tally = {}
+        for x in allf:
+            tally[x["verdict"]] = tally.get(x["verdict"], 0) + 1
+        lines += [f"{len(allf)} field comparisons on {len([r for r in rows if r.get('metadata', {}).get('fields')])} "
+                  "pages: " + ", ".join(f"{n} {k}" for k, n in tally.items()) + ".", ""]
+    lines += ["| file | field | semvis | RosettaSciIO as mapped | RosettaSciIO in semvis' unit | verdict | note |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    timing = []
+    for r in rows:
+        d = r.get("metadata") or {}
+        if "skipped" in d:
+            lines.append(f"| - | - | - | - | - | - | {d['skipped']} |")
+            continue
+        if d.get("failed"):
+            lines.append(f"| {d['file']} | - | - | - | - | **failed** | {r.get('check', '')} |")
+            continue
+        for x in d["fields"]:
+            verdict = x["verdict"] if x["verdict"] != "differs" else "**differs**"
+            note = x["note"].replace("|", "\\|")
+            lines.append(f"| {d['file']} | {x['label']} | {fmt_md(x['semvis'], x['unit'])} | "
+                         f"{x['rsciio_as_mapped'].replace('|', '/')} | {fmt_md(x['rsciio'], x['unit'])} | "
+                         f"{verdict} | {note} |")
+        timing.append(f"| {d['file']} | {fmt_s(d['semvis_wall_s'])} | {fmt_s(d['rsciio_wall_s'])} | "
+                      f"{fmt_s(d['rsciio_compute_s'])} |")
+    groups = {}
+    for r in rows:
+        d = r.get("metadata") or {}
+        for x in d.get("fields", []):
+            if x["verdict"] != "equal":
+                groups.setdefault((d["vendor"], x["field"], x["label"], x["verdict"]), []).append(d["file"])
+    if groups:
+        lines += ["", "Where they are not equal, and why (each row's note has the file's own records):", ""]
+        for (vendor, field, label, verdict), files in groups.items():
+            cause = MD_CAUSES.get((vendor, field, verdict))
+            if cause is None and verdict == "absent in both":
+                continue  # neither side states it: the row's note says what the file has
+            lines.append(f"- {label}, {verdict} ({vendor.upper() if vendor == 'fei' else vendor.title()}: "
+                         f"{', '.join(files)}): " + (cause or "**not explained**: see the rows") + ".")
+        both = [f"{label} ({', '.join(files)})" for (v, f_, label, verdict), files in groups.items()
+                if verdict == "absent in both" and (v, f_, verdict) not in MD_CAUSES]
+        if both:
+            lines.append("- absent in both (the file does not state it, or not as a number): " + "; ".join(both) + ".")
+    warn = [(r["metadata"]["file"], w) for r in rows for w in (r.get("metadata") or {}).get("semvis_warnings", [])]
+    rwarn = [(r["metadata"]["file"], w) for r in rows for w in (r.get("metadata") or {}).get("rsciio_warnings", [])]
+    if warn or rwarn:
+        lines += ["", "Warnings: " + "; ".join([f"semvis on {f}: {w}" for f, w in warn]
+                                                + [f"RosettaSciIO on {f}: {w}" for f, w in rwarn]) + "."]
+    if timing:
+        lines += ["", "Time (one run each, for scale only): `semvis heightfield` is the whole process "
+                  "(it also decodes the image and crops the databar); RosettaSciIO's whole process "
+                  "(Python start-up, imports, `file_reader` with the pixel data, the mapping) and in-process "
+                  "(`file_reader` + mapping).", "",
+                  "| file | semvis heightfield | RosettaSciIO whole process | RosettaSciIO in-process |",
+                  "| --- | --- | --- | --- |"] + timing
+    return lines
+
+
 # ---------------------------------------------------------------- scaling
 
 
@@ -1361,11 +1998,12 @@ def fit_and_plot(scaling, out_docs):
 def versions(gdal_py):
     v = {"python": platform.python_version()}
     for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib",
-                "whitebox_workflows", "skimage"):
+                "whitebox_workflows", "skimage", "rsciio", "tifffile"):
         try:
             from importlib.metadata import version as mv
             name = {"sklearn": "scikit-learn", "igraph": "igraph",
-                    "whitebox_workflows": "whitebox-workflows", "skimage": "scikit-image"}.get(mod, mod)
+                    "whitebox_workflows": "whitebox-workflows", "skimage": "scikit-image",
+                    "rsciio": "rosettasciio"}.get(mod, mod)
             v[mod] = mv(name)
         except Exception as e:  # noqa: BLE001  (record what is missing rather than fail)
             v[mod] = f"missing ({e})"
@@ -1378,6 +2016,11 @@ def versions(gdal_py):
             v[tool] = subprocess.run(args, capture_output=True, text=True).stdout.strip()
         except OSError:
             v[tool] = "missing"
+    if PYVENV_PY.exists():  # the package the python group calls, and its NumPy
+        p = subprocess.run([str(PYVENV_PY), "-c", "import platform, numpy, semvis; print(semvis.__version__, "
+                            "'(Python', platform.python_version() + ', numpy', numpy.__version__ + ')')"],
+                           capture_output=True, text=True)
+        v["semvis Python package (target/pyvenv)"] = p.stdout.strip() or "not importable"
     try:
         v["semvis git"] = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
                                          capture_output=True, text=True).stdout.strip()
@@ -1424,7 +2067,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
               "| --- | --- | --- | --- | --- |"]
     for r in ROWS:
         if "goal" in r:
-            val = ratio_txt(r["ratio"], r) if r["goal"].startswith(">=") else (
+            val = row_ratio_txt(r) if (r["goal"].startswith(">=") or r.get("ratio_basis")) else (
                 fmt_s(r["semvis"]["median_wall_s"]) if r["semvis"]["median_wall_s"] else
                 (r["semvis"]["error"] or "-"))
             met = {True: "yes", False: "**no**", None: "unknown"}[r.get("met")]
@@ -1442,7 +2085,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
             chk += f" [{r['note']}]"
         lines.append(f"| {r['group']} | {r['case']} | {s['label']} | {cell(s)} | "
                      f"{p['label'] if p else '-'} | {cell(p)} | "
-                     f"{ratio_txt(r['ratio'], r)} | {r.get('goal', '')} | {met} | {chk} |")
+                     f"{row_ratio_txt(r)} | {r.get('goal', '')} | {met} | {chk} |")
     if NX_SKIPPED:
         lines += ["", "networkx's triadic_census was not run where it would not finish in a minute "
                   "(\"on the sizes it finishes in a minute\"): " + "; ".join(NX_SKIPPED) + "."]
@@ -1450,6 +2093,8 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
         lines += ["", "NVG disagreements with ts2vg, decided by the definition in exact rational "
                   "arithmetic: " + "; ".join(ARBITRATION) + "."]
     lines += phase_report()
+    lines += metadata_report()
+    lines += python_report()
     lines += ["", "## Scaling", ""]
     sn, st = scaling.get("network"), scaling.get("triads")
     sa = scaling.get("network_all_cells")
@@ -1554,7 +2199,7 @@ def keep_earlier_groups(groups, scaling):
 # the executables each group runs
 NEEDS = {"startup": [SEMVIS], "vg1d": [LIB], "triads": [SEMVIS, LIB], "hurst": [LIB],
          "models": [LIB_MODELS], "terrain": [LIB], "network": [LIB], "phase": [SEMVIS],
-         "scaling": [LIB]}
+         "metadata": [SEMVIS], "scaling": [LIB], "python": [LIB, PYVENV_PY]}
 
 
 def main():
@@ -1563,14 +2208,17 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
-    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,scaling",
-                    help="comma-separated groups to run")
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,metadata,scaling",
+                    help="comma-separated groups to run (python, the package against the "
+                    "library, only when named: it needs target/pyvenv, `make test-python`)")
     a = ap.parse_args()
     q = a.quick
     cfg = {
         "quick": q,
         "reps": a.reps or (1 if q else 3),
         "gp_reps": a.reps or (1 if q else 3),
+        # the Python group's sides differ by a few per cent: more rounds (at least 5)
+        "python_reps": 1 if q else max(5, a.reps or 15),
         "vg_sizes": [10_000, 100_000] if q else [100_000, 1_000_000],
         "graphs": [(200, 0.2), (500, 0.2), (100_000, 1e-4)] if q else
                   [(500, 0.2), (2000, 0.2), (6000, 0.2), (1_000_000, 1e-5)],
@@ -1605,7 +2253,8 @@ def main():
     # only what the chosen groups run (e.g. `--only phase` needs the semvis command alone)
     for exe in dict.fromkeys(e for g in groups for e in NEEDS[g]):
         if not exe.exists():
-            sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and benches/peers/peers*.rs)")
+            sys.exit(f"{exe} is missing: run `make bench-peers` (it builds semvis and benches/peers/peers*.rs)"
+                     + ("; target/pyvenv: `make test-python`" if exe == PYVENV_PY else ""))
     LOAD_AT_START[:] = [round(x, 2) for x in os.getloadavg()]
     t0 = time.perf_counter()
     gdal_py, gdal_note = (gdal_python() if "terrain" in groups else (None, "not run"))
@@ -1628,8 +2277,12 @@ def main():
             bench_network(cfg)
         elif g == "phase":
             bench_phase(cfg)
+        elif g == "metadata":
+            bench_metadata(cfg)
         elif g == "scaling":
             scaling = bench_scaling(cfg, docs)
+        elif g == "python":
+            bench_python(cfg)
         else:
             sys.exit(f"unknown group {g!r}")
     total = time.perf_counter() - t0

@@ -7,6 +7,7 @@ mod analyze;
 mod binaries;
 mod commands;
 mod fractal;
+mod fuzz_corpus;
 mod image;
 mod input_limits;
 mod measures;

@@ -232,7 +232,11 @@ pub(crate) fn apply(
             )
         }
         CropSpec::Rect { x, y, w: cw, h: ch } => {
-            if cw == 0 || ch == 0 || x + cw > w || y + ch > h {
+            // Checked: a rectangle as typed may reach past usize::MAX.
+            let fits = |start: usize, len: usize, side: usize| {
+                len > 0 && matches!(start.checked_add(len), Some(end) if end <= side)
+            };
+            if !(fits(x, cw, w) && fits(y, ch, h)) {
                 return Err(format!(
                     "crop {x},{y},{cw},{ch} does not fit inside the {w}x{h} image"
                 ));
@@ -352,5 +356,14 @@ mod tests {
             None
         )
         .is_err());
+        // A corner near usize::MAX (as typed on the command line) does not wrap around to fit.
+        for (x, y) in [(usize::MAX, 0), (0, usize::MAX - 2)] {
+            let rect = CropSpec::Rect { x, y, w: 10, h: 5 };
+            let err = apply(&img, rect, None).unwrap_err();
+            assert!(
+                err.contains("does not fit inside the 80x100 image"),
+                "{err}"
+            );
+        }
     }
 }

@@ -98,7 +98,8 @@ pub enum ImageError {
         /// What does not fit.
         detail: String,
     },
-    /// The heights contain NaN or infinity (only possible for `.npy` float arrays).
+    /// The heights contain NaN or infinity (only possible for float `.npy` arrays and float
+    /// TIFFs).
     #[error("{}: the heights contain a non-finite value ({value}) at row {row}, column {col}", path.display())]
     NonFinite {
         /// The file.

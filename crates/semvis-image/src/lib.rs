@@ -280,6 +280,18 @@ pub fn height_field_from_bytes(
             .unwrap_or_default(),
     };
     warnings.append(&mut cal.warnings);
+    // Metadata can state lengths whose quotient over- or underflows (a micron bar of 1e-320
+    // pixels, an XResolution of 5e-324 per cm): such a pixel size is malformed metadata too.
+    if let Some(p) = cal.pixel_size_m.filter(|p| !(p.is_finite() && *p > 0.0)) {
+        warnings.push(format!(
+            "the {} pixel size {p:e} m ({}) is not a positive length; uncalibrated",
+            cal.source, cal.detail
+        ));
+        cal.pixel_size_m = None;
+        cal.source = CalibrationSource::Uncalibrated;
+        cal.detail = String::new();
+        cal.scan_height_m = None;
+    }
     if let Some(user) = options.pixel_size_m {
         if let Some(meta) = cal.pixel_size_m {
             if ((meta - user) / user).abs() > 0.02 {

@@ -237,7 +237,13 @@ fn decode_tiff(
         bytes
     };
 
-    let needed = (w * h * samples.max(1) * bits.div_ceil(8).max(1)) as usize;
+    // Saturating: the pixel limit may be set as high as u64::MAX.
+    let needed = w
+        .saturating_mul(h)
+        .saturating_mul(samples)
+        .saturating_mul(bits.div_ceil(8))
+        .try_into()
+        .unwrap_or(usize::MAX);
     let mut limits = tiff::decoder::Limits::default();
     limits.decoding_buffer_size = limits.decoding_buffer_size.max(needed);
     let tiff_err = |e: tiff::TiffError| -> ImageError {
@@ -299,7 +305,19 @@ fn decode_tiff(
                 (v / 257.0) as f32
             })
             .collect();
-        let grey: Vec<f32> = values.iter().map(|&i| lut[i as usize]).collect();
+        // The indices are decoded by the tiff crate, which may read other (duplicate) tags than
+        // the ones checked above: an index past the ColorMap is an error, not a panic.
+        let grey = values
+            .iter()
+            .map(|&i| {
+                lut.get(i as usize).copied().ok_or_else(|| {
+                    fmt_err(
+                        path,
+                        format!("palette index {i} is outside the {n}-entry ColorMap"),
+                    )
+                })
+            })
+            .collect::<Result<Vec<f32>, _>>()?;
         (grey, format!("TIFF {bits}-bit palette"))
     } else {
         use tiff::ColorType as C;
@@ -331,6 +349,15 @@ fn decode_tiff(
             path,
             format!("decoded {} pixels for a {w}x{h} page", grey.len()),
         ));
+    }
+    // Float samples may be NaN or infinite outright, and f64 ones overflow f32.
+    if let Some((i, &v)) = grey.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ImageError::NonFinite {
+            path: path.to_path_buf(),
+            value: v as f64,
+            row: i / w,
+            col: i % w,
+        });
     }
     let heights = Array2::from_shape_vec((h, w), grey).expect("length checked");
     Ok(Decoded {
@@ -446,35 +473,174 @@ fn npy_header(bytes: &[u8]) -> Result<NpyHeader, String> {
     let text = bytes
         .get(start..end)
         .ok_or("truncated: the NumPy header is cut short")?;
-    let text = String::from_utf8_lossy(text);
-    let field = |key: &str| -> Option<String> {
-        let k = text.find(&format!("'{key}'"))?;
-        let rest = &text[k + key.len() + 2..];
-        let colon = rest.find(':')?;
-        Some(rest[colon + 1..].trim_start().to_string())
-    };
-    let descr = field("descr").ok_or("NumPy header has no 'descr'")?;
-    let descr = descr
-        .trim_start_matches(['\'', '"'])
-        .split(['\'', '"'])
-        .next()
-        .unwrap_or("")
-        .to_string();
-    let shape_text = field("shape").ok_or("NumPy header has no 'shape'")?;
-    let close = shape_text.find(')').ok_or("NumPy 'shape' is not a tuple")?;
-    let shape = shape_text[1..close]
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<u64>()
-                .map_err(|_| format!("NumPy shape entry {s:?} is not a number"))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let dict = npy_dict(&String::from_utf8_lossy(text))?;
     Ok(NpyHeader {
-        descr,
-        shape,
+        descr: dict.descr,
+        shape: dict.shape,
         data_start: end,
+    })
+}
+
+/// The header dict of a `.npy` file.
+struct NpyDict {
+    descr: String,
+    shape: Vec<u64>,
+}
+
+/// Parses the header dict as NumPy writes it, `{'descr': '<f8', 'fortran_order': False,
+/// 'shape': (3, 4), }`: exactly the keys `descr` (a string), `fortran_order` (True or False) and
+/// `shape` (a tuple of whole numbers), quoted with ' or ", in any order. Nothing else is accepted
+/// (no escapes, expressions, comments or other keys), so that every header accepted here means
+/// the same to `ndarray-npy`, which reads the data: the shape checked against the file's size is
+/// the one it allocates for.
+fn npy_dict(text: &str) -> Result<NpyDict, String> {
+    let mut p = PyLiteral {
+        rest: text.trim_start(),
+    };
+    p.expect('{')?;
+    let (mut descr, mut fortran, mut shape) = (None, None, None);
+    loop {
+        p.skip_space();
+        if p.eat('}') {
+            break;
+        }
+        let key = p.string()?;
+        p.skip_space();
+        p.expect(':')?;
+        p.skip_space();
+        let duplicate = match key.as_str() {
+            "descr" => descr.replace(p.string()?).is_some(),
+            "fortran_order" => fortran.replace(p.boolean()?).is_some(),
+            "shape" => shape.replace(p.tuple()?).is_some(),
+            other => return Err(format!("NumPy header has an unknown key {other:?}")),
+        };
+        if duplicate {
+            return Err(format!("NumPy header names {key:?} twice"));
+        }
+        p.skip_space();
+        if p.eat('}') {
+            break;
+        }
+        p.expect(',')?;
+    }
+    if !p.rest.trim().is_empty() {
+        return Err("NumPy header has text after its dict".into());
+    }
+    let descr = descr.ok_or("NumPy header has no 'descr'")?;
+    fortran.ok_or("NumPy header has no 'fortran_order'")?;
+    let shape = shape.ok_or("NumPy header has no 'shape'")?;
+    Ok(NpyDict { descr, shape })
+}
+
+/// A cursor over the Python literal of a `.npy` header dict (see [`npy_dict`]).
+struct PyLiteral<'a> {
+    rest: &'a str,
+}
+
+impl PyLiteral<'_> {
+    fn skip_space(&mut self) {
+        self.rest = self.rest.trim_start_matches([' ', '\t', '\n', '\r']);
+    }
+
+    fn eat(&mut self, c: char) -> bool {
+        match self.rest.strip_prefix(c) {
+            Some(r) => {
+                self.rest = r;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn expect(&mut self, c: char) -> Result<(), String> {
+        if self.eat(c) {
+            return Ok(());
+        }
+        let found: String = self.rest.chars().take(12).collect();
+        Err(format!("NumPy header dict: expected {c:?} at {found:?}"))
+    }
+
+    /// A string in ' or " quotes, without escapes.
+    fn string(&mut self) -> Result<String, String> {
+        let quote = match self.rest.chars().next() {
+            Some(q @ ('\'' | '"')) => q,
+            _ => return Err("NumPy header dict: expected a quoted string".into()),
+        };
+        let body = &self.rest[1..];
+        let close = body
+            .find(quote)
+            .ok_or("NumPy header dict: a string is not closed")?;
+        let s = &body[..close];
+        if s.contains('\\') {
+            return Err("NumPy header dict: escapes in strings are not read".into());
+        }
+        self.rest = &body[close + 1..];
+        Ok(s.to_string())
+    }
+
+    fn boolean(&mut self) -> Result<bool, String> {
+        for (word, value) in [("True", true), ("False", false)] {
+            if let Some(r) = self.rest.strip_prefix(word) {
+                self.rest = r;
+                return Ok(value);
+            }
+        }
+        Err("NumPy header dict: 'fortran_order' is not True or False".into())
+    }
+
+    /// A tuple of whole numbers: `()`, `(5,)`, `(3, 4)`, `(3, 4,)`.
+    fn tuple(&mut self) -> Result<Vec<u64>, String> {
+        let not_tuple = || "NumPy 'shape' is not a tuple of whole numbers".to_string();
+        self.expect('(').map_err(|_| not_tuple())?;
+        let mut out = Vec::new();
+        let mut comma_after_last = false;
+        loop {
+            self.skip_space();
+            if self.eat(')') {
+                break;
+            }
+            let digits = self
+                .rest
+                .find(|c: char| !c.is_ascii_digit())
+                .unwrap_or(self.rest.len());
+            if digits == 0 {
+                return Err(not_tuple());
+            }
+            let entry = &self.rest[..digits];
+            out.push(
+                entry
+                    .parse::<u64>()
+                    .map_err(|_| format!("NumPy shape entry {entry} is out of range"))?,
+            );
+            self.rest = &self.rest[digits..];
+            self.skip_space();
+            comma_after_last = self.eat(',');
+            if !comma_after_last {
+                self.skip_space();
+                self.expect(')').map_err(|_| not_tuple())?;
+                break;
+            }
+        }
+        // `(5)` is the number 5 in Python, not a tuple.
+        if out.len() == 1 && !comma_after_last {
+            return Err(not_tuple());
+        }
+        Ok(out)
+    }
+}
+
+/// Bytes per element of a NumPy dtype string such as `<f8` or `|u1` (0 if it names no size).
+fn npy_item_bytes(descr: &str) -> u64 {
+    let kind = descr.trim_start_matches(['<', '>', '|', '=']);
+    kind.get(1..).and_then(|s| s.parse().ok()).unwrap_or(0)
+}
+
+/// Data bytes that `shape` elements of `item_bytes` each need, counting at least one byte per
+/// element (a dtype of unknown size is still read element by element); u128, so that no declared
+/// shape overflows.
+fn npy_data_bytes(shape: &[u64], item_bytes: u64) -> u128 {
+    shape.iter().fold(item_bytes.max(1) as u128, |acc, &d| {
+        acc.saturating_mul(d as u128)
     })
 }
 
@@ -490,9 +656,10 @@ pub struct NpyInfo {
 }
 
 /// Parses the header of a `.npy` file held in `bytes` and refuses it, before any array is
-/// allocated, when the declared element count times the item size exceeds the data bytes the file
-/// actually has (a crafted or truncated header). An empty file gives [`ImageError::Empty`], a file
-/// that is not NumPy gives [`ImageError::Format`].
+/// allocated, when the declared element count times the item size (at least one byte) exceeds the
+/// data bytes the file actually has (a crafted or truncated header). The header must be the dict
+/// NumPy writes (the keys `descr`, `fortran_order` and `shape`, nothing else). An empty file gives
+/// [`ImageError::Empty`], a file that is not NumPy gives [`ImageError::Format`].
 pub fn npy_header_check(path: &Path, bytes: &[u8]) -> Result<NpyInfo, ImageError> {
     if bytes.is_empty() {
         return Err(ImageError::Empty {
@@ -512,14 +679,9 @@ pub fn npy_header_check(path: &Path, bytes: &[u8]) -> Result<NpyInfo, ImageError
             fmt_err(path, d)
         }
     })?;
-    let kind = hdr.descr.trim_start_matches(['<', '>', '|', '=']);
-    let item_bytes: u64 = kind.get(1..).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let item_bytes = npy_item_bytes(&hdr.descr);
     let data = (bytes.len() as u64).saturating_sub(hdr.data_start as u64);
-    // u128 so that no declared shape can overflow the product.
-    let need = hdr
-        .shape
-        .iter()
-        .fold(item_bytes as u128, |acc, &d| acc.saturating_mul(d as u128));
+    let need = npy_data_bytes(&hdr.shape, item_bytes);
     if need > data as u128 {
         return Err(ImageError::Truncated {
             path: path.to_path_buf(),
@@ -570,9 +732,8 @@ fn decode_npy(path: &Path, bytes: &[u8], max_pixels: u64) -> Result<Decoded, Ima
     }
     check_limit(path, w, h, max_pixels)?;
     let kind = hdr.descr.trim_start_matches(['<', '>', '|', '=']);
-    let item: u64 = kind[1..].parse().unwrap_or(0);
-    let need = hdr.data_start as u64 + w * h * item;
-    if (bytes.len() as u64) < need {
+    let need = hdr.data_start as u128 + npy_data_bytes(&hdr.shape, npy_item_bytes(&hdr.descr));
+    if (bytes.len() as u128) < need {
         return Err(ImageError::Truncated {
             path: path.to_path_buf(),
             detail: format!(

@@ -187,6 +187,34 @@ fn npy_float_and_integer_arrays_are_height_fields() {
 }
 
 #[test]
+fn float_tiffs_read_exactly_and_nan_or_infinity_is_refused() {
+    let tiff_of = |v: &[f32]| {
+        let mut out = std::io::Cursor::new(Vec::new());
+        TiffEncoder::new(&mut out)
+            .unwrap()
+            .write_image::<colortype::Gray32Float>(4, 3, v)
+            .unwrap();
+        out.into_inner()
+    };
+    let p = Path::new("float.tif");
+    let mut v: Vec<f32> = (0..12).map(|i| i as f32 * 0.25 - 1.0).collect();
+    let f =
+        semvis_image::height_field_from_bytes(p, &tiff_of(&v), &ReadOptions::default()).unwrap();
+    assert_eq!(f.heights.as_slice().unwrap(), &v[..]);
+    assert_eq!(f.provenance.format, "TIFF 32-bit grey");
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        v[6] = bad; // row 1, column 2
+        let err = semvis_image::height_field_from_bytes(p, &tiff_of(&v), &ReadOptions::default())
+            .unwrap_err();
+        assert!(
+            matches!(err, ImageError::NonFinite { row: 1, col: 2, .. }),
+            "{err}"
+        );
+        assert!(err.to_string().starts_with("float.tif: "), "{err}");
+    }
+}
+
+#[test]
 fn exports_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let mut f = semvis_image::HeightField::new(Array2::from_shape_fn((4, 6), |(y, x)| {
@@ -616,6 +644,25 @@ fn jeol_sidecar_calibrates_and_crops_the_databar() {
     assert_eq!((f.width(), f.height()), (64, 48));
     assert_eq!(f.provenance.crop.method, CropMethod::Metadata);
     assert_eq!(f.provenance.instrument.as_deref(), Some("JEOL JSM-7600F"));
+    // A micron bar of 1e-320 pixels makes an infinite pixel size: malformed, so uncalibrated.
+    std::fs::write(
+        dir.path().join("jeol.txt"),
+        b"$CM_FULL_SIZE 64 48\r\n$$SM_MICRON_BAR 1e-320\r\n$$SM_MICRON_MARKER 2um\r\n",
+    )
+    .unwrap();
+    let f = read_height_field(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(f.pixel_size_m, None);
+    assert_eq!(
+        f.provenance.calibration_source,
+        CalibrationSource::Uncalibrated
+    );
+    assert!(
+        f.warnings
+            .iter()
+            .any(|w| w.contains("jeol-sidecar pixel size inf m")),
+        "{:?}",
+        f.warnings
+    );
 }
 
 /// A big-endian ("MM") 8-bit palette TIFF built byte by byte: the palette relabelling must patch
