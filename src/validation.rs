@@ -305,7 +305,12 @@ pub fn run_study(
         seed: spec.seed,
         ..AnalyzeOptions::article()
     };
-    let batch = BatchOptions::default();
+    // Always measured anew: a batch reuses results of the same parameters and input, and a study
+    // rerun after a change of semvis (same version number) must not report the old code's numbers.
+    let batch = BatchOptions {
+        force: true,
+        ..BatchOptions::default()
+    };
     analyze_batch(
         std::slice::from_ref(&images),
         &analysis,

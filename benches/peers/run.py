@@ -845,7 +845,8 @@ def python_report():
            "The issue's goal: calling `semvis.network` from Python costs at most 5 % more than the "
            "library call on a 6000-node network. Both sides read the same float32 .npy field (the "
            "`network` group's random-6000 micrograph, made once into work/ by the package's reader) "
-           "in a fresh process per run, alternating, and are compared on in-process time:",
+           "in a fresh process per run, alternating (library, then the Python sides, in every "
+           "round), and are compared on in-process time:",
            "- library: `target/release/examples/peers network FIELD.npy random:6000 1 - auto`; its "
            "`compute_s` (benches/peers/peers.rs) is node set + `Terrain::new` + `counts_with` "
            "(degrees and edge count only: no neighbour lists, no CSR, no triad census), the .npy "
@@ -858,7 +859,7 @@ def python_report():
            "`counts_only=True` (the library's work exactly), `semvis._native.network` alone, and "
            "the wrapper's body step by step (`pieces`, a timer around each step).",
            "Whole-process times (in the table) add interpreter start-up and imports on the Python "
-           "side; the goal is on the in-process ratio.", ""]
+           f"side; the goal is on the in-process ratio. {rows[0]['semvis']['runs']} rounds.", ""]
     out += ["| Python call | in-process median | Python / library | goal | met |",
             "| --- | --- | --- | --- | --- |"]
     for r in rows:
@@ -868,25 +869,26 @@ def python_report():
         out.append(f"| {p['label']} | {fmt_s(p['median_compute_s'])} (library {fmt_s(lib_c)}) | "
                    f"{row_ratio_txt(r)} | {r.get('goal', '')} | {met} |")
     b = next((r["breakdown"] for r in rows if r.get("breakdown")), None)
-    if b and b.get("wrapper_minus_native_s") is not None:
+    if b and b.get("pieces_median_native_s") is not None:
+        out += ["", "The wrapper's own steps, timed one by one in the first call of a fresh process "
+                "(`pieces`, medians): `_heights_of` (dtype, contiguity, `np.isfinite(z).all()`) "
+                f"{b['pieces_median_heights_check_s'] * 1e3:.2f} ms, `_native.network` "
+                f"{fmt_s(b['pieces_median_native_s'])}, `json.loads` of the info "
+                f"{b['pieces_median_json_s'] * 1e3:.3f} ms, `Network(...)` "
+                f"{b['pieces_median_dataclass_s'] * 1e3:.3f} ms: everything but the extension call "
+                f"is {sum(b['pieces_median_' + k] for k in ('heights_check_s', 'json_s', 'dataclass_s')) * 1e3:.2f} ms."]
+    lib_runs = b.get("library_compute_s") if b else None
+    if b and b.get("wrapper_minus_native_s") is not None and lib_runs:
         ea = b.get("edge_array")
-        out += ["", "Where the time goes (differences of medians of separate processes, so a few ms "
-                "of noise): wrapper around the extension (`network` - `_native.network`) "
-                f"{b['wrapper_minus_native_s'] * 1e3:+.1f} ms, of which the array check "
-                f"(`_heights_of`: dtype, contiguity, `np.isfinite(z).all()`) "
-                f"{b['median_heights_check_s'] * 1e3:.2f} ms and `json.loads` of the info "
-                f"{b['median_json_loads_s'] * 1e3:.3f} ms when timed alone; the edge list "
-                f"(`_native.network` with edges - `counts_only`: neighbour lists, CSR, the (m, 2) "
+        spread = (max(lib_runs) - min(lib_runs)) / statistics.median(lib_runs)
+        out += ["", "Differences of the medians of separate processes (the library's own runs spread "
+                f"over {spread:.0%} of its median, so these are within the noise unless larger than "
+                f"that): `semvis.network` - `_native.network` {b['wrapper_minus_native_s'] * 1e3:+.1f} ms; "
+                f"`_native.network` with edges - `counts_only` (neighbour lists, CSR, the (m, 2) "
                 f"array{f' {ea[0][0]} x 2 {ea[1]}' if ea else ''}) "
-                f"{b['native_minus_counts_s'] * 1e3:+.1f} ms; the binding on the library's own work "
-                f"(`counts_only` - library) {b['counts_minus_library_s'] * 1e3:+.1f} ms."]
-        if b.get("pieces_median_native_s") is not None:
-            out += ["", "semvis.network's steps timed one by one in the first call of a fresh "
-                    "process (medians, `pieces`): `_heights_of` "
-                    f"{b['pieces_median_heights_check_s'] * 1e3:.2f} ms, `_native.network` "
-                    f"{fmt_s(b['pieces_median_native_s'])}, `json.loads` "
-                    f"{b['pieces_median_json_s'] * 1e3:.3f} ms, `Network(...)` "
-                    f"{b['pieces_median_dataclass_s'] * 1e3:.3f} ms."]
+                f"{b['native_minus_counts_s'] * 1e3:+.1f} ms; `counts_only` - library (the binding on "
+                f"the library's own work) {b['counts_minus_library_s'] * 1e3:+.1f} ms."]
+    if b:
         pr = [f"{m} {b[m + '_paired_ratio_median']:.3f}x" for m, _ in PY_MODES
               if b.get(m + "_paired_ratio_median")]
         if pr:
