@@ -2,8 +2,11 @@
 //! shaded 3D surface (like the article's Fig. 2), a visibility network drawn over the image (Fig. 4),
 //! log-log fits of the Hurst estimators, and measured against predicted values per model (Fig. 9).
 //!
-//! Text (titles, axis labels) needs a system sans-serif font found through fontconfig. Where none is
-//! installed, each figure is drawn again without any text rather than failing.
+//! Text (titles, axis labels) is drawn with the font embedded in semvis (DejaVu Sans, subset to
+//! Latin, Greek and the signs of units: `data/fonts/`), through plotters' `ab_glyph` backend, so
+//! figures read the same on every machine and no fontconfig or freetype is linked. A figure is
+//! drawn into memory, encoded as PNG and written atomically: a failed write (a full disk) leaves
+//! no partial file.
 
 use ndarray::Array2;
 use plotters::coord::Shift;
@@ -24,6 +27,15 @@ pub enum FigureError {
         /// Plotters' message.
         message: String,
     },
+    /// The PNG could not be written (the error says why: no space, no permission, a name too
+    /// long).
+    #[error("{path}: cannot write the figure: {cause}")]
+    Write {
+        /// The PNG being written.
+        path: PathBuf,
+        /// The error.
+        cause: std::io::Error,
+    },
     /// The data cannot be plotted (empty, not finite, lengths differ).
     #[error("{path}: nothing to plot: {message}")]
     Data {
@@ -37,24 +49,47 @@ pub enum FigureError {
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 type DrawResult = Result<(), String>;
 
-/// Draws with text first, then without if text failed (no font); writes the PNG.
-fn with_fallback(
+/// The embedded font (see the module docs).
+const FONT: &[u8] = include_bytes!("../data/fonts/DejaVuSans-subset.ttf");
+
+/// Registers [`FONT`] as plotters' `sans-serif` once per process.
+fn register_font() -> Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the embedded font cannot be read".to_string())
+        })
+        .clone()
+}
+
+/// Draws a `size` figure into memory and writes it to `path` as a PNG, atomically.
+fn render_png(
     path: &Path,
     size: (u32, u32),
-    draw: impl Fn(&Area, bool) -> DrawResult,
+    draw: impl Fn(&Area) -> DrawResult,
 ) -> Result<(), FigureError> {
-    let attempt = |text: bool| -> DrawResult {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        draw(&root, text)?;
-        root.present().map_err(|e| e.to_string())
+    let draw_error = |message: String| FigureError::Draw {
+        path: path.to_path_buf(),
+        message,
     };
-    attempt(true)
-        .or_else(|_| attempt(false))
-        .map_err(|message| FigureError::Draw {
-            path: path.to_path_buf(),
-            message,
-        })
+    register_font().map_err(draw_error)?;
+    let (w, h) = size;
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_error(e.to_string()))?;
+        draw(&root).map_err(draw_error)?;
+        root.present().map_err(|e| draw_error(e.to_string()))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, rgb).expect("the buffer is w x h x 3");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| draw_error(e.to_string()))?;
+    crate::output::write_atomic(path, &png).map_err(|cause| FigureError::Write {
+        path: path.to_path_buf(),
+        cause,
+    })
 }
 
 fn s<E: std::fmt::Display>(e: E) -> String {
@@ -173,8 +208,8 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
     // Far quads first.
     quads.sort_by(|a, b| b.0.total_cmp(&a.0));
     let size = (800u32, 640u32);
-    with_fallback(path, size, |root, text| {
-        let top = if text { 50.0 } else { 20.0 };
+    render_png(path, size, |root| {
+        let top = 50.0;
         let (w, h) = (size.0 as f64 - 40.0, size.1 as f64 - top - 20.0);
         let k = (w / (umax - umin)).min(h / (vmax - vmin));
         let ox = 20.0 + (w - k * (umax - umin)) / 2.0;
@@ -194,14 +229,12 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
             ring.push(ring[0]);
             root.draw(&PathElement::new(ring, *colour)).map_err(s)?;
         }
-        if text {
-            root.draw(&Text::new(
-                title.to_string(),
-                (20, 15),
-                ("sans-serif", 22).into_font(),
-            ))
-            .map_err(s)?;
-        }
+        root.draw(&Text::new(
+            title.to_string(),
+            (20, 15),
+            ("sans-serif", 22).into_font(),
+        ))
+        .map_err(s)?;
         Ok(())
     })
 }
@@ -260,8 +293,8 @@ pub fn network_overlay(
     let img_h = (rows as f64 * k).ceil() as u32;
     let top = 40u32;
     let size = (img_w + 20, img_h + top + 10);
-    with_fallback(path, size, |root, text| {
-        let (ox, oy) = (10.0, if text { top as f64 } else { 10.0 });
+    render_png(path, size, |root| {
+        let (ox, oy) = (10.0, top as f64);
         for r in 0..rows {
             for c in 0..cols {
                 let g = (255.0 * (z[[r, c]] as f64 - lo) / span) as u8;
@@ -311,23 +344,19 @@ pub fn network_overlay(
                 WHITE.filled(),
             ))
             .map_err(s)?;
-            if text {
-                root.draw(&Text::new(
-                    label,
-                    (x0, y1 - 26),
-                    ("sans-serif", 16).into_font().color(&WHITE),
-                ))
-                .map_err(s)?;
-            }
-        }
-        if text {
             root.draw(&Text::new(
-                title.to_string(),
-                (10, 10),
-                ("sans-serif", 20).into_font(),
+                label,
+                (x0, y1 - 26),
+                ("sans-serif", 16).into_font().color(&WHITE),
             ))
             .map_err(s)?;
         }
+        root.draw(&Text::new(
+            title.to_string(),
+            (10, 10),
+            ("sans-serif", 20).into_font(),
+        ))
+        .map_err(s)?;
         Ok(())
     })
 }
@@ -371,23 +400,19 @@ pub fn loglog_fits(
     };
     let (x0, x1) = padded(fold(&all_x).0, fold(&all_x).1);
     let (y0, y1) = padded(fold(&all_y).0, fold(&all_y).1);
-    with_fallback(path, (800, 600), |root, text| {
+    render_png(path, (800, 600), |root| {
         let mut b = ChartBuilder::on(root);
         b.margin(15);
-        if text {
-            b.caption(title, ("sans-serif", 18))
-                .x_label_area_size(45)
-                .y_label_area_size(60);
-        }
+        b.caption(title, ("sans-serif", 18))
+            .x_label_area_size(45)
+            .y_label_area_size(60);
         let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
-        if text {
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .draw()
-                .map_err(s)?;
-        }
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()
+            .map_err(s)?;
         if let Some((a, b2)) = fit_range {
             // The scales the fits use, as a light band behind the points.
             chart
@@ -408,11 +433,9 @@ pub fn loglog_fits(
             let series = chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 5, colour.filled())))
                 .map_err(s)?;
-            if text {
-                series
-                    .label(format!("{name}: slope {:.3}, R² {:.3}", fit.slope, fit.r2))
-                    .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
-            }
+            series
+                .label(format!("{name}: slope {:.3}, R² {:.3}", fit.slope, fit.r2))
+                .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
             let (a, b2) = fold(&fit.log_scale);
             chart
                 .draw_series(LineSeries::new(
@@ -421,15 +444,13 @@ pub fn loglog_fits(
                 ))
                 .map_err(s)?;
         }
-        if text {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(s)?;
-        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(s)?;
         Ok(())
     })
 }
@@ -489,31 +510,23 @@ pub fn measured_vs_predicted(
     let ncols = models.len().min(2);
     let nrows = models.len().div_ceil(ncols);
     let size = (460 * ncols as u32, 420 * nrows as u32 + 40);
-    with_fallback(path, size, |root, text| {
-        let body = if text {
-            root.titled(title, ("sans-serif", 24)).map_err(s)?
-        } else {
-            root.clone()
-        };
+    render_png(path, size, |root| {
+        let body = root.titled(title, ("sans-serif", 24)).map_err(s)?;
         let panels = body.split_evenly((nrows, ncols));
         for (i, (name, pred)) in models.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
             let mut b = ChartBuilder::on(&panels[i]);
             b.margin(12);
-            if text {
-                b.caption(*name, ("sans-serif", 20))
-                    .x_label_area_size(40)
-                    .y_label_area_size(50);
-            }
+            b.caption(*name, ("sans-serif", 20))
+                .x_label_area_size(40)
+                .y_label_area_size(50);
             let mut chart = b.build_cartesian_2d(lo..hi, lo..hi).map_err(s)?;
-            if text {
-                chart
-                    .configure_mesh()
-                    .x_desc("measured")
-                    .y_desc("predicted")
-                    .draw()
-                    .map_err(s)?;
-            }
+            chart
+                .configure_mesh()
+                .x_desc("measured")
+                .y_desc("predicted")
+                .draw()
+                .map_err(s)?;
             chart
                 .draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.5)))
                 .map_err(s)?;

@@ -19,3 +19,15 @@ pub mod validation;
 
 /// The version of semvis, as written into result files.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The git commit this build was made from (`build.rs`; `unknown` outside a git checkout), as
+/// written into result files and printed by `semvis --version`.
+pub const COMMIT: &str = env!("SEMVIS_GIT_COMMIT");
+
+/// `VERSION (commit COMMIT)`: the build, in words (`semvis --version`).
+pub const BUILD_ID: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (commit ",
+    env!("SEMVIS_GIT_COMMIT"),
+    ")"
+);

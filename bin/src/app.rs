@@ -7,12 +7,12 @@
 
 use crate::cmd;
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// SEM micrographs to 3D visibility networks, fractal measures and carbide-content predictions.
 #[derive(Parser)]
-#[command(name = "semvis", version, about, long_about = None)]
+#[command(name = "semvis", version = semvis::BUILD_ID, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -87,8 +87,12 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     // Usage errors exit 1, not clap's 2: `analyze` uses 2 for "some images failed".
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
+    // The matches are kept: `analyze` asks them which options were typed (value sources).
+    let parsed = Cli::command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (cli, m)));
+    let (cli, matches) = match parsed {
+        Ok(parsed) => parsed,
         Err(err) => {
             let _ = err.print();
             return if err.use_stderr() {
@@ -111,7 +115,12 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Phase(args) => cmd::phase::run(args),
         Command::Network(args) => cmd::network::run(args),
         Command::Vg1d(args) => cmd::vg1d::run(args),
-        Command::Analyze(args) => cmd::analyze::run(args),
+        Command::Analyze(args) => cmd::analyze::run(
+            args,
+            matches
+                .subcommand_matches("analyze")
+                .expect("the analyze subcommand was parsed"),
+        ),
         Command::Synth(args) => cmd::synth::run(args),
         Command::Manifest(args) => cmd::manifest::run(args),
         Command::Merge(args) => cmd::merge::run(args),

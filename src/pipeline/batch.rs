@@ -1,15 +1,18 @@
 //! Batches over folders: discovery, one read per image (size checked before, hashed and decoded
 //! from the same bytes), parallel analysis, resumable result JSONs and the two tables.
 
-use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found};
+use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found, Skipped, WalkOptions};
 use super::manifest::{Manifest, ShardSpec};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
-use super::record::{ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS};
+use super::record::{
+    stage_versions, ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS,
+};
 use super::stages::{analyze_bytes, OutputPlace};
 use semvis_stats::protocol::{sidecar_path, Protocol};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Instant, SystemTime};
 
 /// Options of a batch that do not change any result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -18,6 +21,8 @@ pub struct BatchOptions {
     pub jobs: usize,
     /// Search subfolders.
     pub recursive: bool,
+    /// Enter symbolic links to folders (loops are named and not entered).
+    pub follow_links: bool,
     /// Recompute even when a result for the same parameters and input exists.
     pub force: bool,
 }
@@ -27,6 +32,9 @@ pub struct BatchOptions {
 pub enum Outcome {
     /// Analysed now.
     Done,
+    /// Analysed now although a result for the same parameters and input existed: it was written
+    /// by another build of semvis (version, commit or a stage's algorithm differ).
+    Recomputed,
     /// A result for the same parameters and input existed.
     UpToDate,
     /// Failed at a stage.
@@ -61,10 +69,15 @@ pub struct BatchSummary {
     pub done: usize,
     /// Reused from an earlier run.
     pub up_to_date: usize,
+    /// Analysed again because the earlier result was written by another build (counted in
+    /// `done` too).
+    pub recomputed: usize,
     /// Failed (now or in the reused results).
     pub failed: usize,
     /// Files skipped as not micrographs.
     pub not_images: usize,
+    /// Other entries skipped: loops, duplicates, links not followed, unreadable entries.
+    pub skipped: usize,
     /// Wall-clock seconds.
     pub elapsed_s: f64,
     /// The features table.
@@ -109,6 +122,20 @@ pub enum BatchError {
         /// The shared name.
         name: String,
     },
+    /// The output's file system is full: the batch stopped at once (every file written so far
+    /// is whole; rerun when there is space, finished images are reused).
+    #[error(
+        "{dir}: the file system is full (or the quota used up) while writing {path}: {cause}; \
+         the batch stopped; free space and rerun (finished images are kept and reused)"
+    )]
+    StorageFull {
+        /// The output folder.
+        dir: PathBuf,
+        /// The file being written.
+        path: PathBuf,
+        /// The error.
+        cause: String,
+    },
     /// The output folder cannot be written.
     #[error("{path}: {cause}")]
     Output {
@@ -130,9 +157,14 @@ pub fn analyze_batch(
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<BatchSummary, BatchError> {
     let start = begin(options, out_dir)?;
-    let mut notes = Vec::new();
-    let found = discover(inputs, batch.recursive, Some(out_dir), &mut notes)?;
+    let walk = WalkOptions {
+        recursive: batch.recursive,
+        follow_links: batch.follow_links,
+    };
+    let found = discover(inputs, walk, Some(out_dir))?;
+    let mut notes = found.notes;
     let images: Vec<Task> = found
+        .found
         .iter()
         .filter(|f| f.kind.is_some())
         .map(|f| Task {
@@ -140,10 +172,22 @@ pub fn analyze_batch(
             expected: None,
         })
         .collect();
-    let skipped: Vec<&Found> = found.iter().filter(|f| f.kind.is_none()).collect();
-    for s in &skipped {
-        notes.push(format!("{}, skipped", not_a_micrograph(&s.path)));
-    }
+    let not_images: Vec<Skipped> = found
+        .found
+        .iter()
+        .filter(|f| f.kind.is_none())
+        .map(|f| Skipped {
+            name: f.name.clone(),
+            path: f.path.clone(),
+            reason: not_a_micrograph(&f.path),
+        })
+        .collect();
+    notes.extend(not_images.iter().map(|s| format!("{}, skipped", s.reason)));
+    notes.extend(found.skipped.iter().map(|s| s.reason.clone()));
+    let skipped = SkippedEntries {
+        not_images,
+        others: found.skipped,
+    };
     let tables = TableNames::whole();
     run_tasks(
         &images, &skipped, out_dir, options, batch, progress, &tables, start, notes,
@@ -183,7 +227,7 @@ pub fn analyze_shard(
     let tables = TableNames::shard(shard);
     run_tasks(
         &images,
-        &[],
+        &SkippedEntries::default(),
         out_dir,
         options,
         batch,
@@ -195,8 +239,11 @@ pub fn analyze_shard(
 }
 
 /// The start of a run: the clock, the options checked, the output folder made.
-fn begin(options: &AnalyzeOptions, out_dir: &Path) -> Result<Instant, BatchError> {
-    let start = Instant::now();
+fn begin(options: &AnalyzeOptions, out_dir: &Path) -> Result<Start, BatchError> {
+    let start = Start {
+        clock: Instant::now(),
+        wall: SystemTime::now(),
+    };
     options.validate()?;
     std::fs::create_dir_all(out_dir).map_err(|cause| BatchError::Output {
         path: out_dir.to_path_buf(),
@@ -205,10 +252,25 @@ fn begin(options: &AnalyzeOptions, out_dir: &Path) -> Result<Instant, BatchError
     Ok(start)
 }
 
+/// When a run started: the monotonic clock for its duration, the wall clock for run.json.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Start {
+    pub(crate) clock: Instant,
+    pub(crate) wall: SystemTime,
+}
+
 /// One micrograph to analyse, with the content a manifest promised (if any).
 struct Task {
     found: Found,
     expected: Option<InputId>,
+}
+
+/// The entries of a run that are not analysed: files that are not micrographs, and the rest
+/// (loops, duplicates, links not followed, unreadable entries, names clashing).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SkippedEntries {
+    pub(crate) not_images: Vec<Skipped>,
+    pub(crate) others: Vec<Skipped>,
 }
 
 /// The file names of a run's tables.
@@ -217,6 +279,8 @@ pub(crate) struct TableNames {
     errors: String,
     /// Per-specimen phase statistics: only for whole runs (a shard may hold part of a specimen).
     specimens: Option<String>,
+    /// The run's record (`run.json`; `run.K-of-N.json` for a shard, whose tasks share a folder).
+    pub(crate) run: String,
 }
 
 impl TableNames {
@@ -225,6 +289,7 @@ impl TableNames {
             features: "features.csv".into(),
             errors: "errors.csv".into(),
             specimens: Some("specimens.csv".into()),
+            run: "run.json".into(),
         }
     }
 
@@ -233,6 +298,114 @@ impl TableNames {
             features: format!("features.{}.csv", shard.tag()),
             errors: format!("errors.{}.csv", shard.tag()),
             specimens: None,
+            run: format!("run.{}.json", shard.tag()),
+        }
+    }
+}
+
+/// What a run did and with what: `OUT/run.json`, written at the end of every run (and by
+/// `merge` for the merged run).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunRecord {
+    /// The command line of the process (as the operating system gave it, lossily UTF-8).
+    pub command_line: Vec<String>,
+    /// semvis version.
+    pub semvis_version: String,
+    /// Git commit of the build (`unknown` outside a git checkout).
+    pub semvis_commit: String,
+    /// Host name (`unknown` when it cannot be read).
+    pub host: String,
+    /// Start, UTC, RFC 3339 / ISO 8601 (`2026-12-19T20:36:43Z`).
+    pub started_utc: String,
+    /// End, UTC, RFC 3339 / ISO 8601.
+    pub finished_utc: String,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+    /// Worker threads used.
+    pub threads: usize,
+    /// The measurement protocol of the options (`default`, `article`, `custom-...`).
+    pub protocol: String,
+    /// [`parameter_hash`] of the options.
+    pub parameter_hash: String,
+    /// The options.
+    pub options: AnalyzeOptions,
+    /// What happened to the inputs.
+    pub counts: RunCounts,
+}
+
+/// The counts of a [`RunRecord`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct RunCounts {
+    /// Micrographs looked at.
+    pub images: usize,
+    /// Analysed in this run (including the recomputed).
+    pub analysed: usize,
+    /// Reused results of an earlier run of this build.
+    pub reused: usize,
+    /// Analysed again: the earlier result was written by another build.
+    pub recomputed: usize,
+    /// Failed images (now or in reused results).
+    pub failed: usize,
+    /// Entries not analysed: not micrographs, loops, duplicates, links not followed.
+    pub skipped: usize,
+}
+
+impl RunRecord {
+    /// The record of a run of this build and process that started at `start` and ends now.
+    pub(crate) fn now(
+        start: Start,
+        threads: usize,
+        options: &AnalyzeOptions,
+        counts: RunCounts,
+    ) -> Self {
+        let utc = |t: SystemTime| humantime::format_rfc3339_seconds(t).to_string();
+        RunRecord {
+            command_line: std::env::args_os()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect(),
+            semvis_version: crate::VERSION.to_string(),
+            semvis_commit: crate::COMMIT.to_string(),
+            host: host_name(),
+            started_utc: utc(start.wall),
+            finished_utc: utc(SystemTime::now()),
+            wall_s: start.clock.elapsed().as_secs_f64(),
+            threads,
+            protocol: options.protocol(),
+            parameter_hash: parameter_hash(options),
+            options: options.clone(),
+            counts,
+        }
+    }
+
+    /// Writes it atomically to `path`.
+    pub(crate) fn write(&self, path: &Path) -> Result<(), BatchError> {
+        let json = serde_json::to_vec_pretty(self).expect("run records serialise");
+        crate::output::write_atomic(path, &json).map_err(|cause| output_error(path, cause))
+    }
+}
+
+/// The host name: the kernel's (Linux), else `$HOSTNAME`, else `unknown`.
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// The error of a failed write of `path`: a full file system stops the batch as such.
+pub(crate) fn output_error(path: &Path, cause: std::io::Error) -> BatchError {
+    if crate::output::is_storage_full(&cause) {
+        BatchError::StorageFull {
+            dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            path: path.to_path_buf(),
+            cause: cause.to_string(),
+        }
+    } else {
+        BatchError::Output {
+            path: path.to_path_buf(),
+            cause,
         }
     }
 }
@@ -240,13 +413,13 @@ impl TableNames {
 #[allow(clippy::too_many_arguments)]
 fn run_tasks(
     images: &[Task],
-    skipped: &[&Found],
+    skipped: &SkippedEntries,
     out_dir: &Path,
     options: &AnalyzeOptions,
     batch: &BatchOptions,
     progress: &(dyn Fn(Progress) + Sync),
     tables: &TableNames,
-    start: Instant,
+    start: Start,
     notes: Vec<String>,
 ) -> Result<BatchSummary, BatchError> {
     let hash = parameter_hash(options);
@@ -266,53 +439,86 @@ fn run_tasks(
     // two jobs had four or more in memory at once, 5.9 GiB instead of 3.)
     let workers = pool.current_num_threads().clamp(1, images.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
+    // A full disk stops every worker before its next image.
+    let stop = AtomicBool::new(false);
     let slots: Vec<std::sync::Mutex<Option<Result<Outcome, BatchError>>>> =
         images.iter().map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(t) = images.get(i) else { break };
                 let r = pool.install(|| run_one(t, out_dir, options, &hash, batch.force));
-                if let Ok(o) = &r {
-                    progress(Progress::Finished {
+                match &r {
+                    Ok(o) => progress(Progress::Finished {
                         name: t.found.name.clone(),
                         outcome: o.clone(),
-                    });
+                    }),
+                    Err(_) => stop.store(true, Ordering::Relaxed),
                 }
                 *slots[i].lock().expect("no panics while held") = Some(r);
             });
         }
     });
-    let outcomes: Vec<Result<Outcome, BatchError>> = slots
+    let outcomes: Vec<Option<Result<Outcome, BatchError>>> = slots
         .into_iter()
-        .map(|m| {
-            m.into_inner()
-                .expect("no panics while held")
-                .expect("every image was taken")
-        })
+        .map(|m| m.into_inner().expect("no panics while held"))
         .collect();
     let mut summary = BatchSummary {
         images: images.len(),
-        not_images: skipped.len(),
+        not_images: skipped.not_images.len(),
+        skipped: skipped.others.len(),
         ..Default::default()
     };
-    for o in outcomes {
+    // Images whose result file could not be written: their rows come from here, not the disk.
+    let mut unwritten: Vec<Option<StageError>> = vec![None; images.len()];
+    for (i, o) in outcomes.into_iter().enumerate() {
+        // An image not taken (the batch stopped) leaves no outcome; the error that stopped it
+        // is among the others.
+        let Some(o) = o else { continue };
         match o? {
             Outcome::Done => summary.done += 1,
+            Outcome::Recomputed => {
+                summary.done += 1;
+                summary.recomputed += 1;
+            }
             Outcome::UpToDate => summary.up_to_date += 1,
-            Outcome::Failed(_) => summary.failed += 1,
+            Outcome::Failed(e) => {
+                summary.failed += 1;
+                if e.stage == Stage::Write {
+                    unwritten[i] = Some(e);
+                }
+            }
             Outcome::NotAnImage => {}
         }
     }
-    let found: Vec<&Found> = images.iter().map(|t| &t.found).collect();
-    let (features_csv, errors_csv, failed) =
-        write_tables(out_dir, &found, skipped, options, tables)?;
-    let acquired: Vec<(String, semvis_image::acquisition::Acquisition)> = found
+    let rows: Vec<TableRow> = images
         .iter()
-        .filter_map(|f| {
-            let r = read_record(&out_dir.join(json_name(&f.name)))?;
-            Some((f.name.clone(), r.result?.image.acquisition))
+        .zip(&unwritten)
+        .map(|(t, unwritten)| {
+            let name = &t.found.name;
+            match unwritten {
+                Some(e) => TableRow::Error([
+                    name.clone(),
+                    e.stage.as_str().to_string(),
+                    e.message.clone(),
+                ]),
+                None => {
+                    let p = out_dir.join(json_name(name));
+                    table_row(name, &p, read_record(&p).as_ref())
+                }
+            }
+        })
+        .collect();
+    let (features_csv, errors_csv, failed) = write_rows(out_dir, rows, skipped, options, tables)?;
+    let acquired: Vec<(String, semvis_image::acquisition::Acquisition)> = images
+        .iter()
+        .filter_map(|t| {
+            let r = read_record(&out_dir.join(json_name(&t.found.name)))?;
+            Some((t.found.name.clone(), r.result?.image.acquisition))
         })
         .collect();
     summary.warnings = super::specimens::acquisition_warnings(&acquired);
@@ -320,7 +526,17 @@ fn run_tasks(
     summary.features_csv = features_csv;
     summary.errors_csv = errors_csv;
     summary.notes = notes;
-    summary.elapsed_s = start.elapsed().as_secs_f64();
+    summary.elapsed_s = start.clock.elapsed().as_secs_f64();
+    let counts = RunCounts {
+        images: summary.images,
+        analysed: summary.done,
+        reused: summary.up_to_date,
+        recomputed: summary.recomputed,
+        failed: summary.failed,
+        skipped: summary.not_images + summary.skipped,
+    };
+    RunRecord::now(start, pool.current_num_threads(), options, counts)
+        .write(&out_dir.join(&tables.run))?;
     Ok(summary)
 }
 
@@ -351,6 +567,13 @@ fn read_record(path: &Path) -> Option<ImageRecord> {
     serde_json::from_slice(&bytes).ok()
 }
 
+/// Whether `record` was written by this build: the same version, commit and stage algorithms.
+pub fn written_by_this_build(record: &ImageRecord) -> bool {
+    record.semvis_version == crate::VERSION
+        && record.semvis_commit == crate::COMMIT
+        && record.stage_versions == stage_versions()
+}
+
 fn run_one(
     t: &Task,
     out_dir: &Path,
@@ -374,14 +597,19 @@ fn run_one(
             ));
         }
     }
+    let mut recomputed = false;
     if !force {
         if let Some(old) = read_record(&json_path) {
             let promised = t.expected.as_ref().map_or(true, |e| *e == input);
             if old.parameter_hash == hash && old.input == input && promised {
-                return Ok(match old.error {
-                    Some(e) => Outcome::Failed(e),
-                    None => Outcome::UpToDate,
-                });
+                if !written_by_this_build(&old) {
+                    recomputed = true;
+                } else {
+                    return Ok(match old.error {
+                        Some(e) => Outcome::Failed(e),
+                        None => Outcome::UpToDate,
+                    });
+                }
             }
         }
     }
@@ -391,12 +619,23 @@ fn run_one(
         stem: &stem,
     };
     let result = bytes.and_then(|b| analyze_bytes(&f.path, &b, &f.name, Some(place), options));
+    if let Err(e) = &result {
+        if e.storage_full {
+            return Err(BatchError::StorageFull {
+                dir: out_dir.to_path_buf(),
+                path: out_dir.join(&stem),
+                cause: e.message.clone(),
+            });
+        }
+    }
     let (status, result, error) = match result {
         Ok(r) => ("ok", Some(r), None),
         Err(e) => ("failed", None, Some(e)),
     };
     let record = ImageRecord {
         semvis_version: crate::VERSION.to_string(),
+        semvis_commit: crate::COMMIT.to_string(),
+        stage_versions: stage_versions(),
         file: f.name.clone(),
         path: f.path.display().to_string(),
         status: status.to_string(),
@@ -407,12 +646,16 @@ fn run_one(
         error: error.clone(),
     };
     let json = serde_json::to_vec_pretty(&record).expect("records serialise");
-    crate::output::write_atomic(&json_path, &json).map_err(|cause| BatchError::Output {
-        path: json_path.clone(),
-        cause,
-    })?;
+    if let Err(cause) = crate::output::write_atomic(&json_path, &json) {
+        let e = StageError::write(&json_path, &cause);
+        if e.storage_full {
+            return Err(output_error(&json_path, cause));
+        }
+        return Ok(Outcome::Failed(e));
+    }
     Ok(match error {
         Some(e) => Outcome::Failed(e),
+        None if recomputed => Outcome::Recomputed,
         None => Outcome::Done,
     })
 }
@@ -458,31 +701,12 @@ pub(crate) fn table_row(name: &str, json: &Path, record: Option<&ImageRecord>) -
     }
 }
 
-/// Rebuilds the features and errors tables (`tables`) from the JSONs of `images`; returns their
-/// paths and the number of failed images.
-pub(crate) fn write_tables(
-    out_dir: &Path,
-    images: &[&Found],
-    skipped: &[&Found],
-    options: &AnalyzeOptions,
-    tables: &TableNames,
-) -> Result<(PathBuf, PathBuf, usize), BatchError> {
-    let rows = images
-        .iter()
-        .map(|f| {
-            let p = out_dir.join(json_name(&f.name));
-            table_row(&f.name, &p, read_record(&p).as_ref())
-        })
-        .collect();
-    write_rows(out_dir, rows, skipped, options, tables)
-}
-
 /// Writes the tables (`tables`) of `rows` and the `skipped` files atomically, with the protocol
 /// sidecar; returns their paths and the number of failed images.
 pub(crate) fn write_rows(
     out_dir: &Path,
     rows: Vec<TableRow>,
-    skipped: &[&Found],
+    skipped: &SkippedEntries,
     options: &AnalyzeOptions,
     tables: &TableNames,
 ) -> Result<(PathBuf, PathBuf, usize), BatchError> {
@@ -504,22 +728,15 @@ pub(crate) fn write_rows(
         }
     }
     let failed = errors.len();
-    for s in skipped {
-        errors.push(vec![
-            s.name.clone(),
-            "skipped".into(),
-            not_a_micrograph(&s.path),
-        ]);
+    for s in skipped.not_images.iter().chain(&skipped.others) {
+        errors.push(vec![s.name.clone(), "skipped".into(), s.reason.clone()]);
     }
     features.sort();
     errors.sort();
     let fp = out_dir.join(&tables.features);
     let ep = out_dir.join(&tables.errors);
     let w = |p: &Path, b: Vec<u8>| {
-        crate::output::write_atomic(p, &b).map_err(|cause| BatchError::Output {
-            path: p.to_path_buf(),
-            cause,
-        })
+        crate::output::write_atomic(p, &b).map_err(|cause| output_error(p, cause))
     };
     let mut header: Vec<&str> = FEATURE_COLUMNS.to_vec();
     if article {

@@ -24,7 +24,7 @@
 //! always the same files.
 
 use super::batch::BatchError;
-use super::discover::{discover, Found};
+use super::discover::{discover, Found, WalkOptions};
 use super::options::hex;
 use super::record::InputId;
 use rayon::prelude::*;
@@ -122,15 +122,18 @@ fn plain_text(s: &str) -> bool {
 
 impl Manifest {
     /// Finds the files of `inputs` as [`super::analyze_batch`] would (by content; hidden files
-    /// skipped; subfolders when `recursive`) and hashes them, `jobs` at once (0 = one per core).
-    /// `notes` receives what was skipped and why.
+    /// skipped; subfolders and links as `walk` says; each file once) and hashes them, `jobs` at
+    /// once (0 = one per core). `notes` receives what was skipped and why.
     pub fn build(
         inputs: &[PathBuf],
-        recursive: bool,
+        walk: WalkOptions,
         jobs: usize,
         notes: &mut Vec<String>,
     ) -> Result<Manifest, BatchError> {
-        let found = discover(inputs, recursive, None, notes)?;
+        let discovery = discover(inputs, walk, None)?;
+        notes.extend(discovery.notes);
+        notes.extend(discovery.skipped.iter().map(|s| s.reason.clone()));
+        let found = discovery.found;
         for f in &found {
             let shown = f.path.display().to_string();
             if !plain_text(&f.name) || !plain_text(&shown) {

@@ -2,8 +2,11 @@
 //! set of parameters; then `features.csv` and `errors.csv` are written exactly as a single
 //! [`super::analyze_batch`] over the same files writes them.
 
-use super::batch::{table_row, write_rows, BatchError, TableNames, TableRow};
-use super::discover::{json_name, Found};
+use super::batch::{
+    table_row, write_rows, BatchError, RunCounts, RunRecord, SkippedEntries, Start, TableNames,
+    TableRow,
+};
+use super::discover::{json_name, not_a_micrograph, Skipped};
 use super::manifest::Manifest;
 use super::options::AnalyzeOptions;
 use super::record::ImageRecord;
@@ -95,6 +98,10 @@ pub fn merge_results(
     manifest: &Manifest,
     shards: Option<usize>,
 ) -> Result<MergeSummary, MergeError> {
+    let start = Start {
+        clock: std::time::Instant::now(),
+        wall: std::time::SystemTime::now(),
+    };
     let shard_of = match shards.or_else(|| shard_count_in(out)) {
         Some(n) => manifest.shards(n).map_err(|e| BatchError::Input {
             path: PathBuf::from(format!("--shards {n}")),
@@ -191,24 +198,31 @@ pub fn merge_results(
     }
     // The options of the batch, from its first result (all share the hash).
     let options = checked.iter().find_map(|c| c.3.clone()).unwrap_or_default();
-    let skipped: Vec<Found> = manifest
-        .entries
-        .iter()
-        .filter(|e| !e.micrograph)
-        .map(|e| Found {
-            path: e.path.clone(),
-            name: e.name.clone(),
-            kind: None,
-        })
-        .collect();
+    let skipped = SkippedEntries {
+        not_images: manifest
+            .entries
+            .iter()
+            .filter(|e| !e.micrograph)
+            .map(|e| Skipped {
+                path: e.path.clone(),
+                name: e.name.clone(),
+                reason: not_a_micrograph(&e.path),
+            })
+            .collect(),
+        others: Vec::new(),
+    };
     let rows = checked.into_iter().map(|c| c.2).collect();
-    let (features_csv, errors_csv, _) = write_rows(
-        out,
-        rows,
-        &skipped.iter().collect::<Vec<_>>(),
-        &options,
-        &TableNames::whole(),
-    )?;
+    let tables = TableNames::whole();
+    let (features_csv, errors_csv, _) = write_rows(out, rows, &skipped, &options, &tables)?;
+    let counts = RunCounts {
+        images: micrographs.len(),
+        analysed: done + failed,
+        failed,
+        skipped: skipped.not_images.len(),
+        ..RunCounts::default()
+    };
+    RunRecord::now(start, rayon::current_num_threads(), &options, counts)
+        .write(&out.join(&tables.run))?;
     Ok(MergeSummary {
         images: micrographs.len(),
         done,

@@ -33,12 +33,17 @@
 //! # Files written by [`analyze_batch`] into the output folder
 //! - `<name>.json` per input (name: the path relative to the input folder, `/` replaced by `__`,
 //!   plus `.json`): an [`ImageRecord`], written atomically; failed images get one too (status
-//!   `failed`, stage and message). A later run skips an input whose JSON holds the same
-//!   [`parameter_hash`] and the same input SHA-256; `force` recomputes.
+//!   `failed`, stage and message). A later run reuses an input's JSON only when it holds the same
+//!   [`parameter_hash`], the same input SHA-256 and was written by this build (semvis version,
+//!   git commit and [`STAGE_VERSIONS`]); a result of another build is recomputed and counted as
+//!   such; `force` recomputes all.
+//! - `run.json`: the run's [`RunRecord`] (command line, version, commit, host, start and end in
+//!   UTC, options, counts, wall time, threads); `run.K-of-N.json` for a shard.
 //! - `features.csv`: one row per successful image, sorted by file name, columns [`FEATURE_COLUMNS`].
 //! - `errors.csv`: `file,stage,message`, one row per failed image (stages read, network, measures,
-//!   fractal, figures) and per skipped non-micrograph (stage `skipped`; these do not count as
-//!   failures). Both CSVs are rebuilt atomically from the JSONs at the end of a run.
+//!   fractal, figures, write: an output file that could not be written) and per skipped entry
+//!   (stage `skipped`: not a micrograph, a link loop, a duplicate path of a file, a link not
+//!   followed; these do not count as failures). Both CSVs are rebuilt atomically from the JSONs at the end of a run.
 //! - `specimens.csv`: per specimen (images grouped by [`specimen_of_file`], as `predict
 //!   --features` groups them), the fields' mean area fraction and the ASTM E562 statistics of their
 //!   point fractions (mean, sd, 95 % CI, relative accuracy): [`specimens`], [`SPECIMEN_COLUMNS`].
@@ -49,8 +54,16 @@
 //!
 //! # Finding micrographs
 //! By content, not by extension: the magic bytes of TIFF, PNG, JPEG, BMP and NumPy, as
-//! [`semvis_image::sniff`] (the reader's own sniffer) tells them. Other files are skipped with a note. Hidden files (name starting with `.`) and the
-//! output folder are never inputs; subfolders are searched only with `recursive`.
+//! [`semvis_image::sniff`] (the reader's own sniffer) tells them. Other files are skipped with a
+//! note. Hidden files (name starting with `.`) and the output folder are never inputs;
+//! subfolders are searched only with `recursive`, symbolic links to folders entered only with
+//! `follow_links` (see [`discover`] for loops and duplicates).
+//!
+//! # Full disks
+//! A full file system (or quota) while writing stops the batch at once with
+//! [`BatchError::StorageFull`], naming the output folder; every file is written atomically, so
+//! what was written is whole, and a rerun reuses the finished images. Any other write failure
+//! (a name too long, no permission) fails that image at stage `write` and the batch goes on.
 
 //!
 //! # Modules
@@ -72,19 +85,22 @@ pub mod specimens;
 pub mod stages;
 
 pub use batch::{
-    analyze_batch, analyze_shard, BatchError, BatchOptions, BatchSummary, Outcome, Progress,
+    analyze_batch, analyze_shard, written_by_this_build, BatchError, BatchOptions, BatchSummary,
+    Outcome, Progress, RunCounts, RunRecord,
 };
-pub use discover::{discover, json_name, Found};
+pub use discover::{discover, json_name, Discovery, Found, Skipped, WalkOptions};
 pub use join::{
     join_features, join_map_for, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP,
 };
 pub use manifest::{Manifest, ManifestEntry, ManifestError, ShardSpec};
 pub use merge::{merge_results, MergeError, MergeProblem, MergeSummary};
-pub use options::{image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, PRESETS};
+pub use options::{
+    image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, OPTION_NAMES, PRESETS,
+};
 pub use predict::{predictions_csv, PREDICTION_COLUMNS};
 pub use record::{
-    Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId, NetworkInfo, Stage,
-    StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS,
+    stage_versions, Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId,
+    NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, STAGE_VERSIONS,
 };
 pub use specimens::{specimen_phase_summaries, SpecimenPhase, SPECIMEN_COLUMNS};
 pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};

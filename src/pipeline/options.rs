@@ -195,6 +195,73 @@ impl AnalyzeOptions {
     }
 }
 
+/// The options' names, as in the result JSON and [`AnalyzeOptions::layered`] (the command
+/// line's flags with `_` for `-`; `pixel_size_m` is `--pixel-size`, `hurst_as` is `--as`).
+pub const OPTION_NAMES: [&str; 16] = [
+    "nodes",
+    "resample",
+    "crop",
+    "horizontal",
+    "level",
+    "seed",
+    "page",
+    "pixel_size_m",
+    "max_pixels",
+    "hurst_as",
+    "threshold",
+    "invert",
+    "figures",
+    "figure_lattice",
+    "edges",
+    "hurst_max_window",
+];
+
+impl AnalyzeOptions {
+    /// The one precedence rule of options, shared by the command line and the Python package:
+    /// the options the user gave (`given`, by [`OPTION_NAMES`], values as in the result JSON,
+    /// `resample` 0 for full resolution) beat the preset's, whatever their value (an option
+    /// typed equal to the built-in default still beats the preset), and the preset beats the
+    /// defaults. An unknown name or a value of the wrong form is an error naming the option.
+    pub fn layered(
+        preset: &str,
+        given: &serde_json::Map<String, serde_json::Value>,
+    ) -> Result<Self, OptionError> {
+        use serde_json::Value;
+        let base = AnalyzeOptions::preset(preset).ok_or_else(|| OptionError {
+            option: "preset",
+            value: preset.to_string(),
+            reason: format!("expected one of {}", PRESETS.join(", ")),
+        })?;
+        let Value::Object(mut json) = serde_json::to_value(&base).expect("options serialise")
+        else {
+            unreachable!("options serialise to an object")
+        };
+        for (key, value) in given {
+            let Some(&option) = OPTION_NAMES.iter().find(|n| *n == key) else {
+                return Err(OptionError {
+                    option: "option",
+                    value: key.clone(),
+                    reason: format!("unknown option; the options are {}", OPTION_NAMES.join(", ")),
+                });
+            };
+            let value = match (option, value) {
+                ("resample", v) if v.as_u64() == Some(0) => Value::Null,
+                (_, v) => v.clone(),
+            };
+            json.insert(key.clone(), value.clone());
+            // Checked one at a time, so that an error names its option.
+            if let Err(e) = serde_json::from_value::<AnalyzeOptions>(Value::Object(json.clone())) {
+                return Err(OptionError {
+                    option,
+                    value: value.to_string(),
+                    reason: e.to_string(),
+                });
+            }
+        }
+        Ok(serde_json::from_value(Value::Object(json)).expect("checked above"))
+    }
+}
+
 /// An option value outside its range. `option` is the field of [`AnalyzeOptions`]; the command
 /// line adds its own flag name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -23,6 +23,9 @@ pub enum Stage {
     Fractal,
     /// Drawing the figures or writing the edge list.
     Figures,
+    /// Writing the image's output files (its result file, figures, edge list): a name too long
+    /// for the file system, no permission.
+    Write,
 }
 
 impl Stage {
@@ -34,8 +37,30 @@ impl Stage {
             Stage::Measures => "measures",
             Stage::Fractal => "fractal",
             Stage::Figures => "figures",
+            Stage::Write => "write",
         }
     }
+}
+
+/// The version of each stage's algorithm, written into every result file: a batch reuses a
+/// result only when its stages' versions are these (and its semvis version and commit this
+/// build's). Raise a stage's number whenever a change makes it compute a different number for
+/// the same input and options, so that a release build also recomputes.
+pub const STAGE_VERSIONS: [(Stage, u32); 5] = [
+    (Stage::Read, 1),
+    (Stage::Network, 1),
+    // 2: Otsu's class means from the pixels' grey levels.
+    (Stage::Measures, 2),
+    (Stage::Fractal, 2),
+    (Stage::Figures, 1),
+];
+
+/// [`STAGE_VERSIONS`] as the result file holds them (stage name -> version).
+pub fn stage_versions() -> BTreeMap<String, u32> {
+    STAGE_VERSIONS
+        .iter()
+        .map(|(s, v)| (s.as_str().to_string(), *v))
+        .collect()
 }
 
 /// An image that could not be analysed: the stage and what went wrong (the message names the file).
@@ -46,6 +71,10 @@ pub struct StageError {
     pub stage: Stage,
     /// Why, in words.
     pub message: String,
+    /// The output's file system is full (or over its quota): not this image's fault, so a batch
+    /// stops rather than failing every image after it. Not serialised.
+    #[serde(skip)]
+    pub storage_full: bool,
 }
 
 impl StageError {
@@ -60,6 +89,15 @@ impl StageError {
             } else {
                 format!("{p}: {message}")
             },
+            storage_full: false,
+        }
+    }
+
+    /// A failure to write `path`, an output file of the image (stage [`Stage::Write`]).
+    pub fn write(path: &Path, e: &std::io::Error) -> Self {
+        StageError {
+            storage_full: crate::output::is_storage_full(e),
+            ..StageError::new(Stage::Write, path, e)
         }
     }
 }
@@ -479,6 +517,14 @@ pub struct InputId {
 pub struct ImageRecord {
     /// semvis version that wrote it.
     pub semvis_version: String,
+    /// Git commit of the build that wrote it (`unknown` outside a git checkout; missing in
+    /// records of earlier builds).
+    #[serde(default)]
+    pub semvis_commit: String,
+    /// The version of each stage's algorithm ([`super::STAGE_VERSIONS`]) in the build that wrote
+    /// it; a record is reused only by a build with the same.
+    #[serde(default)]
+    pub stage_versions: BTreeMap<String, u32>,
     /// The image's name (path relative to the input folder, `/` separators).
     pub file: String,
     /// The path as found.

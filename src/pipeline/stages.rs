@@ -136,7 +136,7 @@ fn run_stages(
     let t = Instant::now();
     let (figure_files, edge_list) = match out {
         Some(place) => {
-            figures_stage(path, place, options, seed, &net, &fractal).map_err(at(Stage::Figures))?
+            figures_stage(path, place, options, seed, &net, &fractal)?
         }
         None => (Vec::new(), None),
     };
@@ -354,7 +354,9 @@ pub fn fractal_stage(
 pub const CURVATURE_WARNING: f64 = 0.05;
 
 /// Figures and edge list: the PNGs and `<stem>.edges` the options ask for, written atomically
-/// into `place`; returns the names written.
+/// into `place`; returns the names written. A file that cannot be written fails the image at
+/// stage `write` (with [`StageError::storage_full`] set when the disk is full); anything else
+/// at stage `figures`.
 pub fn figures_stage(
     path: &Path,
     place: OutputPlace,
@@ -362,11 +364,15 @@ pub fn figures_stage(
     seed: u64,
     net: &NetworkStage,
     fractal: &FractalInfo,
-) -> Result<(Vec<String>, Option<String>), String> {
+) -> Result<(Vec<String>, Option<String>), StageError> {
     let OutputPlace { dir, stem } = place;
     let title = file_name(path);
     let mut figure_files = Vec::new();
-    let s = |e: figures::FigureError| e.to_string();
+    let s = |e: figures::FigureError| match e {
+        figures::FigureError::Write { path, cause } => StageError::write(&path, &cause),
+        other => StageError::new(Stage::Figures, path, other),
+    };
+    let other = |e: String| StageError::new(Stage::Figures, path, e);
     if options.figures {
         let heights = &net.field.heights;
         let name = format!("{stem}.surface.png");
@@ -381,11 +387,11 @@ pub fn figures_stage(
         let (kr, kc) = (side(heights.nrows()), side(heights.ncols()));
         let lattice = NodeSpec::Lattice { rows: kr, cols: kc }
             .build(heights, seed)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| other(e.to_string()))?;
         let g = net
             .terrain
             .network(&lattice, options.criterion)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| other(e.to_string()))?;
         let caption = format!("{title} {kr}x{kc} lattice, {} edges", g.edge_count());
         figures::network_overlay(
             heights,
@@ -437,8 +443,10 @@ pub fn figures_stage(
         semvis_visibility::export::write_edge_list_with_nodes(
             &net.graph, &net.nodes, &header, &mut text,
         )
-        .map_err(|e| e.to_string())?;
-        crate::output::write_atomic(dir.join(&name), &text).map_err(|e| e.to_string())?;
+        .map_err(|e| other(e.to_string()))?;
+        let edges_path = dir.join(&name);
+        crate::output::write_atomic(&edges_path, &text)
+            .map_err(|e| StageError::write(&edges_path, &e))?;
         edge_list = Some(name);
     }
     Ok((figure_files, edge_list))

@@ -54,6 +54,10 @@ pub struct Args {
     /// Search subfolders too.
     #[arg(long, short)]
     pub recursive: bool,
+    /// Enter symbolic links to folders (a link back to a parent is named once in errors.csv and
+    /// not entered; a file reached by two paths is analysed once).
+    #[arg(long)]
+    pub follow_links: bool,
     /// Images analysed at once (threads); 0 = one per core (in a Slurm task: SLURM_CPUS_PER_TASK).
     /// Results do not depend on it.
     #[arg(long, short, value_name = "N")]
@@ -114,7 +118,7 @@ pub struct Args {
     pub hurst_max_window: MaxWindow,
     /// Start from a named option set: default, or article (the article's x3, x4, x5: the all-node
     /// network of the micrograph averaged to a 16-pixel longer side; see README).
-    /// Options given with values other than their defaults override the preset's.
+    /// Options typed on the command line override the preset's, even when equal to the default.
     #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
     pub preset: String,
     /// Recompute images even when their result exists for the same parameters.
@@ -139,37 +143,44 @@ fn usage(e: &OptionError) -> String {
     format!("{} {}: {}", flag(e.option), e.value, e.reason)
 }
 
+/// The arguments of [`Args`] that are analyze options, with their names in
+/// [`semvis::pipeline::OPTION_NAMES`].
+const OPTION_ARGS: [(&str, &str); 16] = [
+    ("nodes", "nodes"),
+    ("resample", "resample"),
+    ("crop", "crop"),
+    ("horizontal", "horizontal"),
+    ("level", "level"),
+    ("seed", "seed"),
+    ("page", "page"),
+    ("pixel_size", "pixel_size_m"),
+    ("max_pixels", "max_pixels"),
+    ("hurst_as", "hurst_as"),
+    ("threshold", "threshold"),
+    ("invert", "invert"),
+    ("figures", "figures"),
+    ("figure_lattice", "figure_lattice"),
+    ("edges", "edges"),
+    ("hurst_max_window", "hurst_max_window"),
+];
+
 impl Args {
-    /// The preset's options, with every option given a non-default value taking that value.
-    fn options(&self) -> AnalyzeOptions {
-        let given = self.given();
-        let preset = AnalyzeOptions::preset(&self.preset).expect("clap checked the name");
-        let d = AnalyzeOptions::default();
-        macro_rules! pick {
-            ($($field:ident),*) => {
-                AnalyzeOptions {
-                    $($field: if given.$field != d.$field { given.$field } else { preset.$field },)*
-                }
-            };
+    /// The options: those typed on the command line (clap's value source, so an option typed
+    /// equal to its default counts too) over the preset's, by the library's one rule
+    /// ([`AnalyzeOptions::layered`]).
+    fn options(&self, matches: &clap::ArgMatches) -> Result<AnalyzeOptions, OptionError> {
+        let given = serde_json::to_value(self.given()).expect("options serialise");
+        let mut typed = serde_json::Map::new();
+        for (arg, option) in OPTION_ARGS {
+            if matches.value_source(arg) == Some(clap::parser::ValueSource::CommandLine) {
+                // The JSON leaves out the default largest window; name it.
+                let value = given.get(option).cloned().unwrap_or_else(|| {
+                    serde_json::Value::String(self.hurst_max_window.to_string())
+                });
+                typed.insert(option.to_string(), value);
+            }
         }
-        pick!(
-            nodes,
-            resample,
-            crop,
-            criterion,
-            level,
-            seed,
-            page,
-            pixel_size_m,
-            max_pixels,
-            hurst_as,
-            threshold,
-            invert,
-            figures,
-            figure_lattice,
-            edges,
-            hurst_max_window
-        )
+        AnalyzeOptions::layered(&self.preset, &typed)
     }
 
     /// The options exactly as given on the command line (defaults where none was given).
@@ -199,12 +210,14 @@ impl Args {
     }
 }
 
-pub fn run(args: Args) -> Result<ExitCode> {
-    let options = args.options();
-    if let Err(e) = options.validate() {
-        eprintln!("semvis analyze: {}", usage(&e));
-        return Ok(ExitCode::from(1));
-    }
+pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
+    let options = match args.options(matches).and_then(|o| o.validate().map(|()| o)) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("semvis analyze: {}", usage(&e));
+            return Ok(ExitCode::from(1));
+        }
+    };
     let env = |name: &str| std::env::var(name).ok();
     let jobs = match (args.jobs, env("SLURM_CPUS_PER_TASK")) {
         (Some(j), _) => j,
@@ -220,6 +233,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let batch = BatchOptions {
         jobs,
         recursive: args.recursive,
+        follow_links: args.follow_links,
         force: args.force,
     };
     // A sharded run: the manifest, and the shard given or the Slurm array task's.
@@ -290,6 +304,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
             eprintln!("semvis analyze: --jobs {jobs}: {message}");
             return Ok(ExitCode::from(1));
         }
+        Err(e @ BatchError::StorageFull { .. }) => {
+            if let Some(b) = bar.lock().expect("progress lock").take() {
+                b.abandon();
+            }
+            eprintln!("semvis analyze: {e}");
+            return Ok(ExitCode::from(1));
+        }
         Err(e) => {
             eprintln!("semvis analyze: {e}");
             return Ok(ExitCode::from(1));
@@ -306,8 +327,24 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for w in &summary.warnings {
         eprintln!("semvis analyze: warning: {w}");
     }
+    let recomputed = if summary.recomputed > 0 {
+        format!(
+            " ({} recomputed: written by another build)",
+            summary.recomputed
+        )
+    } else {
+        String::new()
+    };
+    let skipped = if summary.skipped > 0 {
+        format!(
+            ", {} other entries skipped (links, duplicates; see errors.csv)",
+            summary.skipped
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "semvis analyze: {} micrographs: {} analysed, {} up to date, {} failed; {} other files skipped; {:.1} s. Results: {}, {}",
+        "semvis analyze: {} micrographs: {} analysed{recomputed}, {} up to date, {} failed; {} other files skipped{skipped}; {:.1} s. Results: {}, {}",
         summary.images,
         summary.done,
         summary.up_to_date,

@@ -2,7 +2,7 @@
 //! `semvis::pipeline::manifest`).
 
 use anyhow::{Context, Result};
-use semvis::pipeline::Manifest;
+use semvis::pipeline::{Manifest, WalkOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -19,6 +19,10 @@ pub struct Args {
     /// Search subfolders too.
     #[arg(long, short)]
     pub recursive: bool,
+    /// Enter symbolic links to folders (loops are named and not entered; a file reached twice
+    /// is listed once).
+    #[arg(long)]
+    pub follow_links: bool,
     /// The manifest to write (atomically).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -29,7 +33,11 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let mut notes = Vec::new();
-    let m = Manifest::build(&args.inputs, args.recursive, args.jobs, &mut notes)?;
+    let walk = WalkOptions {
+        recursive: args.recursive,
+        follow_links: args.follow_links,
+    };
+    let m = Manifest::build(&args.inputs, walk, args.jobs, &mut notes)?;
     semvis::output::write_atomic(&args.out, &m.to_tsv())
         .with_context(|| format!("writing {}", args.out.display()))?;
     for n in &notes {
