@@ -30,6 +30,8 @@ test: build
 	@# The batch report in a real browser (headless Chromium, installed with apt-get when missing).
 	$(CARGO) build --release --bin semvis
 	bash scripts/test-report-browser.sh target/release/semvis
+	@# Hostile file names in the report, in the same Chromium over the DevTools protocol.
+	SEMVIS_CHROMIUM=$$(command -v chromium) $(CARGO) test --release --test cli browser:: -- --ignored
 	$(MAKE) test-python
 
 # The Python package (python/, PyO3 + maturin) in its own virtual environment under target/: the

@@ -5,7 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use semvis::pipeline::{
-    analyze_batch, json_name, merge_results, BatchOptions, Manifest, WalkOptions, ManifestEntry,
+    analyze_batch, json_name, merge_results, BatchOptions, Manifest, ManifestEntry, WalkOptions,
 };
 use std::path::{Path, PathBuf};
 
@@ -52,7 +52,13 @@ fn fixture(dir: &Path, n: usize) -> (PathBuf, PathBuf, Manifest) {
         pixel.save(input.join(&name)).unwrap();
     }
     let mut notes = Vec::new();
-    let manifest = Manifest::build(std::slice::from_ref(&input), WalkOptions::default(), 0, &mut notes).unwrap();
+    let manifest = Manifest::build(
+        std::slice::from_ref(&input),
+        WalkOptions::default(),
+        0,
+        &mut notes,
+    )
+    .unwrap();
     let old: serde_json::Value = serde_json::from_str(&template).unwrap();
     for ManifestEntry { name, input, .. } in &manifest.entries {
         let mut rec = old.clone();
@@ -84,7 +90,13 @@ fn shards(c: &mut Criterion) {
     group.bench_function("manifest (discover, sniff, SHA-256)", |b| {
         b.iter(|| {
             let mut notes = Vec::new();
-            Manifest::build(std::slice::from_ref(&input), WalkOptions::default(), 0, &mut notes).unwrap()
+            Manifest::build(
+                std::slice::from_ref(&input),
+                WalkOptions::default(),
+                0,
+                &mut notes,
+            )
+            .unwrap()
         })
     });
     group.bench_function("baseline: read every result JSON", |b| {

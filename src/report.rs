@@ -6,11 +6,20 @@
 //! Self-contained: CSS and JavaScript inline, thumbnails inline (PNG, base64), the figures linked
 //! beside it in the output folder, no external URL. The page runs a self-test of its sorting when
 //! opened with `#selftest` (the browser test reads the result from the DOM).
+//!
+//! Text from outside (file names, metadata, warnings, error messages, specimen names, prediction
+//! cells) cannot change the page: the HTML is written by `maud`'s templates, which escape every
+//! interpolated value for element text and (double-quoted) attributes at compile time; links to
+//! files are percent-encoded path segments ([`url_path`]); and a `Content-Security-Policy`
+//! allows only the page's own inline script and style (by SHA-256), images from its folder and
+//! `data:` thumbnails, and nothing else (no inline event handlers, no other scripts, no
+//! network).
 
 use crate::figures::scale_bar;
 use crate::pipeline::{ImageRecord, FEATURE_COLUMNS};
 use base64::Engine;
-use std::fmt::Write as _;
+use maud::{html, Markup, PreEscaped, DOCTYPE};
+use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// Longer side of the inline thumbnails, pixels.
@@ -73,12 +82,41 @@ pub enum ReportError {
     },
 }
 
-/// HTML-escapes text.
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+/// The bytes of a path segment that a URL carries as they are: RFC 3986's unreserved
+/// characters; everything else (`%`, `#`, `?`, quotes, spaces, non-ASCII) is percent-encoded.
+const SEGMENT: &percent_encoding::AsciiSet = &percent_encoding::NON_ALPHANUMERIC
+    .remove(b'-')
+    .remove(b'.')
+    .remove(b'_')
+    .remove(b'~');
+
+/// A relative URL of a `/`-separated relative path: each segment percent-encoded (UTF-8), so
+/// that `it's #1.tif.surface.png` links to that file and not to a fragment.
+pub fn url_path(relative: &str) -> String {
+    relative
+        .split('/')
+        .map(|seg| percent_encoding::utf8_percent_encode(seg, SEGMENT).to_string())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// `'sha256-...'`: a CSP source of an inline script or style.
+fn csp_hash(text: &str) -> String {
+    format!(
+        "'sha256-{}'",
+        base64::engine::general_purpose::STANDARD.encode(Sha256::digest(text.as_bytes()))
+    )
+}
+
+/// The page's Content-Security-Policy: its own inline script and style, images of its folder
+/// and `data:`; nothing else.
+pub fn content_security_policy() -> String {
+    format!(
+        "default-src 'none'; script-src {}; style-src {}; img-src 'self' data:; base-uri 'none'; \
+         form-action 'none'",
+        csp_hash(SCRIPT),
+        csp_hash(STYLE)
+    )
 }
 
 /// The thumbnail of a height field as PNG bytes: block-mean reduced to [`THUMBNAIL_PX`], grey levels
@@ -140,10 +178,10 @@ pub fn thumbnail_png(
 }
 
 /// A small inline SVG histogram of `values` (20 bins).
-fn histogram_svg(values: &[f64]) -> String {
+fn histogram_svg(values: &[f64]) -> Markup {
     let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
-        return "<span class=muted>no values</span>".into();
+        return html! { span.muted { "no values" } };
     }
     let (lo, hi) = v
         .iter()
@@ -161,25 +199,16 @@ fn histogram_svg(values: &[f64]) -> String {
         counts[i.min(bins - 1)] += 1;
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64;
-    let mut s = String::from("<svg width=120 height=36 viewBox='0 0 120 36' role=img>");
-    for (i, &c) in counts.iter().enumerate() {
-        let bh = 32.0 * c as f64 / top;
-        let _ = write!(
-            s,
-            "<rect x={} y={:.1} width=5 height={:.1} fill='#4a78b5'/>",
-            i * 6,
-            34.0 - bh,
-            bh
-        );
+    html! {
+        svg width="120" height="36" viewBox="0 0 120 36" role="img" {
+            @for (i, &c) in counts.iter().enumerate() {
+                @let bh = 32.0 * c as f64 / top;
+                rect x=(i * 6) y=(format!("{:.1}", 34.0 - bh)) width="5"
+                    height=(format!("{bh:.1}")) fill="#4a78b5" {}
+            }
+            title { (v.len()) " values, " (fmt_num(lo)) " .. " (fmt_num(hi)) }
+        }
     }
-    let _ = write!(
-        s,
-        "<title>{} values, {} .. {}</title></svg>",
-        v.len(),
-        fmt_num(lo),
-        fmt_num(hi)
-    );
-    s
 }
 
 fn fmt_num(x: f64) -> String {
@@ -255,7 +284,8 @@ th{background:#f2f4f8;cursor:pointer;position:sticky;top:0}td:first-child,th:fir
 .hist{display:inline-block;margin:4px 12px 4px 0;vertical-align:top;font-size:11px}\
 .img{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}.img figure{margin:0}\
 .img img{max-width:360px;border:1px solid #ccc}figcaption{font-size:11px;color:#555}\
-dl{display:grid;grid-template-columns:max-content auto;gap:0 12px;font-size:12px;margin:0}dt{color:#555}dd{margin:0}";
+dl{display:grid;grid-template-columns:max-content auto;gap:0 12px;font-size:12px;margin:0}dt{color:#555}dd{margin:0}\
+td.left{text-align:left}";
 
 const SCRIPT: &str = r#"
 (function(){
@@ -325,188 +355,131 @@ pub fn report_html(
                 .unwrap_or_else(|| out.display().to_string())
         )
     });
-    let mut h = String::with_capacity(1 << 20);
-    let _ = write!(
-        h,
-        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8><title>{}</title>\
-         <meta name=viewport content='width=device-width'><style>{STYLE}</style></head><body>\
-         <h1>{}</h1>",
-        esc(&title),
-        esc(&title)
-    );
-    // Summary.
     let first = &recs[0];
     let hashes: std::collections::BTreeSet<&str> =
         recs.iter().map(|r| r.parameter_hash.as_str()).collect();
+    let builds: std::collections::BTreeSet<(&str, &str)> = recs
+        .iter()
+        .map(|r| (r.semvis_version.as_str(), r.semvis_commit.as_str()))
+        .collect();
     let total_s: f64 = ok
         .iter()
         .filter_map(|r| r.result.as_ref())
         .map(|r| r.timings.total_s)
         .sum();
-    let _ = write!(
-        h,
-        "<h2 id=summary>Summary</h2><p>{} images analysed, {} failed, {} other files skipped; \
-         analysis time {:.1} s (sum over images); semvis {}; protocol <b>{}</b>, parameter hash \
-         <code>{}</code>{}.</p>",
-        ok.len(),
-        failed.len(),
-        skipped.len(),
-        total_s,
-        esc(&first.semvis_version),
-        esc(&first.parameters.protocol()),
-        esc(&first.parameter_hash),
-        if hashes.len() > 1 {
-            format!(
-                " <span class=warn>(the results were made with {} different parameter sets)</span>",
-                hashes.len()
-            )
-        } else {
-            String::new()
-        }
-    );
     let params = serde_json::to_value(&first.parameters).unwrap_or_default();
-    h.push_str("<details><summary>Parameters</summary><dl>");
-    if let Some(map) = params.as_object() {
-        for (k, v) in map {
-            let _ = write!(h, "<dt>{}</dt><dd>{}</dd>", esc(k), esc(&v.to_string()));
-        }
-    }
-    h.push_str("</dl></details>");
+    let params: Vec<(String, String)> = params
+        .as_object()
+        .map(|m| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect())
+        .unwrap_or_default();
     // The features, per image, as text cells.
     let cells: Vec<Vec<String>> = ok
         .iter()
         .map(|r| r.result.as_ref().expect("filtered").features.cells())
         .collect();
     let columns: Vec<&str> = FEATURE_COLUMNS[1..].to_vec();
-    h.push_str("<div>");
-    for (j, name) in columns.iter().enumerate() {
-        let values: Vec<f64> = cells
-            .iter()
-            .filter_map(|row| row.get(j).and_then(|c| c.parse().ok()))
-            .collect();
-        if values.is_empty() {
-            continue;
-        }
-        let _ = write!(
-            h,
-            "<div class=hist>{}<br>{}</div>",
-            esc(name),
-            histogram_svg(&values)
-        );
-    }
-    h.push_str("</div>");
-    // The table.
-    h.push_str(
-        "<h2 id=features-table>Features per image</h2><p><label>Filter by file name: <input \
-         id=filter type=search></label> <span class=muted>click a column header to sort</span></p>\
-         <div class=wide><table id=features class=sortable><thead><tr><th>file</th>",
-    );
-    for c in &columns {
-        let _ = write!(h, "<th>{}</th>", esc(c));
-    }
-    h.push_str("</tr></thead><tbody>");
-    for (i, (r, row)) in ok.iter().zip(&cells).enumerate() {
-        let _ = write!(h, "<tr><td><a href='#img-{i}'>{}</a></td>", esc(&r.file));
-        for c in row {
-            let shown = c.parse::<f64>().map(fmt_num).unwrap_or_else(|_| c.clone());
-            let _ = write!(h, "<td data-v='{}'>{}</td>", esc(c), esc(&shown));
-        }
-        h.push_str("</tr>");
-    }
-    h.push_str("</tbody></table></div>");
-    // Per image.
-    h.push_str("<h2 id=images>Images</h2>");
-    for (i, r) in ok.iter().enumerate() {
-        let res = r.result.as_ref().expect("filtered");
-        let _ = write!(
-            h,
-            "<section id='img-{i}'><h3>{}</h3><div class=img>",
-            esc(&r.file)
-        );
-        h.push_str(&thumbnail_figure(r));
-        for fig in &res.figures {
-            let p = out.join(fig);
-            if p.is_file() {
-                let _ = write!(
-                    h,
-                    "<figure><img src='{}' alt='{}'><figcaption>{}</figcaption></figure>",
-                    esc(&relative_link(&p, page_dir)),
-                    esc(fig),
-                    esc(figure_caption(fig))
-                );
+    let histograms: Vec<(&str, Vec<f64>)> = columns
+        .iter()
+        .enumerate()
+        .map(|(j, name)| {
+            let values: Vec<f64> = cells
+                .iter()
+                .filter_map(|row| row.get(j).and_then(|c| c.parse().ok()))
+                .collect();
+            (*name, values)
+        })
+        .filter(|(_, v)| !v.is_empty())
+        .collect();
+    let shown = |c: &str| {
+        c.parse::<f64>()
+            .map(fmt_num)
+            .unwrap_or_else(|_| c.to_string())
+    };
+    let page = html! {
+        (DOCTYPE)
+        html lang="en" {
+            head {
+                meta charset="utf-8";
+                meta http-equiv="Content-Security-Policy" content=(content_security_policy());
+                title { (title) }
+                meta name="viewport" content="width=device-width";
+                style { (PreEscaped(STYLE)) }
+            }
+            body {
+                h1 { (title) }
+                h2 #summary { "Summary" }
+                p {
+                    (ok.len()) " images analysed, " (failed.len()) " failed, " (skipped.len())
+                    " other files skipped; analysis time " (format!("{total_s:.1}"))
+                    " s (sum over images); semvis " (first.semvis_version)
+                    @if !first.semvis_commit.is_empty() { " (commit " (first.semvis_commit) ")" }
+                    "; protocol " b { (first.parameters.protocol()) } ", parameter hash "
+                    code { (first.parameter_hash) }
+                    @if hashes.len() > 1 {
+                        " " span.warn {
+                            "(the results were made with " (hashes.len()) " different parameter sets)"
+                        }
+                    }
+                    @if builds.len() > 1 {
+                        " " span.warn { "(the results were made by " (builds.len()) " builds of semvis)" }
+                    }
+                    "."
+                }
+                details {
+                    summary { "Parameters" }
+                    dl { @for (k, v) in &params { dt { (k) } dd { (v) } } }
+                }
+                div {
+                    @for (name, values) in &histograms {
+                        div.hist { (name) br; (histogram_svg(values)) }
+                    }
+                }
+                h2 #features-table { "Features per image" }
+                p {
+                    label { "Filter by file name: " input #filter type="search"; }
+                    " " span.muted { "click a column header to sort" }
+                }
+                div.wide {
+                    table #features .sortable {
+                        thead { tr { th { "file" } @for c in &columns { th { (c) } } } }
+                        tbody {
+                            @for (i, (r, row)) in ok.iter().zip(&cells).enumerate() {
+                                tr {
+                                    td { a href=(format!("#img-{i}")) { (r.file) } }
+                                    @for c in row { td data-v=(c) { (shown(c)) } }
+                                }
+                            }
+                        }
+                    }
+                }
+                h2 #images { "Images" }
+                @for (i, r) in ok.iter().enumerate() {
+                    (image_section(i, r, out, page_dir))
+                }
+                h2 #failures { "Failed and skipped files" }
+                @if failed.is_empty() && skipped.is_empty() {
+                    p { "None." }
+                } @else {
+                    table.sortable {
+                        thead { tr { th { "file" } th { "stage" } th { "message" } } }
+                        tbody {
+                            @for r in &failed {
+                                @let e = r.error.as_ref().expect("filtered");
+                                tr.bad { td { (r.file) } td { (e.stage.as_str()) } td.left { (e.message) } }
+                            }
+                            @for (file, message) in &skipped {
+                                tr { td { (file) } td { "skipped" } td.left { (message) } }
+                            }
+                        }
+                    }
+                }
+                @if let Some(p) = &opts.predictions { (predictions_html(p)) }
+                (PreEscaped(DEFINITIONS))
+                script { (PreEscaped(SCRIPT)) }
             }
         }
-        let img = &res.image;
-        let f = &res.features;
-        let _ = write!(
-            h,
-            "<dl><dt>size</dt><dd>{}x{} px (of {}x{}; crop {})</dd><dt>pixel size</dt><dd>{}</dd>\
-             <dt>instrument</dt><dd>{}</dd><dt>network</dt><dd>{} nodes, {} edges, density {}</dd>\
-             <dt>Hurst (R/S, DFA, variogram)</dt><dd>{}, {}, {}</dd><dt>extreme number</dt><dd>{}</dd>\
-             <dt>area fraction</dt><dd>{}</dd><dt>time</dt><dd>{:.2} s</dd></dl>",
-            img.width,
-            img.height,
-            img.original_width,
-            img.original_height,
-            esc(&img.crop_method),
-            img.pixel_size_m
-                .map(|p| format!("{} nm ({})", fmt_num(p * 1e9), esc(&img.calibration_source)))
-                .unwrap_or_else(|| "unknown".into()),
-            esc(img.instrument.as_deref().unwrap_or("unknown")),
-            f.nodes,
-            f.edges,
-            f.density.map(fmt_num).unwrap_or_else(|| "-".into()),
-            fmt_num(f.hurst_rs),
-            fmt_num(f.hurst_dfa),
-            fmt_num(f.hurst_variogram),
-            f.extreme_number,
-            fmt_num(f.area_fraction),
-            res.timings.total_s
-        );
-        h.push_str("</div>");
-        if !img.warnings.is_empty() {
-            h.push_str("<ul class=warn>");
-            for w in &img.warnings {
-                let _ = write!(h, "<li>{}</li>", esc(w));
-            }
-            h.push_str("</ul>");
-        }
-        h.push_str("</section>");
-    }
-    // Failures.
-    h.push_str("<h2 id=failures>Failed and skipped files</h2>");
-    if failed.is_empty() && skipped.is_empty() {
-        h.push_str("<p>None.</p>");
-    } else {
-        h.push_str(
-            "<table class=sortable><thead><tr><th>file</th><th>stage</th><th>message</th></tr>\
-             </thead><tbody>",
-        );
-        for r in &failed {
-            let e = r.error.as_ref().expect("filtered");
-            let _ = write!(
-                h,
-                "<tr class=bad><td>{}</td><td>{}</td><td style='text-align:left'>{}</td></tr>",
-                esc(&r.file),
-                esc(e.stage.as_str()),
-                esc(&e.message)
-            );
-        }
-        for (file, message) in &skipped {
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td>skipped</td><td style='text-align:left'>{}</td></tr>",
-                esc(file),
-                esc(message)
-            );
-        }
-        h.push_str("</tbody></table>");
-    }
-    if let Some(p) = &opts.predictions {
-        h.push_str(&predictions_html(p));
-    }
-    h.push_str(DEFINITIONS);
-    let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
+    };
+    let h = page.into_string();
     let summary = ReportSummary {
         path: PathBuf::new(),
         bytes: h.len(),
@@ -515,6 +488,59 @@ pub fn report_html(
         skipped: skipped.len(),
     };
     Ok((h, summary))
+}
+
+/// The section of image `i`: its thumbnail, figures, numbers and warnings.
+fn image_section(i: usize, r: &ImageRecord, out: &Path, page_dir: &Path) -> Markup {
+    let res = r.result.as_ref().expect("images with a result");
+    let img = &res.image;
+    let f = &res.features;
+    let figures: Vec<(&String, String)> = res
+        .figures
+        .iter()
+        .filter_map(|fig| {
+            let p = out.join(fig);
+            p.is_file()
+                .then(|| (fig, url_path(&relative_link(&p, page_dir))))
+        })
+        .collect();
+    let pixel_size = img
+        .pixel_size_m
+        .map(|p| format!("{} nm ({})", fmt_num(p * 1e9), img.calibration_source))
+        .unwrap_or_else(|| "unknown".into());
+    html! {
+        section id=(format!("img-{i}")) {
+            h3 { (r.file) }
+            div.img {
+                (thumbnail_figure(r))
+                @for (fig, url) in &figures {
+                    figure { img src=(url) alt=(fig); figcaption { (figure_caption(fig)) } }
+                }
+                dl {
+                    dt { "size" }
+                    dd {
+                        (img.width) "x" (img.height) " px (of " (img.original_width) "x"
+                        (img.original_height) "; crop " (img.crop_method) ")"
+                    }
+                    dt { "pixel size" } dd { (pixel_size) }
+                    dt { "instrument" } dd { (img.instrument.as_deref().unwrap_or("unknown")) }
+                    dt { "network" }
+                    dd {
+                        (f.nodes) " nodes, " (f.edges) " edges, density "
+                        (f.density.map(fmt_num).unwrap_or_else(|| "-".into()))
+                    }
+                    dt { "Hurst (R/S, DFA, variogram)" }
+                    dd { (fmt_num(f.hurst_rs)) ", " (fmt_num(f.hurst_dfa)) ", " (fmt_num(f.hurst_variogram)) }
+                    dt { "extreme number" } dd { (f.extreme_number) }
+                    dt { "area fraction" } dd { (fmt_num(f.area_fraction)) }
+                    dt { "time" } dd { (format!("{:.2}", res.timings.total_s)) " s" }
+                }
+            }
+            @if !img.warnings.is_empty() {
+                ul.warn { @for w in &img.warnings { li { (w) } } }
+            }
+        }
+    }
 }
 
 fn figure_caption(name: &str) -> &'static str {
@@ -531,7 +557,7 @@ fn figure_caption(name: &str) -> &'static str {
 
 /// The inline thumbnail of an image's source file, read as the batch read it (page, crop); a note
 /// when the file is no longer there.
-fn thumbnail_figure(r: &ImageRecord) -> String {
+fn thumbnail_figure(r: &ImageRecord) -> Markup {
     let opts = semvis_image::ReadOptions {
         page: r.parameters.page,
         crop: r.parameters.crop,
@@ -539,51 +565,40 @@ fn thumbnail_figure(r: &ImageRecord) -> String {
         max_pixels: r.parameters.max_pixels,
         ..semvis_image::ReadOptions::default()
     };
-    match semvis_image::read_height_field(Path::new(&r.path), &opts) {
+    match semvis_image::read_height_field(&r.source_path(), &opts) {
         Ok(f) => {
             let (png, label) = thumbnail_png(&f.heights, f.pixel_size_m);
             let data = base64::engine::general_purpose::STANDARD.encode(png);
-            format!(
-                "<figure><img src='data:image/png;base64,{data}' alt='thumbnail'><figcaption>\
-                 the micrograph (databar removed){}</figcaption></figure>",
-                label
-                    .map(|l| format!("; scale bar {}", esc(&l)))
-                    .unwrap_or_else(|| "; no pixel size, no scale bar".into())
-            )
+            html! {
+                figure {
+                    img src=(format!("data:image/png;base64,{data}")) alt="thumbnail";
+                    figcaption {
+                        "the micrograph (databar removed)"
+                        @match label {
+                            Some(l) => { "; scale bar " (l) },
+                            None => { "; no pixel size, no scale bar" },
+                        }
+                    }
+                }
+            }
         }
-        Err(e) => format!("<p class=muted>no thumbnail: {}</p>", esc(&e.to_string())),
+        Err(e) => html! { p.muted { "no thumbnail: " (e.to_string()) } },
     }
 }
 
-fn predictions_html(p: &PredictionTable) -> String {
-    let mut h = String::from("<h2 id=predictions>Predictions</h2>");
-    h.push_str(
-        "<p>From <code>semvis predict</code>: the prediction with its interval; <code>in_domain\
-         </code> false marks a specimen outside the training data (its features out of range or \
-         its leverage high), named in <code>outside</code>.</p><div class=wide><table \
-         class=sortable id=predictions-table><thead><tr>",
-    );
-    for c in &p.header {
-        let _ = write!(h, "<th>{}</th>", esc(c));
-    }
-    h.push_str("</tr></thead><tbody>");
+fn predictions_html(p: &PredictionTable) -> Markup {
     let dom = p.header.iter().position(|c| c == "in_domain");
-    for row in &p.rows {
-        let out = dom.and_then(|i| row.get(i)).is_some_and(|v| v == "false");
-        let _ = write!(h, "<tr{}>", if out { " class=bad" } else { "" });
-        for c in row {
-            let shown = c.parse::<f64>().map(fmt_num).unwrap_or_else(|_| c.clone());
-            let _ = write!(h, "<td data-v='{}'>{}</td>", esc(c), esc(&shown));
-        }
-        h.push_str("</tr>");
-    }
-    h.push_str("</tbody></table></div>");
+    let shown = |c: &str| {
+        c.parse::<f64>()
+            .map(fmt_num)
+            .unwrap_or_else(|_| c.to_string())
+    };
     let (spec, pred) = (
         p.header.iter().position(|c| c == "specimen"),
         p.header.iter().position(|c| c == "prediction"),
     );
-    if let (Some(si), Some(pi), false) = (spec, pred, p.measured.is_empty()) {
-        let pairs: Vec<(f64, f64)> = p
+    let pairs: Vec<(f64, f64)> = match (spec, pred) {
+        (Some(si), Some(pi)) => p
             .rows
             .iter()
             .filter_map(|r| {
@@ -594,16 +609,35 @@ fn predictions_html(p: &PredictionTable) -> String {
                     .1;
                 Some((m, r.get(pi)?.parse().ok()?))
             })
-            .collect();
-        if !pairs.is_empty() {
-            h.push_str(&measured_vs_predicted_svg(&pairs));
+            .collect(),
+        _ => Vec::new(),
+    };
+    html! {
+        h2 #predictions { "Predictions" }
+        p {
+            "From " code { "semvis predict" } ": the prediction with its interval; " code { "in_domain" }
+            " false marks a specimen outside the training data (its features out of range or its \
+             leverage high), named in " code { "outside" } "."
         }
+        div.wide {
+            table.sortable #predictions-table {
+                thead { tr { @for c in &p.header { th { (c) } } } }
+                tbody {
+                    @for row in &p.rows {
+                        @let out = dom.and_then(|i| row.get(i)).is_some_and(|v| v == "false");
+                        tr class=[out.then_some("bad")] {
+                            @for c in row { td data-v=(c) { (shown(c)) } }
+                        }
+                    }
+                }
+            }
+        }
+        @if !pairs.is_empty() { (measured_vs_predicted_svg(&pairs)) }
     }
-    h
 }
 
 /// Measured against predicted, one point per specimen, and the line predicted = measured.
-fn measured_vs_predicted_svg(pairs: &[(f64, f64)]) -> String {
+fn measured_vs_predicted_svg(pairs: &[(f64, f64)]) -> Markup {
     let (lo, hi) = pairs
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(m, p)| {
@@ -611,36 +645,28 @@ fn measured_vs_predicted_svg(pairs: &[(f64, f64)]) -> String {
         });
     let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
     let (lo, hi) = (lo - pad, hi + pad);
-    let px = |v: f64| 40.0 + 300.0 * (v - lo) / (hi - lo);
-    let py = |v: f64| 320.0 - 300.0 * (v - lo) / (hi - lo);
-    let mut s = format!(
-        "<figure><svg width=360 height=350 viewBox='0 0 360 350' role=img>\
-         <rect x=40 y=20 width=300 height=300 fill=none stroke='#999'/>\
-         <line x1={:.1} y1={:.1} x2={:.1} y2={:.1} stroke='#999' stroke-dasharray='4 3'/>",
-        px(lo),
-        py(lo),
-        px(hi),
-        py(hi)
-    );
-    for &(m, p) in pairs {
-        let _ = write!(
-            s,
-            "<circle cx={:.1} cy={:.1} r=4 fill='#d62728'><title>measured {}, predicted {}</title></circle>",
-            px(m),
-            py(p),
-            fmt_num(m),
-            fmt_num(p)
-        );
+    let px = |v: f64| format!("{:.1}", 40.0 + 300.0 * (v - lo) / (hi - lo));
+    let py = |v: f64| format!("{:.1}", 320.0 - 300.0 * (v - lo) / (hi - lo));
+    html! {
+        figure {
+            svg width="360" height="350" viewBox="0 0 360 350" role="img" {
+                rect x="40" y="20" width="300" height="300" fill="none" stroke="#999" {}
+                line x1=(px(lo)) y1=(py(lo)) x2=(px(hi)) y2=(py(hi)) stroke="#999"
+                    stroke-dasharray="4 3" {}
+                @for &(m, p) in pairs {
+                    circle cx=(px(m)) cy=(py(p)) r="4" fill="#d62728" {
+                        title { "measured " (fmt_num(m)) ", predicted " (fmt_num(p)) }
+                    }
+                }
+                text x="190" y="345" text-anchor="middle" font-size="12" {
+                    "measured (" (fmt_num(lo)) " .. " (fmt_num(hi)) ")"
+                }
+                text x="12" y="170" font-size="12" transform="rotate(-90 12 170)"
+                    text-anchor="middle" { "predicted" }
+            }
+            figcaption { "measured against predicted, the dashed line predicted = measured" }
+        }
     }
-    let _ = write!(
-        s,
-        "<text x=190 y=345 text-anchor=middle font-size=12>measured ({} .. {})</text>\
-         <text x=12 y=170 font-size=12 transform='rotate(-90 12 170)' text-anchor=middle>predicted</text>\
-         </svg><figcaption>measured against predicted, the dashed line predicted = measured</figcaption></figure>",
-        fmt_num(lo),
-        fmt_num(hi)
-    );
-    s
 }
 
 const DEFINITIONS: &str = "<h2 id=definitions>How these numbers are computed</h2><ul>\
@@ -700,11 +726,14 @@ mod tests {
     }
 
     #[test]
-    fn links_and_escapes() {
+    fn links_are_percent_encoded_and_relative() {
         assert_eq!(
-            esc("<a href=\"x\">&</a>"),
-            "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;"
+            url_path("it's #1.tif.surface.png"),
+            "it%27s%20%231.tif.surface.png"
         );
+        assert_eq!(url_path("50% \"best\".tif"), "50%25%20%22best%22.tif");
+        assert_eq!(url_path("sub/ü.png"), "sub/%C3%BC.png");
+        assert_eq!(url_path("../a-b_c~d.png"), "../a-b_c~d.png");
         assert_eq!(
             relative_link(Path::new("/a/b/c.png"), Path::new("/a/d")),
             "../b/c.png"

@@ -1,7 +1,9 @@
 //! Batches over folders: discovery, one read per image (size checked before, hashed and decoded
 //! from the same bytes), parallel analysis, resumable result JSONs and the two tables.
 
-use super::discover::{discover, json_name, not_a_micrograph, stem_of, Found, Skipped, WalkOptions};
+use super::discover::{
+    discover, json_name, not_a_micrograph, stem_of, Found, Skipped, WalkOptions,
+};
 use super::manifest::{Manifest, ShardSpec};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
 use super::record::{
@@ -638,6 +640,7 @@ fn run_one(
         stage_versions: stage_versions(),
         file: f.name.clone(),
         path: f.path.display().to_string(),
+        path_bytes: ImageRecord::path_bytes_of(&f.path),
         status: status.to_string(),
         input,
         parameters: options.clone(),

@@ -115,7 +115,8 @@ pub fn discover(
             }
         }
     }
-    d.found.sort_by(|a, b| a.name.cmp(&b.name).then_with(|| a.path.cmp(&b.path)));
+    d.found
+        .sort_by(|a, b| a.name.cmp(&b.name).then_with(|| a.path.cmp(&b.path)));
     // Two names with one result file (`a/b.tif` and `a__b.tif`, or names that differ only in
     // bytes that are not UTF-8): the first keeps it, the others are skipped.
     let mut by_json: HashMap<String, usize> = HashMap::new();
@@ -140,7 +141,8 @@ pub fn discover(
         kept.push(f);
     }
     d.found = kept;
-    d.skipped.sort_by(|a, b| a.name.cmp(&b.name).then_with(|| a.path.cmp(&b.path)));
+    d.skipped
+        .sort_by(|a, b| a.name.cmp(&b.name).then_with(|| a.path.cmp(&b.path)));
     Ok(d)
 }
 
@@ -184,7 +186,10 @@ fn walk_folder(
         let entry = match entry {
             Ok(e) => e,
             Err(err) => {
-                let path = err.path().map(Path::to_path_buf).unwrap_or_else(|| root.into());
+                let path = err
+                    .path()
+                    .map(Path::to_path_buf)
+                    .unwrap_or_else(|| root.into());
                 let name = relative_name(root, &path);
                 let reason = match err.loop_ancestor() {
                     Some(ancestor) => format!(
@@ -425,7 +430,12 @@ mod tests {
         let d = discover(&[t.path().to_path_buf()], walk, Some(&out)).unwrap();
         assert_eq!(names(&d), ["w.tif"]);
         assert!(d.skipped.is_empty());
-        let d = discover(&[t.path().to_path_buf()], WalkOptions::default(), Some(&out)).unwrap();
+        let d = discover(
+            &[t.path().to_path_buf()],
+            WalkOptions::default(),
+            Some(&out),
+        )
+        .unwrap();
         assert_eq!(names(&d), ["w.tif"]);
         assert_eq!(d.notes.len(), 0, "the output folder is not a note");
     }

@@ -241,7 +241,10 @@ impl AnalyzeOptions {
                 return Err(OptionError {
                     option: "option",
                     value: key.clone(),
-                    reason: format!("unknown option; the options are {}", OPTION_NAMES.join(", ")),
+                    reason: format!(
+                        "unknown option; the options are {}",
+                        OPTION_NAMES.join(", ")
+                    ),
                 });
             };
             let value = match (option, value) {

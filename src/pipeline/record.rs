@@ -527,8 +527,12 @@ pub struct ImageRecord {
     pub stage_versions: BTreeMap<String, u32>,
     /// The image's name (path relative to the input folder, `/` separators).
     pub file: String,
-    /// The path as found.
+    /// The path as found (lossily, where it is not UTF-8).
     pub path: String,
+    /// The path's bytes where they are not UTF-8 (Unix file names may hold any bytes but `/`
+    /// and NUL), so that the file can be found again; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_bytes: Option<Vec<u8>>,
     /// `ok` or `failed`.
     pub status: String,
     /// The input's identity.
@@ -541,6 +545,34 @@ pub struct ImageRecord {
     pub result: Option<ImageResult>,
     /// The failure (status failed).
     pub error: Option<StageError>,
+}
+
+impl ImageRecord {
+    /// The bytes of `path` for [`ImageRecord::path_bytes`]: `None` when it is UTF-8.
+    pub fn path_bytes_of(path: &Path) -> Option<Vec<u8>> {
+        #[cfg(unix)]
+        {
+            use std::os::unix::ffi::OsStrExt;
+            path.to_str()
+                .is_none()
+                .then(|| path.as_os_str().as_bytes().to_vec())
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = path;
+            None
+        }
+    }
+
+    /// The path of the analysed file, exactly as found.
+    pub fn source_path(&self) -> std::path::PathBuf {
+        #[cfg(unix)]
+        if let Some(bytes) = &self.path_bytes {
+            use std::os::unix::ffi::OsStrExt;
+            return std::ffi::OsStr::from_bytes(bytes).into();
+        }
+        std::path::PathBuf::from(&self.path)
+    }
 }
 
 #[cfg(test)]

@@ -135,9 +135,7 @@ fn run_stages(
     stage.set(Stage::Figures);
     let t = Instant::now();
     let (figure_files, edge_list) = match out {
-        Some(place) => {
-            figures_stage(path, place, options, seed, &net, &fractal)?
-        }
+        Some(place) => figures_stage(path, place, options, seed, &net, &fractal)?,
         None => (Vec::new(), None),
     };
     timings.figures_s = t.elapsed().as_secs_f64();

@@ -5,6 +5,7 @@ mod common;
 
 mod analyze;
 mod binaries;
+mod browser;
 mod commands;
 mod fractal;
 mod fuzz_corpus;

@@ -156,9 +156,105 @@ fn report_of_a_folder_with_predictions_and_errors() {
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(html.contains("<title>Batch &lt;7&gt;</title>"));
     assert!(
-        html.contains("<tr class=bad><td data-v='S2'>S2</td>"),
+        html.contains("<tr class=\"bad\"><td data-v=\"S2\">S2</td>"),
         "S2 is outside the domain"
     );
     assert_eq!(html.matches("<circle").count(), 2, "two specimens measured");
     assert!(html.contains("<title>measured 33.5, predicted 35</title>"));
+}
+
+/// Every tag and attribute of a parsed page: (tag name, [(attribute, value)]).
+fn all_tags(html: &str) -> Vec<(String, Vec<(String, String)>)> {
+    let dom = tl::parse(html, tl::ParserOptions::default()).unwrap();
+    let p = dom.parser();
+    dom.nodes()
+        .iter()
+        .filter_map(|n| n.as_tag())
+        .map(|t| {
+            let attrs = t
+                .attributes()
+                .iter()
+                .map(|(k, v)| {
+                    (
+                        k.into_owned(),
+                        v.map(|v| v.into_owned()).unwrap_or_default(),
+                    )
+                })
+                .collect();
+            let _ = p;
+            (t.name().as_utf8_str().into_owned(), attrs)
+        })
+        .collect()
+}
+
+#[test]
+fn hostile_file_names_put_no_attribute_or_script_into_the_report() {
+    let tmp = tempdir();
+    let input = crate::browser::hostile_batch(tmp.path());
+    let out_dir = tmp.path().join("out");
+    let out = analyze(&[&input], &out_dir, &["--figures", "--report"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    let tags = all_tags(&html);
+    // Only the page's own attributes: no event handler, one script (the page's), one style.
+    for (tag, attrs) in &tags {
+        for (k, _) in attrs {
+            assert!(!k.to_ascii_lowercase().starts_with("on"), "<{tag} {k}=...>");
+            if tag == "img" {
+                assert!(["src", "alt"].contains(&k.as_str()), "<img {k}> injected");
+            }
+        }
+    }
+    let count = |name: &str| tags.iter().filter(|(t, _)| t == name).count();
+    assert_eq!(count("script"), 1);
+    assert_eq!(count("style"), 1);
+    // Six images: a thumbnail and three figures each; each figure's src is percent-encoded and
+    // names a file beside the page, decoded.
+    assert_eq!(count("img"), 24);
+    let mut figures = 0;
+    for (_, attrs) in tags.iter().filter(|(t, _)| t == "img") {
+        let src = &attrs.iter().find(|(k, _)| k == "src").expect("src").1;
+        if src.starts_with("data:image/png;base64,") {
+            continue;
+        }
+        figures += 1;
+        assert!(
+            !src.contains(['\'', '"', ' ', '#', '<']),
+            "src {src} percent-encoded"
+        );
+        let bytes = percent_decode(src);
+        use std::os::unix::ffi::OsStrExt;
+        let file = out_dir.join(std::ffi::OsStr::from_bytes(&bytes));
+        assert!(file.is_file(), "{src} -> {}", file.display());
+    }
+    assert_eq!(figures, 18);
+    // The names are shown as text, escaped: the markup-like one is text, not a tag.
+    assert!(html.contains("&lt;img src=x onerror=alert(2)&gt;.tif"));
+    assert!(html.contains("a' onerror='alert(1)' x='.tif"));
+    // The policy: the hashes of the page's own script and style, no 'unsafe-inline'.
+    let csp = tags
+        .iter()
+        .find(|(t, a)| t == "meta" && a.iter().any(|(k, _)| k == "http-equiv"))
+        .and_then(|(_, a)| a.iter().find(|(k, _)| k == "content"))
+        .map(|(_, v)| v.clone())
+        .expect("a Content-Security-Policy meta tag");
+    assert_eq!(csp, semvis::report::content_security_policy());
+    assert!(csp.contains("script-src 'sha256-") && !csp.contains("unsafe"));
+}
+
+/// `%XX` decoded to bytes (the inverse of the report's link encoding, written independently).
+fn percent_decode(s: &str) -> Vec<u8> {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            out.push(u8::from_str_radix(&s[i + 1..i + 3], 16).unwrap());
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    out
 }

@@ -125,8 +125,9 @@ const MONTHS: [&str; 12] = [
 ];
 
 /// `(year, month, day)` of a date written `23 Dec 2015`, `2016-06-13`, `2019/02/20`,
-/// `06/13/2016` (month first, as FEI and Tescan write it when the first field is at most 12 and
-/// the second more) or `13.06.2016` (day first).
+/// `06/13/2016` (month first, as FEI and Tescan write it, when the first field is at most 12),
+/// `13/06/2016` (day first when the first field exceeds 12) or `13.06.2016` (dots: always day
+/// first). Impossible dates (`2016-02-31`, a 13th month) are `None`.
 pub fn parse_date(text: &str) -> Option<(u32, u32, u32)> {
     let t = text.trim();
     let parts: Vec<&str> = t
@@ -148,13 +149,24 @@ pub fn parse_date(text: &str) -> Option<(u32, u32, u32)> {
         (num(parts[2])?, m, num(parts[0])?)
     } else if parts[0].len() == 4 {
         (num(parts[0])?, num(parts[1])?, num(parts[2])?)
-    } else if t.contains('.') {
+    } else if t.contains('.') || num(parts[0])? > 12 {
         (num(parts[2])?, num(parts[1])?, num(parts[0])?)
     } else {
         (num(parts[2])?, num(parts[0])?, num(parts[1])?)
     };
-    ((1900..=9999).contains(&y) && (1..=12).contains(&m) && (1..=31).contains(&d))
+    ((1900..=9999).contains(&y) && (1..=12).contains(&m) && (1..=days_in_month(y, m)).contains(&d))
         .then_some((y, m, d))
+}
+
+/// Days of month `m` (1-12) of year `y` in the Gregorian calendar.
+pub fn days_in_month(y: u32, m: u32) -> u32 {
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    match m {
+        2 if leap => 29,
+        2 => 28,
+        4 | 6 | 9 | 11 => 30,
+        _ => 31,
+    }
 }
 
 /// `(hour, minute, second)` of `9:40:32`, `05:06:40 PM`, `14:30`.
@@ -218,6 +230,20 @@ mod tests {
         assert_eq!(parse_date("13.06.2016"), Some((2016, 6, 13)));
         assert_eq!(parse_date("2016-06-13"), Some((2016, 6, 13)));
         assert_eq!(parse_date("32/13/2016"), None);
+        // Day first when the first field exceeds 12, as documented; month first otherwise.
+        assert_eq!(parse_date("13/06/2016"), Some((2016, 6, 13)));
+        assert_eq!(parse_date("06/12/2016"), Some((2016, 6, 12)));
+        assert_eq!(parse_date("13-06-2016"), Some((2016, 6, 13)));
+        // Impossible dates: the 31st of February or April, the 29th of February of a common
+        // year (1900 and 2100 are not leap years; 2000 and 2016 are).
+        assert_eq!(parse_date("2016-02-31"), None);
+        assert_eq!(parse_date("31 Apr 2016"), None);
+        assert_eq!(parse_date("2015-02-29"), None);
+        assert_eq!(parse_date("1900-02-29"), None);
+        assert_eq!(parse_date("2016-02-29"), Some((2016, 2, 29)));
+        assert_eq!(parse_date("2000-02-29"), Some((2000, 2, 29)));
+        assert_eq!(parse_date("2016-00-10"), None);
+        assert_eq!(parse_date("2016-06-00"), None);
         assert_eq!(parse_time("9:40:32"), Some((9, 40, 32)));
         assert_eq!(parse_time("05:06:40 PM"), Some((17, 6, 40)));
         assert_eq!(parse_time("12:00:01 AM"), Some((0, 0, 1)));

@@ -19,7 +19,23 @@
 //!
 //! Malformed values never fail the read: they become warnings and the value is ignored.
 
-use crate::acquisition::{iso_date_time, magnification, si_value, Acquisition};
+use crate::acquisition::{iso_date_time, magnification, parse_date, si_value, Acquisition};
+
+/// The ISO 8601 date and time of the metadata's `date` and `time` fields; a date that is not a
+/// date (`2016-02-31`) leaves the record's date empty, with a warning naming the value.
+fn date_time(c: &mut Calibration, date: Option<&str>, time: Option<&str>) -> Option<String> {
+    let date = date?.trim();
+    if date.is_empty() {
+        return None;
+    }
+    if parse_date(date).is_none() {
+        c.warnings.push(format!(
+            "acquisition date {date:?} is not a possible date; the record's date is left empty"
+        ));
+        return None;
+    }
+    iso_date_time(date, time)
+}
 use crate::tiffmeta::{self, TiffInfo};
 use std::path::Path;
 
@@ -203,7 +219,7 @@ pub(crate) fn zeiss(text: &str, columns: usize) -> Calibration {
             tilt_deg: degrees("Stage at T"),
             rotation_deg: degrees("Stage at R"),
         },
-        date_time: colon("Date").and_then(|d| iso_date_time(&d, colon("Time").as_deref())),
+        date_time: date_time(&mut c, colon("Date").as_deref(), colon("Time").as_deref()),
         instrument: c.instrument.clone(),
         serial: get("Serial No.")
             .filter(|s| !s.is_empty())
@@ -349,7 +365,7 @@ pub(crate) fn fei(text: &str, columns: usize, rows: usize) -> Calibration {
             tilt_deg: radians("StageT", &mut c),
             rotation_deg: radians("StageR", &mut c),
         },
-        date_time: get("User", "Date").and_then(|d| iso_date_time(d, get("User", "Time"))),
+        date_time: date_time(&mut c, get("User", "Date"), get("User", "Time")),
         instrument: c.instrument.clone(),
         serial: text_of("System", "Dnumber"),
         scan_speed: None,
@@ -447,7 +463,11 @@ pub(crate) fn jeol(text: &str, columns: usize, rows: usize) -> Calibration {
         beam_voltage_v: c.beam_voltage_v,
         working_distance_m: c.working_distance_m,
         detector: get("$CM_SIGNAL").filter(|s| !s.is_empty()),
-        date_time: get("$CM_DATE").and_then(|d| iso_date_time(&d, get("$CM_TIME").as_deref())),
+        date_time: date_time(
+            &mut c,
+            get("$CM_DATE").as_deref(),
+            get("$CM_TIME").as_deref(),
+        ),
         instrument: c.instrument.clone(),
         serial: get("$CM_SERIAL").filter(|s| !s.is_empty()),
         ..Acquisition::default()
@@ -574,7 +594,7 @@ pub(crate) fn tescan(text: &str) -> Calibration {
             tilt_deg: num("StageTilt", &mut c),
             rotation_deg: num("StageRotation", &mut c),
         },
-        date_time: get("Date").and_then(|d| iso_date_time(d, get("Time"))),
+        date_time: date_time(&mut c, get("Date"), get("Time")),
         instrument: c.instrument.clone(),
         serial: get("SerialNumber").map(str::to_string),
         scan_speed: None,
@@ -637,7 +657,7 @@ pub(crate) fn hitachi(text: &str, columns: usize) -> Calibration {
         beam_current_a: get("EmissionCurrent").and_then(|v| si_value(v, "A", 1e-9)),
         working_distance_m: c.working_distance_m,
         detector: get("SignalName").map(str::to_string),
-        date_time: get("Date").and_then(|d| iso_date_time(d, get("Time"))),
+        date_time: date_time(&mut c, get("Date"), get("Time")),
         instrument: c.instrument.clone(),
         serial: get("SerialNumber").map(str::to_string),
         ..Acquisition::default()
@@ -854,6 +874,33 @@ mod tests {
         assert_eq!((a.stage.x_m, a.stage.z_m), (Some(2.5e-5), Some(0.008)));
         assert_eq!(a.date_time.as_deref(), Some("2016-06-13T17:06:40"));
         assert_eq!(a.serial.as_deref(), Some("9922607"));
+    }
+
+    #[test]
+    fn impossible_dates_are_left_empty_with_a_warning_and_day_first_dates_read() {
+        let with_date = |d: &str| {
+            format!(
+                "[User]\r\nDate={d}\r\nTime=05:06:40 PM\r\n[Scan]\r\nPixelWidth=4e-6\r\n\
+                 [Image]\r\nResolutionX=500\r\n"
+            )
+        };
+        let c = fei(&with_date("02/31/2016"), 500, 400);
+        assert_eq!(c.acquisition.date_time, None);
+        assert!(
+            c.warnings.iter().any(|w| w.contains("\"02/31/2016\"")),
+            "{:?}",
+            c.warnings
+        );
+        let c = fei(&with_date("13/06/2016"), 500, 400);
+        assert_eq!(
+            c.acquisition.date_time.as_deref(),
+            Some("2016-06-13T17:06:40")
+        );
+        assert!(
+            c.warnings.iter().all(|w| !w.contains("date")),
+            "{:?}",
+            c.warnings
+        );
     }
 
     #[test]
