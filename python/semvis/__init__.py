@@ -232,26 +232,6 @@ def box_counting(image: Any, threshold: Optional[float] = None, invert: bool = F
     return json.loads(_native.box_counting(_heights_of(image), threshold, invert))
 
 
-_OPTION_NAMES = {
-    "nodes",
-    "resample",
-    "crop",
-    "horizontal",
-    "level",
-    "seed",
-    "page",
-    "pixel_size_m",
-    "max_pixels",
-    "hurst_as",
-    "threshold",
-    "invert",
-    "figures",
-    "figure_lattice",
-    "edges",
-    "hurst_max_window",
-}
-
-
 def analyze(
     paths: Union[PathLike, Sequence[PathLike]],
     preset: Optional[str] = None,
@@ -266,23 +246,24 @@ def analyze(
     are in ``df.attrs["errors"]`` (a DataFrame: file, stage, message), the batch's counts in
     ``df.attrs["summary"]``.
 
-    ``preset``: ``default`` or ``article``; ``options`` override it (``nodes="random:500"``,
-    ``resample=0``, ``seed=2``, ``horizontal=True``, ...; the names of ``semvis analyze``'s flags).
+    ``preset``: ``default`` or ``article``; ``options`` override it, even when equal to the
+    default, as options typed on the command line do (``nodes="random:500"``, ``resample=0``,
+    ``seed=2``, ``horizontal=True``, ``as_="path"``, ...; the names of ``semvis analyze``'s
+    flags, ``pixel_size_m`` for ``--pixel-size``).
     ``out``: keep the result files there (default: a temporary folder, removed after).
     """
     import pandas as pd
 
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
-    opts = json.loads(_native.preset_options(preset or "default"))
+    # The options given beat the preset's whatever their value, by the library's one rule
+    # (semvis::pipeline::AnalyzeOptions::layered), as on the command line.
+    given = {}
     for k, v in options.items():
         if k == "as_":
             k = "hurst_as"
-        if k not in _OPTION_NAMES:
-            raise ValueError(f"analyze: unknown option {k!r} (known: {sorted(_OPTION_NAMES)})")
-        if k == "resample" and v == 0:
-            v = None
-        opts[k] = v if isinstance(v, (bool, int, float, type(None))) else str(v)
+        given[k] = v if isinstance(v, (bool, int, float, type(None))) else str(v)
+    opts = _native.layered_options(preset or "default", json.dumps(given))
     tmp = None
     if out is None:
         tmp = tempfile.TemporaryDirectory(prefix="semvis-analyze-")
@@ -291,7 +272,7 @@ def analyze(
         features, errors, counts = _native.analyze(
             [os.fspath(p) for p in paths],
             os.fspath(out),
-            json.dumps(opts),
+            opts,
             jobs or 0,
             recursive,
             force,

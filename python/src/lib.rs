@@ -371,6 +371,17 @@ fn analyze(
     ))
 }
 
+/// The options of `preset` with the caller's options (`given_json`, an object by option name)
+/// laid over it by the library's one precedence rule, as JSON.
+#[pyfunction]
+fn layered_options(preset: &str, given_json: &str) -> PyResult<String> {
+    let given: serde_json::Map<String, serde_json::Value> = serde_json::from_str(given_json)
+        .map_err(|e| PyValueError::new_err(format!("analyze options: {e}")))?;
+    let o = semvis::pipeline::AnalyzeOptions::layered(preset, &given)
+        .map_err(|e| PyValueError::new_err(format!("analyze: {e}")))?;
+    Ok(json(&o))
+}
+
 /// The options of a preset (`default`, `article`) as JSON.
 #[pyfunction]
 fn preset_options(name: &str) -> PyResult<String> {
@@ -419,6 +430,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(box_counting, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(preset_options, m)?)?;
+    m.add_function(wrap_pyfunction!(layered_options, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())

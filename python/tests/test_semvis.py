@@ -251,6 +251,26 @@ def test_analyze_equals_the_cli_features(tmp_path):
         semvis.analyze(MICROGRAPHS, colour="red")
 
 
+def test_options_typed_beat_the_preset_even_when_equal_to_the_default(tmp_path):
+    # The case: resample 256 and random:1000 are the built-in defaults, and still beat
+    # the article preset's 16 and all, on both front ends.
+    one = MICROGRAPHS / "fbm_h030_256x192_8bit_zeissbar.tif"
+    cli("analyze", str(one), "--out", str(tmp_path / "cli"), "--preset", "article",
+        "--resample", "256", "--nodes", "random:1000", "-q")
+    py_out = tmp_path / "py"
+    semvis.analyze(one, preset="article", resample=256, nodes="random:1000", out=py_out)
+    name = one.name + ".json"
+    cli_params = json.loads((tmp_path / "cli" / name).read_text())["parameters"]
+    py_params = json.loads((py_out / name).read_text())["parameters"]
+    assert cli_params == py_params
+    assert cli_params["resample"] == 256
+    assert cli_params["nodes"] == "random:1000"
+    # Untyped options keep the preset's: the article's all-node network at 16 pixels.
+    semvis.analyze(one, preset="article", out=tmp_path / "plain")
+    plain = json.loads((tmp_path / "plain" / name).read_text())["parameters"]
+    assert (plain["resample"], plain["nodes"]) == (16, "all")
+
+
 def test_analyze_of_a_missing_folder_is_an_oserror(tmp_path):
     with pytest.raises(OSError, match="nowhere"):
         semvis.analyze(tmp_path / "nowhere")

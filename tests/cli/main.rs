@@ -11,6 +11,7 @@ mod fractal;
 mod fuzz_corpus;
 mod image;
 mod input_limits;
+mod integrity;
 mod measures;
 mod models;
 mod phase;
