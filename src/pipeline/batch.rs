@@ -114,16 +114,6 @@ pub enum BatchError {
         /// What is wrong.
         message: String,
     },
-    /// Two inputs would write the same result file.
-    #[error("{a} and {b} both have the name {name:?}; analyse them in separate runs or folders")]
-    NameClash {
-        /// First path.
-        a: PathBuf,
-        /// Second path.
-        b: PathBuf,
-        /// The shared name.
-        name: String,
-    },
     /// The output's file system is full: the batch stopped at once (every file written so far
     /// is whole; rerun when there is space, finished images are reused).
     #[error(

@@ -410,7 +410,7 @@ mod tests {
         assert_eq!(names(&d), ["a/b.tif"]);
         assert_eq!(d.skipped.len(), 1);
         assert_eq!(d.skipped[0].name, "a__b.tif");
-        assert!(d.skipped[0].reason.contains("a__b.json"));
+        assert!(d.skipped[0].reason.contains("a__b.tif.json"));
     }
 
     #[test]

@@ -391,6 +391,56 @@ mod criterion_flag {
 mod tests {
     use super::*;
 
+    fn given(pairs: &[(&str, serde_json::Value)]) -> serde_json::Map<String, serde_json::Value> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect()
+    }
+
+    #[test]
+    fn layered_options_beat_the_preset_even_at_the_default_value() {
+        use serde_json::json;
+        let article = AnalyzeOptions::article();
+        // Nothing given: the preset.
+        assert_eq!(
+            AnalyzeOptions::layered("article", &given(&[])).unwrap(),
+            article
+        );
+        // The defaults typed: they win over the preset's values.
+        let o = AnalyzeOptions::layered(
+            "article",
+            &given(&[("resample", json!(256)), ("nodes", json!("random:1000"))]),
+        )
+        .unwrap();
+        assert_eq!(o.resample, Some(256));
+        assert_eq!(o.nodes, NodeSpec::Random { count: 1000 });
+        assert_eq!(o, AnalyzeOptions::default());
+        // Resample 0 is full resolution; the untouched fields keep the preset's.
+        let o = AnalyzeOptions::layered("article", &given(&[("resample", json!(0))])).unwrap();
+        assert_eq!((o.resample, o.nodes), (None, NodeSpec::All));
+        // Every option name is accepted with its default's JSON value.
+        let d = serde_json::to_value(AnalyzeOptions::default()).unwrap();
+        for name in OPTION_NAMES {
+            let v = d.get(name).cloned().unwrap_or(json!("quarter-series"));
+            let o = AnalyzeOptions::layered("default", &given(&[(name, v)])).unwrap();
+            assert_eq!(o, AnalyzeOptions::default(), "{name}");
+        }
+    }
+
+    #[test]
+    fn layered_options_name_what_is_wrong() {
+        use serde_json::json;
+        let e =
+            AnalyzeOptions::layered("default", &given(&[("colour", json!("red"))])).unwrap_err();
+        assert_eq!((e.option, e.value.as_str()), ("option", "colour"));
+        let e =
+            AnalyzeOptions::layered("default", &given(&[("nodes", json!("some"))])).unwrap_err();
+        assert_eq!(e.option, "nodes");
+        let e = AnalyzeOptions::layered("nope", &given(&[])).unwrap_err();
+        assert_eq!((e.option, e.value.as_str()), ("preset", "nope"));
+    }
+
     /// The hash of the default options as the string-typed options of semvis 0.1.0 made it: result
     /// folders written then stay resumable.
     const DEFAULT_HASH: &str = "282cdde606019eeb559d447ce517701001d910f4859df30766c06293b19737c2";

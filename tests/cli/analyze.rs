@@ -87,9 +87,12 @@ fn analyze_article(input: &Path, out: &Path) -> Output {
     ])
 }
 
+/// The files of an output folder and their bytes, but `run.json`, which every run rewrites (its
+/// times and counts).
 fn files_in(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name() != "run.json")
         .map(|e| {
             let p = e.unwrap().path();
             (

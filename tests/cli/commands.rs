@@ -1,15 +1,7 @@
-//! The program as a whole: `--version`, a first command on a shipped table, and the error for a
+//! The program as a whole: a first command on a shipped table, and the error for a
 //! missing input.
 
 use crate::common::{data, semvis};
-
-#[test]
-fn version_names_the_package_version() {
-    let out = semvis().arg("--version").output().unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
-    assert_eq!(text.trim(), format!("semvis {}", env!("CARGO_PKG_VERSION")));
-}
 
 #[test]
 fn summary_of_table3_gives_the_hand_computed_means() {

@@ -36,7 +36,11 @@ fn linked_tree(dir: &Path) -> PathBuf {
         root.join("c/y.tif"),
     )
     .unwrap();
-    std::fs::copy(micrograph("fbm_h050_256x192_8bit.png"), root.join("c/z.png")).unwrap();
+    std::fs::copy(
+        micrograph("fbm_h050_256x192_8bit.png"),
+        root.join("c/z.png"),
+    )
+    .unwrap();
     symlink(&root, root.join("a/up")).unwrap();
     symlink(root.join("c"), root.join("b/sib")).unwrap();
     std::fs::hard_link(root.join("c/y.tif"), root.join("a/twin.tif")).unwrap();
@@ -102,14 +106,7 @@ fn a_manifest_lists_each_file_once_and_names_the_loop() {
     let tmp = tempdir();
     let root = linked_tree(tmp.path());
     let m = tmp.path().join("m.tsv");
-    let r = run(&[
-        "manifest",
-        s(&root),
-        "-r",
-        "--follow-links",
-        "--out",
-        s(&m),
-    ]);
+    let r = run(&["manifest", s(&root), "-r", "--follow-links", "--out", s(&m)]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(stderr(&r).contains("a loop"), "{}", stderr(&r));
     let text = std::fs::read_to_string(&m).unwrap();
@@ -210,7 +207,13 @@ fn a_full_disk_stops_the_batch_and_leaves_every_file_whole_injected() {
     assert!(!out.join("features.csv").exists());
     let records = std::fs::read_dir(&out)
         .unwrap()
-        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "json"))
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "json")
+        })
         .count();
     assert!(records < 6, "{records} records: the batch went on");
     // With space again, the rerun finishes and reuses what was whole.
@@ -282,20 +285,27 @@ fn results_of_another_build_are_recomputed_and_counted_and_run_json_says_what_ra
     let rec: serde_json::Value = serde_json::from_slice(&std::fs::read(&recs[0]).unwrap()).unwrap();
     let commit = rec["semvis_commit"].as_str().unwrap().to_string();
     assert!(
-        commit == "unknown" || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
+        commit == "unknown"
+            || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
         "{commit}"
     );
     assert_eq!(rec["stage_versions"]["measures"], 2);
     // The same build reuses everything.
     let r = analyze(&[&input], &out, &[]);
-    assert!(stderr(&r).contains("0 analysed, 6 up to date"), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains("0 analysed, 6 up to date"),
+        "{}",
+        stderr(&r)
+    );
     // Two records as another build wrote them: another commit, an older measures stage.
     let edit = |p: &Path, f: &dyn Fn(&mut serde_json::Value)| {
         let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
         f(&mut v);
         std::fs::write(p, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
     };
-    edit(&recs[0], &|v| v["semvis_commit"] = "0123456789abcdef".into());
+    edit(&recs[0], &|v| {
+        v["semvis_commit"] = "0123456789abcdef".into()
+    });
     edit(&recs[1], &|v| v["stage_versions"]["measures"] = 1.into());
     let r = analyze(&[&input], &out, &[]);
     assert!(r.status.success(), "{}", stderr(&r));
@@ -379,13 +389,27 @@ fn options_typed_beat_the_preset_even_when_equal_to_the_default() {
         .unwrap()
     };
     let p = rec(&out)["parameters"].clone();
-    assert_eq!((p["resample"].clone(), p["nodes"].clone()), (256.into(), "random:1000".into()));
+    assert_eq!(
+        (p["resample"].clone(), p["nodes"].clone()),
+        (256.into(), "random:1000".into())
+    );
     // The preset alone: the article's 16 pixels and all nodes.
     let plain = tmp.path().join("plain");
-    let r = run(&["analyze", s(&one), "--out", s(&plain), "--preset", "article", "-q"]);
+    let r = run(&[
+        "analyze",
+        s(&one),
+        "--out",
+        s(&plain),
+        "--preset",
+        "article",
+        "-q",
+    ]);
     assert!(r.status.success(), "{}", stderr(&r));
     let p = rec(&plain)["parameters"].clone();
-    assert_eq!((p["resample"].clone(), p["nodes"].clone()), (16.into(), "all".into()));
+    assert_eq!(
+        (p["resample"].clone(), p["nodes"].clone()),
+        (16.into(), "all".into())
+    );
 }
 
 /// Dark pixels (grey below 128) in rows `rows` of an RGB PNG.
@@ -418,7 +442,10 @@ fn figures_draw_their_text_without_system_fonts() {
     let bare = render("bare", true);
     // The same pixels as the reference rendering, and the title band (above the surface, which
     // starts 50 pixels down) holds the title's glyphs.
-    assert_eq!(std::fs::read(&bare).unwrap(), std::fs::read(&reference).unwrap());
+    assert_eq!(
+        std::fs::read(&bare).unwrap(),
+        std::fs::read(&reference).unwrap()
+    );
     let ink = dark_pixels(&bare, 0..45);
     assert!(ink > 200, "{ink} dark pixels in the title band");
 }
@@ -447,7 +474,11 @@ fn toolchain_declared_is_what_the_locked_dependencies_need() {
         .current_dir(crate::common::root())
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let members: Vec<&str> = meta["workspace_members"]
         .as_array()

@@ -121,6 +121,20 @@ fn four_shards_and_a_merge_equal_one_run_and_a_lost_shard_is_named() {
             "{table}"
         );
     }
+    // Each task left its run record, and the merge one for the merged run, counting every image.
+    for k in 0..4 {
+        assert!(
+            sharded.join(format!("run.{k}-of-4.json")).is_file(),
+            "task {k}"
+        );
+    }
+    let run: serde_json::Value = serde_json::from_str(&read(&sharded.join("run.json"))).unwrap();
+    let single_run: serde_json::Value =
+        serde_json::from_str(&read(&single.join("run.json"))).unwrap();
+    assert_eq!(run["counts"]["images"], single_run["counts"]["images"]);
+    assert_eq!(run["counts"]["failed"], single_run["counts"]["failed"]);
+    assert_eq!(run["parameter_hash"], single_run["parameter_hash"]);
+    assert_eq!(run["command_line"][1], "merge");
     // A finished task rerun does no work.
     let out = array_task(&manifest, &sharded, 2, 4);
     let err = stderr(&out);
