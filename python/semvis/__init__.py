@@ -239,6 +239,7 @@ def analyze(
     out: Optional[PathLike] = None,
     recursive: bool = False,
     force: bool = False,
+    follow_links: bool = False,
     **options: Any,
 ):
     """The whole pipeline over micrographs (files or folders), as ``semvis analyze``: a pandas
@@ -251,6 +252,8 @@ def analyze(
     ``seed=2``, ``horizontal=True``, ``as_="path"``, ...; the names of ``semvis analyze``'s
     flags, ``pixel_size_m`` for ``--pixel-size``).
     ``out``: keep the result files there (default: a temporary folder, removed after).
+    ``follow_links``: enter symbolic links to folders when ``recursive`` (loops are named in the
+    errors and not entered; a file reached twice is analysed once).
     """
     import pandas as pd
 
@@ -276,6 +279,7 @@ def analyze(
             jobs or 0,
             recursive,
             force,
+            follow_links,
         )
         df = pd.read_csv(features)
         df.attrs["errors"] = pd.read_csv(errors)

@@ -329,7 +329,8 @@ fn box_counting(
 /// paths of features.csv and errors.csv and the batch's counts as JSON. `options` is the JSON of
 /// an `AnalyzeOptions` (from a preset, with the caller's changes).
 #[pyfunction]
-#[pyo3(signature = (paths, out, options_json, jobs=0, recursive=false, force=false))]
+#[pyo3(signature = (paths, out, options_json, jobs=0, recursive=false, force=false, follow_links=false))]
+#[allow(clippy::too_many_arguments)]
 fn analyze(
     py: Python<'_>,
     paths: Vec<PathBuf>,
@@ -338,6 +339,7 @@ fn analyze(
     jobs: usize,
     recursive: bool,
     force: bool,
+    follow_links: bool,
 ) -> PyResult<(String, String, String)> {
     use semvis::pipeline::{analyze_batch, AnalyzeOptions, BatchOptions};
     let options: AnalyzeOptions = serde_json::from_str(options_json)
@@ -345,6 +347,7 @@ fn analyze(
     let batch = BatchOptions {
         jobs,
         recursive,
+        follow_links,
         force,
     };
     let summary = py

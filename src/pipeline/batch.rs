@@ -592,7 +592,7 @@ fn run_one(
     let mut recomputed = false;
     if !force {
         if let Some(old) = read_record(&json_path) {
-            let promised = t.expected.as_ref().map_or(true, |e| *e == input);
+            let promised = t.expected.as_ref().is_none_or(|e| *e == input);
             if old.parameter_hash == hash && old.input == input && promised {
                 if !written_by_this_build(&old) {
                     recomputed = true;

@@ -320,8 +320,8 @@ pub fn anis_lloyd_expected_rs(n: usize) -> f64 {
     // r(n) = Gamma((n-1)/2) / Gamma(n/2); r(2) = sqrt(pi), r(3) = 2 / sqrt(pi),
     // r(n+2) = (n-1)/n r(n).
     let sp = std::f64::consts::PI.sqrt();
-    let mut r = if n % 2 == 0 { sp } else { 2.0 / sp };
-    let mut k = if n % 2 == 0 { 2 } else { 3 };
+    let mut r = if n.is_multiple_of(2) { sp } else { 2.0 / sp };
+    let mut k = if n.is_multiple_of(2) { 2 } else { 3 };
     while k < n {
         r *= (k as f64 - 1.0) / k as f64;
         k += 2;
@@ -592,7 +592,7 @@ pub fn dfa_fluctuations(y: &[f64], scales: &[usize]) -> Vec<f64> {
     let mut progs: Vec<Progression> = scales
         .iter()
         .flat_map(|&s| {
-            let back = (n % s != 0).then(|| Progression::new(s, n % s, n));
+            let back = (!n.is_multiple_of(s)).then(|| Progression::new(s, n % s, n));
             std::iter::once(Progression::new(s, 0, n)).chain(back)
         })
         .collect();
@@ -619,7 +619,7 @@ pub fn dfa_fluctuations(y: &[f64], scales: &[usize]) -> Vec<f64> {
     let mut it = progs.iter().peekable();
     while let Some(fwd) = it.next() {
         let s = fwd.s;
-        let back = if n % s != 0 {
+        let back = if !n.is_multiple_of(s) {
             it.next().expect("backward progression").sum
         } else {
             fwd.sum
@@ -794,7 +794,7 @@ mod tests {
     fn dfa_fluctuation_two_pass(y: &[f64], s: usize) -> f64 {
         let n = y.len();
         let fwd: f64 = y.chunks_exact(s).map(detrended_ms_two_pass).sum();
-        let back: f64 = if n % s == 0 {
+        let back: f64 = if n.is_multiple_of(s) {
             fwd
         } else {
             y[n % s..].chunks_exact(s).map(detrended_ms_two_pass).sum()

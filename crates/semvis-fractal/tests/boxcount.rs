@@ -129,7 +129,7 @@ fn koch_curve() {
 #[test]
 fn box_counts_match_a_naive_count() {
     let mut r = lcg(3);
-    let mask = Array2::from_shape_fn((50, 37), |_| r() % 7 == 0);
+    let mask = Array2::from_shape_fn((50, 37), |_| r().is_multiple_of(7));
     for s in 1..=20 {
         let mut naive = 0;
         let mut by = 0;

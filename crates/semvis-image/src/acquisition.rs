@@ -160,7 +160,7 @@ pub fn parse_date(text: &str) -> Option<(u32, u32, u32)> {
 
 /// Days of month `m` (1-12) of year `y` in the Gregorian calendar.
 pub fn days_in_month(y: u32, m: u32) -> u32 {
-    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let leap = (y.is_multiple_of(4) && !y.is_multiple_of(100)) || y.is_multiple_of(400);
     match m {
         2 if leap => 29,
         2 => 28,

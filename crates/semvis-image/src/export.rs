@@ -19,7 +19,7 @@ fn source(field: &HeightField) -> PathBuf {
 /// may be shorter than the header declares).
 pub fn npy_v1_bytes(dict: &str, data: &[u8]) -> Vec<u8> {
     let mut header = dict.to_string();
-    while (10 + header.len() + 1) % 64 != 0 {
+    while !(10 + header.len() + 1).is_multiple_of(64) {
         header.push(' ');
     }
     header.push('\n');

@@ -136,7 +136,7 @@ impl Domain {
         let leverage = self.leverage(row);
         let limit = self.leverage_limit();
         DomainCheck {
-            in_domain: outside.is_empty() && leverage.map_or(true, |h| h <= limit),
+            in_domain: outside.is_empty() && leverage.is_none_or(|h| h <= limit),
             outside,
             leverage,
             leverage_limit: limit,
