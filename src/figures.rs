@@ -63,10 +63,22 @@ fn register_font() -> Result<(), String> {
         .clone()
 }
 
-/// Draws a `size` figure into memory and writes it to `path` as a PNG, atomically.
+/// Draws a `size` figure into memory (on white) and writes it to `path` as a PNG, atomically.
 fn render_png(
     path: &Path,
     size: (u32, u32),
+    draw: impl Fn(&Area) -> DrawResult,
+) -> Result<(), FigureError> {
+    let rgb = vec![255u8; size.0 as usize * size.1 as usize * 3];
+    render_over(path, size, rgb, draw)
+}
+
+/// Draws on the RGB pixels `rgb` (`size`, row by row) and writes them to `path` as a PNG,
+/// atomically.
+fn render_over(
+    path: &Path,
+    size: (u32, u32),
+    mut rgb: Vec<u8>,
     draw: impl Fn(&Area) -> DrawResult,
 ) -> Result<(), FigureError> {
     let draw_error = |message: String| FigureError::Draw {
@@ -75,10 +87,8 @@ fn render_png(
     };
     register_font().map_err(draw_error)?;
     let (w, h) = size;
-    let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| draw_error(e.to_string()))?;
         draw(&root).map_err(draw_error)?;
         root.present().map_err(|e| draw_error(e.to_string()))?;
     }
@@ -235,6 +245,111 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
             ("sans-serif", 22).into_font(),
         ))
         .map_err(s)?;
+        Ok(())
+    })
+}
+
+/// The outline colour of particles inside the field, and of those touching its border.
+pub const OVERLAY_COLOURS: [(u8, u8, u8); 2] = [(230, 30, 30), (0, 160, 255)];
+
+/// The overlay's title, two lines: the image; the threshold(s), the area fraction and the
+/// particles.
+pub fn phase_overlay_title(name: &str, r: &semvis_measures::phase::PhaseReport) -> String {
+    let t: Vec<String> = r.thresholds.iter().map(|t| format!("{t:.1}")).collect();
+    format!(
+        "{name}\nthreshold {}, area fraction {:.2} %, {} particles ({} at the border)",
+        t.join(", "),
+        100.0 * r.area_fraction,
+        r.particles.count,
+        r.particles.touching_border
+    )
+}
+
+/// Height of the overlay's title band (two lines), pixels.
+const OVERLAY_TITLE_PX: usize = 46;
+
+/// Narrow fields are drawn enlarged (by a whole factor, up to 8) to at least this width, so that
+/// the outlines and the title can be read.
+const OVERLAY_MIN_WIDTH: usize = 640;
+
+/// The phase overlay: the micrograph `z` (grey levels stretched) under a title band (lines
+/// separated by `\n`), each pixel drawn as a k x k block (k = 1 from 640 pixels wide, up to 8
+/// for narrow fields), with each particle's boundary pixels (those with a 4-neighbour outside
+/// it) in red, or in blue for particles touching the border, and a scale bar when the pixel size
+/// (metres) is known.
+pub fn phase_overlay(
+    z: &Array2<f32>,
+    particles: &semvis_measures::particles::LabelledParticles,
+    pixel_size_m: Option<f64>,
+    path: &Path,
+    title: &str,
+) -> Result<(), FigureError> {
+    let (rows, cols) = z.dim();
+    if rows == 0 || cols == 0 || particles.labels.dim() != (rows, cols) {
+        return Err(FigureError::Data {
+            path: path.to_path_buf(),
+            message: format!(
+                "a {rows}x{cols} field with {:?} labels",
+                particles.labels.dim()
+            ),
+        });
+    }
+    let (lo, hi) = min_max(z);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let k = OVERLAY_MIN_WIDTH.div_ceil(cols).clamp(1, 8);
+    let top = OVERLAY_TITLE_PX;
+    let (fw, fh) = (cols * k, rows * k + top);
+    let mut rgb = vec![255u8; fw * fh * 3];
+    let edge = semvis_measures::particles::boundary(&particles.labels);
+    for ((y, x), &v) in z.indexed_iter() {
+        let l = particles.labels[[y, x]];
+        let colour = if edge[[y, x]] {
+            let border = particles.particles[l as usize - 1].touching_border;
+            OVERLAY_COLOURS[usize::from(border)]
+        } else {
+            let g = (255.0 * (v as f64 - lo) / span).round().clamp(0.0, 255.0) as u8;
+            (g, g, g)
+        };
+        for yy in y * k + top..(y + 1) * k + top {
+            for xx in x * k..(x + 1) * k {
+                let i = (yy * fw + xx) * 3;
+                rgb[i..i + 3].copy_from_slice(&[colour.0, colour.1, colour.2]);
+            }
+        }
+    }
+    render_over(path, (fw as u32, fh as u32), rgb, |root| {
+        for (i, line) in title.lines().take(2).enumerate() {
+            root.draw(&Text::new(
+                line.to_string(),
+                (6, 5 + 20 * i as i32),
+                ("sans-serif", 16).into_font(),
+            ))
+            .map_err(s)?;
+        }
+        let bar = pixel_size_m.and_then(|p| {
+            let (length_m, label) = scale_bar(p * cols as f64)?;
+            Some(((length_m / p * k as f64).round() as i32, label))
+        });
+        if let Some((px, label)) = bar.filter(|(px, _)| *px >= 4 && rows * k >= 40) {
+            // White on a black box, at the bottom left, readable over any grey level.
+            let (x0, y1) = (10, fh as i32 - 10);
+            root.draw(&Rectangle::new(
+                [(x0 - 4, y1 - 30), (x0 + px.max(60) + 4, y1 + 4)],
+                BLACK.filled(),
+            ))
+            .map_err(s)?;
+            root.draw(&Rectangle::new(
+                [(x0, y1 - 6), (x0 + px, y1)],
+                WHITE.filled(),
+            ))
+            .map_err(s)?;
+            root.draw(&Text::new(
+                label,
+                (x0, y1 - 26),
+                ("sans-serif", 16).into_font().color(&WHITE),
+            ))
+            .map_err(s)?;
+        }
         Ok(())
     })
 }

@@ -550,6 +550,8 @@ fn figure_caption(name: &str) -> &'static str {
         "the visibility network of a lattice of nodes over the image"
     } else if name.ends_with(".hurst.png") {
         "Hurst log-log fits (R/S, DFA)"
+    } else if name.ends_with(".phase.png") {
+        "the phase as counted: particles outlined (red; blue where they touch the border)"
     } else {
         ""
     }

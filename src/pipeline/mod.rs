@@ -79,6 +79,7 @@ pub mod join;
 pub mod manifest;
 pub mod merge;
 pub mod options;
+pub mod particles;
 pub mod predict;
 pub mod record;
 pub mod specimens;
@@ -97,6 +98,7 @@ pub use merge::{merge_results, MergeError, MergeProblem, MergeSummary};
 pub use options::{
     image_seed, parameter_hash, AnalyzeOptions, MaxWindow, OptionError, OPTION_NAMES, PRESETS,
 };
+pub use particles::{particle_rows, particles_csv, PARTICLE_COLUMNS};
 pub use predict::{predictions_csv, PREDICTION_COLUMNS};
 pub use record::{
     stage_versions, Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId,

@@ -135,7 +135,7 @@ fn run_stages(
     stage.set(Stage::Figures);
     let t = Instant::now();
     let (figure_files, edge_list) = match out {
-        Some(place) => figures_stage(path, place, options, seed, &net, &fractal)?,
+        Some(place) => figures_stage(path, place, options, seed, &net, &fractal, (&field, &phase))?,
         None => (Vec::new(), None),
     };
     timings.figures_s = t.elapsed().as_secs_f64();
@@ -351,8 +351,9 @@ pub fn fractal_stage(
 /// the all-window fit of the 2048-column one, whose points plateau at the row length, is -0.09.
 pub const CURVATURE_WARNING: f64 = 0.05;
 
-/// Figures and edge list: the PNGs and `<stem>.edges` the options ask for, written atomically
-/// into `place`; returns the names written. A file that cannot be written fails the image at
+/// Figures and edge list: the PNGs (surface, network, Hurst fits, and the phase overlay of the
+/// full-resolution `field` as `phase` counted it) and `<stem>.edges` the options ask for,
+/// written atomically into `place`; returns the names written. A file that cannot be written fails the image at
 /// stage `write` (with [`StageError::storage_full`] set when the disk is full); anything else
 /// at stage `figures`.
 pub fn figures_stage(
@@ -362,6 +363,7 @@ pub fn figures_stage(
     seed: u64,
     net: &NetworkStage,
     fractal: &FractalInfo,
+    (field, phase): (&HeightField, &PhaseReport),
 ) -> Result<(Vec<String>, Option<String>), StageError> {
     let OutputPlace { dir, stem } = place;
     let title = file_name(path);
@@ -424,6 +426,22 @@ pub fn figures_stage(
             &caption,
             "ln window (samples)",
             "ln statistic",
+        )
+        .map_err(s)?;
+        figure_files.push(name);
+
+        // The phase as counted: the full-resolution field with the particles' outlines.
+        let name = format!("{stem}.phase.png");
+        let mask =
+            semvis_measures::phase::phase_mask(&field.heights, &phase.thresholds, phase.invert);
+        let table = semvis_measures::particles::particle_table(&mask);
+        let title = figures::phase_overlay_title(&title, phase);
+        figures::phase_overlay(
+            &field.heights,
+            &table,
+            field.pixel_size_m,
+            &dir.join(&name),
+            &title,
         )
         .map_err(s)?;
         figure_files.push(name);

@@ -3,7 +3,9 @@
 
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
-use semvis::measures::phase::{phase_analysis, PhaseOptions, PhaseThreshold};
+use semvis::measures::particles::particle_table;
+use semvis::measures::phase::{phase_analysis, phase_mask, PhaseOptions, PhaseThreshold};
+use semvis::pipeline::{particle_rows, particles_csv};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -39,6 +41,15 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Write the micrograph with the counted particles' outlines (red; blue where they touch the
+    /// border), the threshold and area fraction in the title, to this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub overlay: Option<PathBuf>,
+    /// Write one row per particle (centroid, area, equivalent diameter, Feret max and min,
+    /// aspect ratio, perimeter, circularity, touching border; µm columns when calibrated) to this
+    /// CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    pub particles: Option<PathBuf>,
 }
 
 fn parse_grid(s: &str) -> Result<(usize, usize), String> {
@@ -70,6 +81,29 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let r = phase_analysis(&field.heights, field.pixel_size_m, &options)
         .with_context(|| name.clone())?;
+    if args.overlay.is_some() || args.particles.is_some() {
+        let mask = phase_mask(&field.heights, &r.thresholds, r.invert);
+        let table = particle_table(&mask);
+        if let Some(path) = &args.overlay {
+            let file = args
+                .image
+                .file_name()
+                .map_or(name.clone(), |f| f.to_string_lossy().into_owned());
+            let title = semvis::figures::phase_overlay_title(&file, &r);
+            semvis::figures::phase_overlay(
+                &field.heights,
+                &table,
+                field.pixel_size_m,
+                path,
+                &title,
+            )?;
+        }
+        if let Some(path) = &args.particles {
+            let rows = particle_rows(&name, field.pixel_size_m, &table.particles);
+            semvis::output::write_atomic(path, &particles_csv(&rows))
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
     if args.json {
         let mut v = serde_json::to_value(&r)?;
         v["file"] = serde_json::json!(name);

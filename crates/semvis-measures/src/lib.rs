@@ -31,6 +31,7 @@ pub mod digraph;
 pub mod edgelist;
 pub mod extrema;
 pub mod graph;
+pub mod particles;
 pub mod phase;
 pub mod triads;
 pub mod triangles;

@@ -171,14 +171,7 @@ pub fn phase_analysis(
         class_counts[thresholds.iter().filter(|&&t| v as f64 > t).count()] += 1;
     }
     let class_fractions: Vec<f64> = class_counts.iter().map(|&c| c as f64 / n).collect();
-    let phase = |v: f32| {
-        if options.invert {
-            v as f64 <= thresholds[0]
-        } else {
-            v as f64 > thresholds[thresholds.len() - 1]
-        }
-    };
-    let mask = z.mapv(phase);
+    let mask = phase_mask(z, &thresholds, options.invert);
     let area_fraction = mask.iter().filter(|&&m| m).count() as f64 / n;
     let (h, w) = z.dim();
     let (gr, gc) = options.grid.unwrap_or_else(|| e562_grid(area_fraction));
@@ -207,6 +200,16 @@ pub fn phase_analysis(
     })
 }
 
+/// The phase's pixels: above the last of `thresholds` (`invert`: at or below the first), as
+/// [`phase_analysis`] counts them; `report.thresholds` and `report.invert` give them again.
+pub fn phase_mask(z: &Array2<f32>, thresholds: &[f64], invert: bool) -> Array2<bool> {
+    match (invert, thresholds.first(), thresholds.last()) {
+        (true, Some(&t), _) => z.mapv(|v| v as f64 <= t),
+        (false, _, Some(&t)) => z.mapv(|v| v as f64 > t),
+        _ => Array2::from_elem(z.dim(), false),
+    }
+}
+
 /// The points of an `rows x cols` systematic grid over an `h x w` field: cell centres, as
 /// pixel indices.
 pub fn grid_points(
@@ -222,11 +225,11 @@ pub fn grid_points(
 
 /// One labelled particle.
 #[derive(Debug, Clone, Copy, Default)]
-struct Blob {
-    area: usize,
-    sum_y: f64,
-    sum_x: f64,
-    border: bool,
+pub(crate) struct Blob {
+    pub(crate) area: usize,
+    pub(crate) sum_y: f64,
+    pub(crate) sum_x: f64,
+    pub(crate) border: bool,
 }
 
 /// A run of phase pixels on one row: columns `start..end`.
@@ -249,6 +252,16 @@ fn find(parent: &mut [u32], mut a: u32) -> u32 {
 /// that overlaps it or touches it diagonally (columns `start - 1 ..= end`), by union-find. Returns
 /// the particles and the number of runs (the chords along the rows).
 fn label(mask: &Array2<bool>) -> (Vec<Blob>, usize) {
+    let (blobs, runs) = label_runs(mask);
+    (blobs, runs.len())
+}
+
+/// A row run of a labelled particle: row, columns `start..end`, particle index (in the order of
+/// the particles' first pixels, row by row).
+pub(crate) type LabelledRun = (usize, usize, usize, u32);
+
+/// The particles of `mask` (see [`label`]) and every run with its particle's index.
+pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
     let (h, w) = mask.dim();
     let mut parent: Vec<u32> = Vec::new();
     let mut runs: Vec<(usize, Run)> = Vec::new();
@@ -308,12 +321,14 @@ fn label(mask: &Array2<bool>) -> (Vec<Blob>, usize) {
     }
     let mut index = vec![u32::MAX; parent.len()];
     let mut blobs: Vec<Blob> = Vec::new();
+    let mut labelled = Vec::with_capacity(runs.len());
     for &(y, r) in &runs {
         let root = find(&mut parent, r.label) as usize;
         if index[root] == u32::MAX {
             index[root] = blobs.len() as u32;
             blobs.push(Blob::default());
         }
+        labelled.push((y, r.start, r.end, index[root]));
         let b = &mut blobs[index[root] as usize];
         let len = r.end - r.start;
         b.area += len;
@@ -322,7 +337,7 @@ fn label(mask: &Array2<bool>) -> (Vec<Blob>, usize) {
         b.sum_x += (r.start + r.end - 1) as f64 * len as f64 / 2.0;
         b.border |= y == 0 || y + 1 == h || r.start == 0 || r.end == w;
     }
-    (blobs, runs.len())
+    (blobs, labelled)
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
