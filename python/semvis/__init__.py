@@ -232,6 +232,42 @@ def box_counting(image: Any, threshold: Optional[float] = None, invert: bool = F
     return json.loads(_native.box_counting(_heights_of(image), threshold, invert))
 
 
+def phase(
+    image: Any,
+    threshold: str = "otsu",
+    invert: bool = False,
+    grid: Optional[tuple] = None,
+    pixel_size_m: Optional[float] = None,
+    **read_options: Any,
+) -> dict:
+    """The phase analysis of a micrograph (a path, read as ``read_micrograph`` reads it with
+    ``read_options``; a ``HeightField``; or a 2D array), as ``semvis phase --json``: area
+    fraction, E562 point count, particle statistics; plus ``particle_table``, a pandas DataFrame
+    with one row per particle (the columns of ``semvis phase --particles``: centroid, area,
+    equivalent diameter, Feret max and min, aspect ratio, perimeter, circularity, touching
+    border; micrometre columns when the pixel size is known).
+
+    ``threshold``: ``otsu``, ``multi-otsu:K`` or a grey level; ``invert``: the phase is the
+    darkest class; ``grid``: the E562 grid ``(rows, cols)``; ``pixel_size_m`` overrides the
+    calibration."""
+    import io
+
+    import pandas as pd
+
+    name = "array"
+    if isinstance(image, (str, os.PathLike)):
+        name = os.fspath(image)
+        image = read_micrograph(image, pixel_size_m=pixel_size_m, **read_options)
+    if pixel_size_m is None and isinstance(image, HeightField):
+        pixel_size_m = image.pixel_size_m
+    report, csv_text = _native.phase(
+        _heights_of(image), name, pixel_size_m, str(threshold), invert, grid
+    )
+    result = json.loads(report)
+    result["particle_table"] = pd.read_csv(io.StringIO(csv_text))
+    return result
+
+
 def analyze(
     paths: Union[PathLike, Sequence[PathLike]],
     preset: Optional[str] = None,

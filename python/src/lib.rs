@@ -325,6 +325,40 @@ fn box_counting(
     Ok(json(&s))
 }
 
+/// The phase analysis of a grey field (the JSON of `semvis phase --json`) and its particle table
+/// (the CSV of `semvis phase --particles`, file column `name`).
+#[pyfunction]
+#[pyo3(signature = (image, name, pixel_size_m=None, threshold="otsu", invert=false, grid=None))]
+fn phase(
+    py: Python<'_>,
+    image: PyReadonlyArray2<'_, f32>,
+    name: &str,
+    pixel_size_m: Option<f64>,
+    threshold: &str,
+    invert: bool,
+    grid: Option<(usize, usize)>,
+) -> PyResult<(String, String)> {
+    use semvis::measures::particles::particle_table;
+    use semvis::measures::phase::{phase_analysis, phase_mask, PhaseOptions, PhaseThreshold};
+    let z = image.as_array().to_owned();
+    let threshold: PhaseThreshold = threshold
+        .parse()
+        .map_err(|e: String| PyValueError::new_err(format!("threshold {e}")))?;
+    let options = PhaseOptions {
+        threshold,
+        invert,
+        grid,
+    };
+    let run = || -> Result<(String, Vec<u8>), PyErr> {
+        let r = phase_analysis(&z, pixel_size_m, &options).map_err(value_error)?;
+        let table = particle_table(&phase_mask(&z, &r.thresholds, r.invert));
+        let rows = semvis::pipeline::particle_rows(name, pixel_size_m, &table.particles);
+        Ok((json(&r), semvis::pipeline::particles_csv(&rows)))
+    };
+    let (report, csv) = py.detach(run)?;
+    Ok((report, String::from_utf8(csv).expect("CSV of UTF-8 cells")))
+}
+
 /// Analyses micrographs (files or folders) into `out` as `semvis analyze` does; returns the
 /// paths of features.csv and errors.csv and the batch's counts as JSON. `options` is the JSON of
 /// an `AnalyzeOptions` (from a preset, with the caller's changes).
@@ -431,6 +465,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hurst_series, m)?)?;
     m.add_function(wrap_pyfunction!(hurst_surface, m)?)?;
     m.add_function(wrap_pyfunction!(box_counting, m)?)?;
+    m.add_function(wrap_pyfunction!(phase, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(preset_options, m)?)?;
     m.add_function(wrap_pyfunction!(layered_options, m)?)?;

@@ -227,6 +227,27 @@ def test_hurst_and_box_counting_equal_the_cli(tmp_path):
         semvis.box_counting(np.ones((32, 32)))
 
 
+def test_phase_equals_the_cli_with_its_particle_table(tmp_path):
+    cli("synth", str(tmp_path), "--carbides", "0.1", "--seed", "4")
+    image = tmp_path / "carbides_0.1_s4.tif"
+    table = tmp_path / "p.csv"
+    ref = cli_json("phase", str(image), "--json", "--particles", str(table))
+    got = semvis.phase(image)
+    for key in ["area_fraction", "point_fraction", "thresholds", "grid"]:
+        assert got[key] == ref[key], key
+    assert got["particles"] == ref["particles"]
+    df = got["particle_table"]
+    pd.testing.assert_frame_equal(df, pd.read_csv(table))
+    assert len(df) == ref["particles"]["count"]
+    assert df["area_px"].sum() == round(ref["area_fraction"] * ref["width"] * ref["height"])
+    # An array: the same numbers without calibration (no µm columns filled).
+    arr = semvis.phase(semvis.read_micrograph(image).heights)
+    assert arr["area_fraction"] == ref["area_fraction"]
+    assert arr["particle_table"]["area_um2"].isna().all()
+    with pytest.raises(ValueError, match="threshold"):
+        semvis.phase(image, threshold="sometimes")
+
+
 # --- analyze and predict -------------------------------------------------------------------
 
 

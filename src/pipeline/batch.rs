@@ -271,6 +271,9 @@ pub(crate) struct TableNames {
     errors: String,
     /// Per-specimen phase statistics: only for whole runs (a shard may hold part of a specimen).
     specimens: Option<String>,
+    /// Every image's particles (`particles.csv`, joined from `<name>.particles.csv`): only for
+    /// whole runs, like the specimens.
+    particles: Option<String>,
     /// The run's record (`run.json`; `run.K-of-N.json` for a shard, whose tasks share a folder).
     pub(crate) run: String,
 }
@@ -281,6 +284,7 @@ impl TableNames {
             features: "features.csv".into(),
             errors: "errors.csv".into(),
             specimens: Some("specimens.csv".into()),
+            particles: Some("particles.csv".into()),
             run: "run.json".into(),
         }
     }
@@ -290,6 +294,7 @@ impl TableNames {
             features: format!("features.{}.csv", shard.tag()),
             errors: format!("errors.{}.csv", shard.tag()),
             specimens: None,
+            particles: None,
             run: format!("run.{}.json", shard.tag()),
         }
     }
@@ -653,6 +658,24 @@ fn run_one(
     })
 }
 
+/// The particle tables `<name>.particles.csv` of `names` (in that order) as one table; an image
+/// without one (analysed by a build before particle tables) adds no rows.
+fn joined_particles(out_dir: &Path, names: &[&str]) -> Vec<u8> {
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    for name in names {
+        let p = out_dir.join(format!("{}.particles.csv", stem_of(name)));
+        let Ok(mut r) = csv::Reader::from_path(&p) else {
+            continue;
+        };
+        rows.extend(
+            r.records()
+                .filter_map(Result::ok)
+                .map(|rec| rec.iter().map(str::to_string).collect()),
+        );
+    }
+    super::particles::particles_csv(&rows)
+}
+
 fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(headers).expect("in memory");
@@ -755,6 +778,10 @@ pub(crate) fn write_rows(
             &out_dir.join(name),
             csv_bytes(&super::specimens::SPECIMEN_COLUMNS, &rows),
         )?;
+    }
+    if let Some(name) = &tables.particles {
+        let names: Vec<&str> = features.iter().map(|r| r[0].as_str()).collect();
+        w(&out_dir.join(name), joined_particles(out_dir, &names))?;
     }
     let sidecar = Protocol {
         parameter_hash: Some(parameter_hash(options)),

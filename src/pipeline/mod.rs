@@ -48,7 +48,12 @@
 //!   --features` groups them), the fields' mean area fraction and the ASTM E562 statistics of their
 //!   point fractions (mean, sd, 95 % CI, relative accuracy): [`specimens`], [`SPECIMEN_COLUMNS`].
 //!   Not written per shard; `semvis merge` writes it.
-//! - with figures: `<name>.surface.png`, `<name>.network.png`, `<name>.hurst.png`; with edges:
+//! - `particles.csv`: every particle of every analysed image (`file`, `id`, centroid, area,
+//!   equivalent diameter, Feret, perimeter, circularity, touching border:
+//!   [`PARTICLE_COLUMNS`]), joined from the images' `<name>.particles.csv`; not written per
+//!   shard (`semvis merge` writes it).
+//! - with figures: `<name>.surface.png`, `<name>.network.png`, `<name>.hurst.png` and
+//!   `<name>.phase.png` (the phase as counted: particle outlines over the micrograph); with edges:
 //!   `<name>.edges` (the network's edge list, "u v" per line, node ids as in the JSON's node list
 //!   order).
 //!

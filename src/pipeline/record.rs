@@ -499,6 +499,10 @@ pub struct ImageResult {
     pub figures: Vec<String>,
     /// Edge-list file written, if any.
     pub edge_list: Option<String>,
+    /// The particle table written (`<name>.particles.csv`, rows of
+    /// [`super::particles::PARTICLE_COLUMNS`]), if any: a batch joins them into `particles.csv`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles_file: Option<String>,
     /// Seconds per stage.
     pub timings: Timings,
 }

@@ -11,6 +11,7 @@ use semvis_fractal::{
     Order,
 };
 use semvis_image::{height_field_from_bytes, read_image_bytes, HeightField, ReadOptions};
+use semvis_measures::particles::LabelledParticles;
 use semvis_measures::phase::{phase_analysis, PhaseOptions, PhaseReport, PhaseThreshold};
 use semvis_measures::triads::undirected_census_from_triangles;
 use semvis_measures::{extreme_number, measure, ExtremeNumber};
@@ -130,13 +131,34 @@ fn run_stages(
     stage.set(Stage::Measures);
     let t = Instant::now();
     let phase = phase_stage(&field, options, fractal.box_threshold).map_err(at(Stage::Measures))?;
+    image.warnings.extend(phase.warnings.iter().cloned());
     timings.measures_s += t.elapsed().as_secs_f64();
 
     stage.set(Stage::Figures);
     let t = Instant::now();
-    let (figure_files, edge_list) = match out {
-        Some(place) => figures_stage(path, place, options, seed, &net, &fractal, (&field, &phase))?,
-        None => (Vec::new(), None),
+    let (figure_files, edge_list, particles_file) = match out {
+        Some(place) => {
+            // The particles as counted, for the table and the overlay.
+            let mask =
+                semvis_measures::phase::phase_mask(&field.heights, &phase.thresholds, phase.invert);
+            let table = semvis_measures::particles::particle_table(&mask);
+            let file_name = format!("{}.particles.csv", place.stem);
+            let file = place.dir.join(&file_name);
+            let rows = super::particles::particle_rows(name, field.pixel_size_m, &table.particles);
+            crate::output::write_atomic(&file, &super::particles::particles_csv(&rows))
+                .map_err(|e| StageError::write(&file, &e))?;
+            let (figures, edges) = figures_stage(
+                path,
+                place,
+                options,
+                seed,
+                &net,
+                &fractal,
+                (&field, &phase, &table),
+            )?;
+            (figures, edges, Some(file_name))
+        }
+        None => (Vec::new(), None, None),
     };
     timings.figures_s = t.elapsed().as_secs_f64();
     timings.total_s = t_all.elapsed().as_secs_f64();
@@ -151,6 +173,7 @@ fn run_stages(
         phase: Some(phase),
         figures: figure_files,
         edge_list,
+        particles_file,
         timings,
     })
 }
@@ -363,7 +386,7 @@ pub fn figures_stage(
     seed: u64,
     net: &NetworkStage,
     fractal: &FractalInfo,
-    (field, phase): (&HeightField, &PhaseReport),
+    (field, phase, table): (&HeightField, &PhaseReport, &LabelledParticles),
 ) -> Result<(Vec<String>, Option<String>), StageError> {
     let OutputPlace { dir, stem } = place;
     let title = file_name(path);
@@ -432,13 +455,10 @@ pub fn figures_stage(
 
         // The phase as counted: the full-resolution field with the particles' outlines.
         let name = format!("{stem}.phase.png");
-        let mask =
-            semvis_measures::phase::phase_mask(&field.heights, &phase.thresholds, phase.invert);
-        let table = semvis_measures::particles::particle_table(&mask);
         let title = figures::phase_overlay_title(&title, phase);
         figures::phase_overlay(
             &field.heights,
-            &table,
+            table,
             field.pixel_size_m,
             &dir.join(&name),
             &title,

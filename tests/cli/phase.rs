@@ -232,3 +232,130 @@ fn validate_scores_a_small_study_against_its_truth() {
         .unwrap();
     assert!(line.ends_with("| yes |"), "{line}");
 }
+
+fn csv_table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header = r.headers().unwrap().iter().map(str::to_string).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn the_particle_list_and_the_overlay_show_what_was_counted() {
+    let dir = tempdir();
+    let out = run(&["synth", s(dir.path()), "--carbides", "0.12", "--seed", "5"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let image = dir.path().join("carbides_0.12_s5.tif");
+    let (csv, png) = (dir.path().join("p.csv"), dir.path().join("o.png"));
+    let out = run(&[
+        "phase",
+        s(&image),
+        "--json",
+        "--particles",
+        s(&csv),
+        "--overlay",
+        s(&png),
+    ]);
+    let v = json_of(&out);
+    // A clean synthetic micrograph: nothing fragile about it.
+    assert_eq!(v["warnings"], serde_json::json!([]), "{}", stderr(&out));
+    let (header, rows) = csv_table(&csv);
+    let col = |c: &str| header.iter().position(|h| h == c).unwrap();
+    // One row per particle, ids 1..n; the areas add up to the phase's pixels exactly.
+    assert_eq!(rows.len() as u64, v["particles"]["count"].as_u64().unwrap());
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[col("id")], (i + 1).to_string());
+    }
+    let area: u64 = rows
+        .iter()
+        .map(|r| r[col("area_px")].parse::<u64>().unwrap())
+        .sum();
+    let (w, h) = (v["width"].as_u64().unwrap(), v["height"].as_u64().unwrap());
+    let fraction = v["area_fraction"].as_f64().unwrap();
+    assert_eq!(area, (fraction * (w * h) as f64).round() as u64);
+    let border = rows
+        .iter()
+        .filter(|r| r[col("touching_border")] == "true")
+        .count();
+    assert_eq!(
+        border as u64,
+        v["particles"]["touching_border"].as_u64().unwrap()
+    );
+    // Calibrated (the synthetic file states its pixel size): µm columns are the px ones scaled.
+    let um = v["pixel_size_m"].as_f64().unwrap() * 1e6;
+    for r in &rows {
+        let (px, m) = (
+            r[col("equivalent_diameter_px")].parse::<f64>().unwrap(),
+            r[col("equivalent_diameter_um")].parse::<f64>().unwrap(),
+        );
+        assert!((px * um - m).abs() < 1e-12 * m.max(1.0));
+        let a = r[col("area_px")].parse::<f64>().unwrap();
+        assert!((px - (4.0 * a / std::f64::consts::PI).sqrt()).abs() < 1e-12);
+    }
+    // The overlay: the field enlarged to at least 640 pixels wide under a title band, with red
+    // outlines inside and blue ones at the border, as many as there are particles of each kind.
+    let img = image::open(&png).unwrap().to_rgb8();
+    let k = 640u32.div_ceil(w as u32).clamp(1, 8);
+    assert_eq!(img.dimensions(), (w as u32 * k, h as u32 * k + 46));
+    let count = |c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+    assert!(count([230, 30, 30]) > 0);
+    assert_eq!(count([0, 160, 255]) > 0, border > 0);
+    let title_ink = (0..46)
+        .flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.get_pixel(x, y).0[0] < 128)
+        .count();
+    assert!(
+        title_ink > 300,
+        "the title's glyphs: {title_ink} dark pixels"
+    );
+}
+
+#[test]
+fn analyze_lists_every_particle_of_every_image_and_draws_the_phase() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    for seed in ["1", "2"] {
+        let out = run(&["synth", s(&input), "--carbides", "0.1", "--seed", seed]);
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    let out_dir = dir.path().join("out");
+    let out = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out_dir),
+        "--figures",
+        "--nodes",
+        "random:50",
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (header, all) = csv_table(&out_dir.join("particles.csv"));
+    let mut expected = Vec::new();
+    for name in ["carbides_0.1_s1.tif", "carbides_0.1_s2.tif"] {
+        assert!(out_dir.join(format!("{name}.phase.png")).is_file());
+        // Each image's table is what `phase --particles` lists for it.
+        let single = dir.path().join(format!("{name}.csv"));
+        let p = run(&["phase", s(&input.join(name)), "--particles", s(&single)]);
+        assert!(p.status.success(), "{}", stderr(&p));
+        let (h, mut rows) = csv_table(&single);
+        assert_eq!(h, header);
+        for r in &mut rows {
+            r[0] = name.to_string(); // phase names the path as given, analyze the batch's name
+        }
+        let rec: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out_dir.join(format!("{name}.json"))).unwrap())
+                .unwrap();
+        assert_eq!(
+            rows.len() as u64,
+            rec["result"]["phase"]["particles"]["count"]
+                .as_u64()
+                .unwrap()
+        );
+        expected.extend(rows);
+    }
+    assert_eq!(all, expected);
+}

@@ -114,7 +114,12 @@ fn four_shards_and_a_merge_equal_one_run_and_a_lost_shard_is_named() {
     assert!(matches!(out.status.code(), Some(0 | 2)), "{}", stderr(&out));
     let out = merge(&sharded, &manifest);
     assert!(out.status.success(), "{}", stderr(&out));
-    for table in ["features.csv", "errors.csv", "features.csv.protocol.json"] {
+    for table in [
+        "features.csv",
+        "errors.csv",
+        "features.csv.protocol.json",
+        "particles.csv",
+    ] {
         assert_eq!(
             read(&sharded.join(table)),
             read(&single.join(table)),

@@ -104,6 +104,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 .with_context(|| format!("writing {}", path.display()))?;
         }
     }
+    for w in &r.warnings {
+        eprintln!("semvis: warning: {name}: {w}");
+    }
     if args.json {
         let mut v = serde_json::to_value(&r)?;
         v["file"] = serde_json::json!(name);

@@ -141,6 +141,10 @@ pub struct PhaseReport {
     pub particles: Particles,
     /// Metres per pixel, if known.
     pub pixel_size_m: Option<f64>,
+    /// Why the measurement may be fragile, in words (see [`fragility_warnings`]); empty when
+    /// none applies.
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 /// The grid E562 suggests for an expected area fraction (its Table 1): 100 points below 5 %,
@@ -187,6 +191,10 @@ pub fn phase_analysis(
         .filter(|&(y, x)| mask[[y, x]])
         .count();
     let um = pixel_size_m.map(|p| p * 1e6);
+    let (blobs, chords) = label(&mask);
+    let particles = particles(&blobs, chords, (h, w), area_fraction, um);
+    let areas: Vec<usize> = blobs.iter().map(|b| b.area).collect();
+    let warnings = fragility_warnings(z, &thresholds, options.invert, area_fraction, &areas);
     Ok(PhaseReport {
         thresholds,
         invert: options.invert,
@@ -195,9 +203,109 @@ pub fn phase_analysis(
         grid: [gr, gc],
         points_in_phase,
         point_fraction: points_in_phase as f64 / (gr * gc) as f64,
-        particles: particles(&mask, area_fraction, um),
+        particles,
         pixel_size_m,
+        warnings,
     })
+}
+
+/// Bins of the grey-level histogram the fragility checks use.
+const FRAGILITY_BINS: usize = 256;
+
+/// An area fraction that moves by more than this (1 point) when the threshold moves by one
+/// histogram bin is fragile.
+pub const FRAGILE_FRACTION_STEP: f64 = 0.01;
+
+/// A threshold bin holding more than this share of the fullest bin lies on a mode, not in a
+/// valley.
+pub const FRAGILE_MODE_SHARE: f64 = 0.2;
+
+/// Bins on each side of the threshold's that the mode check averages.
+const FRAGILE_SIDE_BINS: usize = 2;
+
+/// A particle count of which more than this share is single pixels is dominated by noise.
+pub const FRAGILE_SPECK_SHARE: f64 = 0.5;
+
+/// Warnings when the phase measurement of `z` at `thresholds` may be fragile: the threshold lies
+/// on a mode of the grey-level histogram (the two bins of 256 over the grey range on each side of
+/// its own both hold, on average, more than [`FRAGILE_MODE_SHARE`] of the fullest bin's pixels)
+/// rather than in a valley; the area fraction moves by more than [`FRAGILE_FRACTION_STEP`] when
+/// the threshold moves by one bin, whichever way; or more than [`FRAGILE_SPECK_SHARE`] of at least ten particles are single pixels
+/// (noise); `particle_areas` are the particles' pixel counts. Noise in the image is the usual
+/// cause of all three: denoise before thresholding.
+pub fn fragility_warnings(
+    z: &Array2<f32>,
+    thresholds: &[f64],
+    invert: bool,
+    area_fraction: f64,
+    particle_areas: &[usize],
+) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let (lo, hi) = z
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v as f64), b.max(v as f64))
+        });
+    let t = if invert {
+        thresholds.first()
+    } else {
+        thresholds.last()
+    };
+    if let (Some(&t), true) = (t, hi > lo) {
+        let step = (hi - lo) / FRAGILITY_BINS as f64;
+        let bin = |v: f64| (((v - lo) / step) as usize).min(FRAGILITY_BINS - 1);
+        let mut hist = vec![0usize; FRAGILITY_BINS];
+        for &v in z.iter() {
+            hist[bin(v as f64)] += 1;
+        }
+        let peak = *hist.iter().max().unwrap_or(&1) as f64;
+        // Populated on both sides: a threshold at the edge of an empty gap (where Otsu puts it
+        // between separated classes) is in a valley, however full its own bin.
+        let tb = bin(t.clamp(lo, hi));
+        let side = |r: std::ops::Range<usize>| {
+            r.clone().map(|i| hist[i]).sum::<usize>() as f64 / r.len().max(1) as f64
+        };
+        let at = side(tb.saturating_sub(FRAGILE_SIDE_BINS)..tb).min(side(
+            tb + 1..(tb + 1 + FRAGILE_SIDE_BINS).min(FRAGILITY_BINS),
+        ));
+        if at > FRAGILE_MODE_SHARE * peak {
+            warnings.push(format!(
+                "phase: the threshold {t:.1} lies on a mode of the grey-level histogram (the \
+                 bins on either side hold {:.0} % of the fullest bin's pixels), not in a valley \
+                 between phases: noise or an uneven background may be splitting a phase",
+                100.0 * at / peak
+            ));
+        }
+        let n = z.len() as f64;
+        let fraction_at = |t: f64| {
+            z.iter()
+                .filter(|&&v| if invert { v as f64 <= t } else { v as f64 > t })
+                .count() as f64
+                / n
+        };
+        // Both ways: at the edge of a gap one way moves nothing, the other a whole class.
+        let moved = [t - step, t + step]
+            .map(|u| (fraction_at(u) - area_fraction).abs())
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        if moved > FRAGILE_FRACTION_STEP {
+            warnings.push(format!(
+                "phase: the area fraction moves by {:.2} points when the threshold moves by one \
+                 of {FRAGILITY_BINS} grey-level bins ({step:.2}): the measurement depends on the \
+                 exact threshold",
+                100.0 * moved
+            ));
+        }
+    }
+    let specks = particle_areas.iter().filter(|&&a| a == 1).count();
+    let count = particle_areas.len();
+    if count >= 10 && specks as f64 > FRAGILE_SPECK_SHARE * count as f64 {
+        warnings.push(format!(
+            "phase: {specks} of the {count} particles are single pixels: the count is dominated \
+             by noise"
+        ));
+    }
+    warnings
 }
 
 /// The phase's pixels: above the last of `thresholds` (`invert`: at or below the first), as
@@ -351,9 +459,13 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     }
 }
 
-fn particles(mask: &Array2<bool>, area_fraction: f64, um_per_px: Option<f64>) -> Particles {
-    let (blobs, chords) = label(mask);
-    let (h, w) = mask.dim();
+fn particles(
+    blobs: &[Blob],
+    chords: usize,
+    (h, w): (usize, usize),
+    area_fraction: f64,
+    um_per_px: Option<f64>,
+) -> Particles {
     let scale = um_per_px.unwrap_or(1.0);
     let mut areas: Vec<f64> = blobs
         .iter()
@@ -423,6 +535,67 @@ fn nearest_neighbour_mean(points: &[(f64, f64)]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small deterministic generator (the tests' own; any i.i.d. source would do).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn fragility_is_warned_on_noise_and_not_on_a_clean_field() {
+        let mut st = 1u64;
+        // Clean: matrix 80 and 12 squares of 170 (about 15 %), each pixel +-3 of its level.
+        let mut clean = Array2::from_shape_fn((120, 160), |_| 80.0f32);
+        for k in 0..12 {
+            let (y0, x0) = (10 + 35 * (k / 4), 10 + 38 * (k % 4));
+            for y in y0..y0 + 15 {
+                for x in x0..x0 + 15 {
+                    clean[[y, x]] = 170.0;
+                }
+            }
+        }
+        clean.mapv_inplace(|v| v + (6.0 * lcg(&mut st) - 3.0) as f32);
+        let r = phase_analysis(&clean, None, &PhaseOptions::default()).unwrap();
+        assert_eq!(r.particles.count, 12);
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+        // Noise alone: Otsu splits its one mode; a high threshold leaves thousands of specks.
+        let noise = Array2::from_shape_fn((120, 160), |_| (255.0 * lcg(&mut st)) as f32);
+        let r = phase_analysis(&noise, None, &PhaseOptions::default()).unwrap();
+        assert!(
+            r.warnings.iter().any(|w| w.contains("on a mode")),
+            "{:?}",
+            r.warnings
+        );
+        let high = PhaseOptions {
+            threshold: PhaseThreshold::Value(240.0),
+            ..Default::default()
+        };
+        let r = phase_analysis(&noise, None, &high).unwrap();
+        assert!(
+            r.warnings.iter().any(|w| w.contains("single pixels")),
+            "{:?}",
+            r.warnings
+        );
+        // A threshold inside a narrow crowd of grey levels: the fraction moves with every bin.
+        let crowd = Array2::from_shape_fn((50, 200), |(_, x)| match x % 10 {
+            0 => 0.0,
+            1 => 255.0,
+            _ => (49.0 + 2.0 * lcg(&mut st)) as f32,
+        });
+        let at50 = PhaseOptions {
+            threshold: PhaseThreshold::Value(50.0),
+            ..Default::default()
+        };
+        let r = phase_analysis(&crowd, None, &at50).unwrap();
+        assert!(
+            r.warnings.iter().any(|w| w.contains("moves by")),
+            "{:?}",
+            r.warnings
+        );
+    }
 
     /// A 20 x 20 field: background 10, phase pixels 200.
     fn field(cells: &[(usize, usize)]) -> Array2<f32> {
