@@ -351,7 +351,9 @@ fn figures_and_edge_lists_are_written_and_listed() {
         .iter()
         .map(|v| v.as_str().unwrap().to_string())
         .collect();
-    assert_eq!(figs.len(), 3);
+    // Surface, network, Hurst fits and the phase overlay.
+    let kinds: Vec<&str> = figs.iter().map(|f| f.rsplit('.').nth(1).unwrap()).collect();
+    assert_eq!(kinds, ["surface", "network", "hurst", "phase"]);
     for f in &figs {
         let b = std::fs::read(out.join(f)).unwrap();
         assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
