@@ -238,6 +238,10 @@ def phase(
     invert: bool = False,
     grid: Optional[tuple] = None,
     pixel_size_m: Optional[float] = None,
+    background: str = "none",
+    denoise: str = "none",
+    fill_holes: bool = False,
+    min_area: int = 0,
     **read_options: Any,
 ) -> dict:
     """The phase analysis of a micrograph (a path, read as ``read_micrograph`` reads it with
@@ -249,7 +253,8 @@ def phase(
 
     ``threshold``: ``otsu``, ``multi-otsu:K`` or a grey level; ``invert``: the phase is the
     darkest class; ``grid``: the E562 grid ``(rows, cols)``; ``pixel_size_m`` overrides the
-    calibration."""
+    calibration; ``background`` (``none``, ``poly:K``), ``denoise`` (``none``,
+    ``gaussian:SIGMA``), ``fill_holes`` and ``min_area`` (pixels) as ``semvis phase``'s flags."""
     import io
 
     import pandas as pd
@@ -261,7 +266,8 @@ def phase(
     if pixel_size_m is None and isinstance(image, HeightField):
         pixel_size_m = image.pixel_size_m
     report, csv_text = _native.phase(
-        _heights_of(image), name, pixel_size_m, str(threshold), invert, grid
+        _heights_of(image), name, pixel_size_m, str(threshold), invert, grid,
+        background, denoise, fill_holes, min_area,
     )
     result = json.loads(report)
     result["particle_table"] = pd.read_csv(io.StringIO(csv_text))

@@ -328,7 +328,9 @@ fn box_counting(
 /// The phase analysis of a grey field (the JSON of `semvis phase --json`) and its particle table
 /// (the CSV of `semvis phase --particles`, file column `name`).
 #[pyfunction]
-#[pyo3(signature = (image, name, pixel_size_m=None, threshold="otsu", invert=false, grid=None))]
+#[pyo3(signature = (image, name, pixel_size_m=None, threshold="otsu", invert=false, grid=None,
+    background="none", denoise="none", fill_holes=false, min_area=0))]
+#[allow(clippy::too_many_arguments)]
 fn phase(
     py: Python<'_>,
     image: PyReadonlyArray2<'_, f32>,
@@ -337,21 +339,34 @@ fn phase(
     threshold: &str,
     invert: bool,
     grid: Option<(usize, usize)>,
+    background: &str,
+    denoise: &str,
+    fill_holes: bool,
+    min_area: usize,
 ) -> PyResult<(String, String)> {
     use semvis::measures::particles::particle_table;
-    use semvis::measures::phase::{phase_analysis, phase_mask, PhaseOptions, PhaseThreshold};
+    use semvis::measures::phase::{
+        phase_analysis_with_mask, PhaseOptions, PhaseThreshold, Preprocess,
+    };
     let z = image.as_array().to_owned();
-    let threshold: PhaseThreshold = threshold
-        .parse()
-        .map_err(|e: String| PyValueError::new_err(format!("threshold {e}")))?;
+    let bad = |what: &str| move |e: String| PyValueError::new_err(format!("{what} {e}"));
     let options = PhaseOptions {
-        threshold,
+        threshold: threshold
+            .parse::<PhaseThreshold>()
+            .map_err(bad("threshold"))?,
         invert,
         grid,
+        preprocess: Preprocess {
+            background: background.parse().map_err(bad("background"))?,
+            denoise: denoise.parse().map_err(bad("denoise"))?,
+            fill_holes,
+            min_area_px: min_area,
+        },
     };
     let run = || -> Result<(String, Vec<u8>), PyErr> {
-        let r = phase_analysis(&z, pixel_size_m, &options).map_err(value_error)?;
-        let table = particle_table(&phase_mask(&z, &r.thresholds, r.invert));
+        let (r, mask) =
+            phase_analysis_with_mask(&z, pixel_size_m, &options).map_err(value_error)?;
+        let table = particle_table(&mask);
         let rows = semvis::pipeline::particle_rows(name, pixel_size_m, &table.particles);
         Ok((json(&r), semvis::pipeline::particles_csv(&rows)))
     };

@@ -285,7 +285,7 @@ pub fn phase_stage(
     let phase_options = PhaseOptions {
         threshold,
         invert: options.invert,
-        grid: None,
+        ..PhaseOptions::default()
     };
     phase_analysis(&field.heights, field.pixel_size_m, &phase_options).map_err(|e| e.to_string())
 }

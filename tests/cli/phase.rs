@@ -359,3 +359,54 @@ fn analyze_lists_every_particle_of_every_image_and_draws_the_phase() {
     }
     assert_eq!(all, expected);
 }
+
+#[test]
+fn denoising_and_a_background_fit_recover_a_noisy_micrograph_the_plain_threshold_misses() {
+    let dir = tempdir();
+    // 3 % carbides, 24 particles, under shot noise of a fifth of full scale.
+    let out = run(&[
+        "synth",
+        s(dir.path()),
+        "--carbides",
+        "0.03",
+        "--seed",
+        "2",
+        "--noise",
+        "0.2",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let image = dir.path().join("carbides_0.03_s2.tif");
+    let truth = std::fs::read_to_string(dir.path().join("carbides_0.03_s2.truth.csv")).unwrap();
+    let cells: Vec<&str> = truth.lines().nth(1).unwrap().split(',').collect();
+    let (fraction, particles): (f64, u64) = (cells[1].parse().unwrap(), cells[2].parse().unwrap());
+    let plain = json_of(&run(&["phase", s(&image), "--json"]));
+    // The global threshold splits the noisy matrix: tens of points off, thousands of specks,
+    // and a warning says so.
+    assert!((plain["area_fraction"].as_f64().unwrap() - fraction).abs() > 0.1);
+    assert!(plain["particles"]["count"].as_u64().unwrap() > 10 * particles);
+    assert!(!plain["warnings"].as_array().unwrap().is_empty());
+    let recipe = json_of(&run(&[
+        "phase",
+        s(&image),
+        "--json",
+        "--background",
+        "poly:2",
+        "--denoise",
+        "gaussian:1",
+        "--fill-holes",
+        "--min-area",
+        "3",
+    ]));
+    let got = recipe["area_fraction"].as_f64().unwrap();
+    assert!((got - fraction).abs() < 0.005, "{got} vs {fraction}");
+    assert_eq!(recipe["particles"]["count"].as_u64().unwrap(), particles);
+    assert_eq!(recipe["warnings"], serde_json::json!([]));
+    assert_eq!(
+        recipe["preprocess"],
+        serde_json::json!(["poly:2", "gaussian:1", "fill-holes", "min-area:3"])
+    );
+    // Bad specifications are refused by name.
+    let bad = run(&["phase", s(&image), "--denoise", "gaussian:0"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(stderr(&bad).contains("gaussian:SIGMA"), "{}", stderr(&bad));
+}

@@ -4,7 +4,9 @@
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
 use semvis::measures::particles::particle_table;
-use semvis::measures::phase::{phase_analysis, phase_mask, PhaseOptions, PhaseThreshold};
+use semvis::measures::phase::{
+    phase_analysis_with_mask, Background, Denoise, PhaseOptions, PhaseThreshold, Preprocess,
+};
 use semvis::pipeline::{particle_rows, particles_csv};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -41,6 +43,19 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Flat-field correction before the threshold: none, or poly:K (a polynomial of degree K,
+    /// 1-4, fitted to the matrix pixels and subtracted; does not cap particle size).
+    #[arg(long, default_value_t = Background::None, value_name = "SPEC")]
+    pub background: Background,
+    /// Denoising before the threshold: none, or gaussian:SIGMA (pixels).
+    #[arg(long, default_value_t = Denoise::None, value_name = "SPEC")]
+    pub denoise: Denoise,
+    /// Fill holes in the particles (background the border cannot reach).
+    #[arg(long)]
+    pub fill_holes: bool,
+    /// Remove particles smaller than this many pixels.
+    #[arg(long, default_value_t = 0, value_name = "PX")]
+    pub min_area: usize,
     /// Write the micrograph with the counted particles' outlines (red; blue where they touch the
     /// border), the threshold and area fraction in the title, to this PNG.
     #[arg(long, value_name = "FILE.png")]
@@ -78,11 +93,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
         threshold: args.threshold,
         invert: args.invert,
         grid: args.grid,
+        preprocess: Preprocess {
+            background: args.background,
+            denoise: args.denoise,
+            fill_holes: args.fill_holes,
+            min_area_px: args.min_area,
+        },
     };
-    let r = phase_analysis(&field.heights, field.pixel_size_m, &options)
+    let (r, mask) = phase_analysis_with_mask(&field.heights, field.pixel_size_m, &options)
         .with_context(|| name.clone())?;
     if args.overlay.is_some() || args.particles.is_some() {
-        let mask = phase_mask(&field.heights, &r.thresholds, r.invert);
         let table = particle_table(&mask);
         if let Some(path) = &args.overlay {
             let file = args

@@ -54,6 +54,7 @@ pub mod carbides;
 pub mod crop;
 mod error;
 pub mod export;
+pub mod filters;
 mod format;
 pub mod micrograph;
 pub mod ops;

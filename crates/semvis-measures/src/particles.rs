@@ -88,6 +88,54 @@ pub fn boundary(labels: &Array2<u32>) -> Array2<bool> {
     })
 }
 
+/// `mask` with its holes filled: background pixels (4-connected, as SciPy's
+/// `binary_fill_holes`) that the image border cannot reach become phase.
+pub fn fill_holes(mask: &Array2<bool>) -> Array2<bool> {
+    let (h, w) = mask.dim();
+    let mut outside = Array2::from_elem((h, w), false);
+    let mut stack: Vec<(usize, usize)> = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if (y == 0 || x == 0 || y + 1 == h || x + 1 == w) && !mask[[y, x]] {
+                outside[[y, x]] = true;
+                stack.push((y, x));
+            }
+        }
+    }
+    while let Some((y, x)) = stack.pop() {
+        let near = [
+            (y.wrapping_sub(1), x),
+            (y + 1, x),
+            (y, x.wrapping_sub(1)),
+            (y, x + 1),
+        ];
+        for (ny, nx) in near {
+            if ny < h && nx < w && !mask[[ny, nx]] && !outside[[ny, nx]] {
+                outside[[ny, nx]] = true;
+                stack.push((ny, nx));
+            }
+        }
+    }
+    outside.mapv(|o| !o)
+}
+
+/// `mask` without its 8-connected particles of fewer than `min_area` pixels.
+pub fn remove_small(mask: &Array2<bool>, min_area: usize) -> Array2<bool> {
+    if min_area <= 1 {
+        return mask.clone();
+    }
+    let (blobs, runs) = label_runs(mask);
+    let mut kept = mask.clone();
+    for &(y, start, end, k) in &runs {
+        if blobs[k as usize].area < min_area {
+            for x in start..end {
+                kept[[y, x]] = false;
+            }
+        }
+    }
+    kept
+}
+
 /// Convex hull (counter-clockwise, no collinear points) of integer points, by the monotone chain.
 fn hull(mut p: Vec<(i64, i64)>) -> Vec<(i64, i64)> {
     p.sort_unstable();
@@ -325,6 +373,46 @@ mod tests {
         ] {
             let d = p.feret_max_px - skimage;
             assert!(d.abs() < 1.0, "feret {} vs {skimage}", p.feret_max_px);
+        }
+    }
+
+    #[test]
+    fn holes_are_filled_unless_the_border_reaches_them() {
+        // A ring (hole of 3x3), and a U open to the border: only the ring's hole is filled.
+        let mut on = block(1, 1, 5, 5);
+        on.retain(|&(y, x)| !((2..5).contains(&y) && (2..5).contains(&x)));
+        on.extend([(7, 0), (7, 2), (8, 0), (8, 2), (6, 0), (6, 1), (6, 2)]);
+        let m = mask(9, 7, &on);
+        let f = fill_holes(&m);
+        assert_eq!(f.iter().filter(|&&v| v).count(), 25 + 7);
+        assert!(f[[3, 3]] && !f[[8, 1]] && !f[[7, 1]]);
+        // A diagonal gap is not a way out for the background (4-connected): the hole of a
+        // ring closed only diagonally is still a hole.
+        let diag = mask(5, 5, &[(1, 2), (2, 1), (2, 3), (3, 2)]);
+        assert!(fill_holes(&diag)[[2, 2]]);
+    }
+
+    #[test]
+    fn small_particles_are_removed_and_the_rest_kept() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..30 {
+            let (h, w) = (rng.gen_range(1..25), rng.gen_range(1..25));
+            let m = Array2::from_shape_fn((h, w), |_| rng.gen_bool(0.3));
+            let min = rng.gen_range(1..6);
+            let kept = remove_small(&m, min);
+            let before = particle_table(&m);
+            let after = particle_table(&kept);
+            let expected: Vec<usize> = before
+                .particles
+                .iter()
+                .map(|p| p.area_px)
+                .filter(|&a| a >= min)
+                .collect();
+            let got: Vec<usize> = after.particles.iter().map(|p| p.area_px).collect();
+            assert_eq!(got, expected);
+            // Nothing added: the kept pixels are a subset of the mask.
+            assert!(kept.iter().zip(m.iter()).all(|(&k, &o)| !k || o));
         }
     }
 

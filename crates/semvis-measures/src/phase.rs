@@ -60,6 +60,115 @@ impl std::fmt::Display for PhaseThreshold {
     }
 }
 
+/// Denoising before the threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Denoise {
+    /// None.
+    #[default]
+    None,
+    /// Gaussian smoothing of this standard deviation, pixels
+    /// ([`semvis_image::filters::gaussian`]).
+    Gaussian(f64),
+}
+
+impl FromStr for Denoise {
+    type Err = String;
+
+    /// Parses `none` or `gaussian:SIGMA` (pixels, above 0 and at most 50).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t == "none" {
+            return Ok(Denoise::None);
+        }
+        match t.strip_prefix("gaussian:").map(|v| v.trim().parse::<f64>()) {
+            Some(Ok(sigma)) if sigma > 0.0 && sigma <= 50.0 => Ok(Denoise::Gaussian(sigma)),
+            _ => Err(format!(
+                "{s:?}: expected none or gaussian:SIGMA with SIGMA in pixels, above 0 and at most 50"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Denoise {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Denoise::None => f.write_str("none"),
+            Denoise::Gaussian(s) => write!(f, "gaussian:{s}"),
+        }
+    }
+}
+
+/// Flat-field correction of a smooth background before the threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Background {
+    /// None.
+    #[default]
+    None,
+    /// A polynomial of this degree (1-4) fitted to the matrix pixels and subtracted
+    /// ([`semvis_image::filters::flatten_background`]).
+    Poly(usize),
+}
+
+impl FromStr for Background {
+    type Err = String;
+
+    /// Parses `none` or `poly:K` (K from 1 to 4).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t == "none" {
+            return Ok(Background::None);
+        }
+        match t.strip_prefix("poly:").map(|v| v.trim().parse::<usize>()) {
+            Some(Ok(k)) if (1..=4).contains(&k) => Ok(Background::Poly(k)),
+            _ => Err(format!("{s:?}: expected none or poly:K with K from 1 to 4")),
+        }
+    }
+}
+
+impl std::fmt::Display for Background {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Background::None => f.write_str("none"),
+            Background::Poly(k) => write!(f, "poly:{k}"),
+        }
+    }
+}
+
+/// What is done to the micrograph before and after the threshold, in this order: background
+/// correction, denoising, threshold, filling holes, removing small particles.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Preprocess {
+    /// Flat-field correction.
+    pub background: Background,
+    /// Denoising.
+    pub denoise: Denoise,
+    /// Fill holes in particles (background the border cannot reach, 4-connected).
+    pub fill_holes: bool,
+    /// Remove particles smaller than this, pixels (0 or 1: keep all).
+    pub min_area_px: usize,
+}
+
+impl Preprocess {
+    /// The steps applied, as their option texts (`poly:2`, `gaussian:1`, `fill-holes`,
+    /// `min-area:3`); empty when none.
+    pub fn steps(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.background != Background::None {
+            v.push(self.background.to_string());
+        }
+        if self.denoise != Denoise::None {
+            v.push(self.denoise.to_string());
+        }
+        if self.fill_holes {
+            v.push("fill-holes".into());
+        }
+        if self.min_area_px > 1 {
+            v.push(format!("min-area:{}", self.min_area_px));
+        }
+        v
+    }
+}
+
 /// Options of [`phase_analysis`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PhaseOptions {
@@ -70,6 +179,8 @@ pub struct PhaseOptions {
     /// Systematic point grid of the E562 count, rows x columns; `None`: as E562 suggests for the
     /// measured area fraction (see [`e562_grid`]).
     pub grid: Option<(usize, usize)>,
+    /// Filters before and after the threshold (none by default).
+    pub preprocess: Preprocess,
 }
 
 /// Why a phase analysis cannot be made.
@@ -78,6 +189,18 @@ pub enum PhaseError {
     /// No threshold (a constant image, a non-finite grey level).
     #[error(transparent)]
     Threshold(#[from] ThresholdError),
+    /// The background polynomial is not determined by the image (too few pixels).
+    #[error(
+        "a background polynomial of degree {degree} cannot be fitted to a {height}x{width} image"
+    )]
+    Background {
+        /// Degree.
+        degree: usize,
+        /// Image rows.
+        height: usize,
+        /// Image columns.
+        width: usize,
+    },
     /// The grid has no point, or more points than the image has pixels.
     #[error("point grid {rows}x{cols} does not fit a {height}x{width} image")]
     Grid {
@@ -145,6 +268,9 @@ pub struct PhaseReport {
     /// none applies.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The filters applied ([`Preprocess::steps`]), in order; empty when none.
+    #[serde(default)]
+    pub preprocess: Vec<String>,
 }
 
 /// The grid E562 suggests for an expected area fraction (its Table 1): 100 points below 5 %,
@@ -164,6 +290,37 @@ pub fn phase_analysis(
     pixel_size_m: Option<f64>,
     options: &PhaseOptions,
 ) -> Result<PhaseReport, PhaseError> {
+    phase_analysis_with_mask(z, pixel_size_m, options).map(|(r, _)| r)
+}
+
+/// [`phase_analysis`], and the phase's pixels as counted (after every filter of
+/// [`PhaseOptions::preprocess`]), for the particle table and the overlay.
+pub fn phase_analysis_with_mask(
+    z: &Array2<f32>,
+    pixel_size_m: Option<f64>,
+    options: &PhaseOptions,
+) -> Result<(PhaseReport, Array2<bool>), PhaseError> {
+    let pre = &options.preprocess;
+    let mut prepared: Option<Array2<f32>> = None;
+    if let Background::Poly(degree) = pre.background {
+        let (height, width) = z.dim();
+        prepared = Some(
+            semvis_image::filters::flatten_background(z, degree, options.invert).ok_or(
+                PhaseError::Background {
+                    degree,
+                    height,
+                    width,
+                },
+            )?,
+        );
+    }
+    if let Denoise::Gaussian(sigma) = pre.denoise {
+        prepared = Some(semvis_image::filters::gaussian(
+            prepared.as_ref().unwrap_or(z),
+            sigma,
+        ));
+    }
+    let z = prepared.as_ref().unwrap_or(z);
     let thresholds = match options.threshold {
         PhaseThreshold::Otsu => vec![otsu(z)?],
         PhaseThreshold::MultiOtsu(k) => multi_otsu(z, k)?,
@@ -175,7 +332,13 @@ pub fn phase_analysis(
         class_counts[thresholds.iter().filter(|&&t| v as f64 > t).count()] += 1;
     }
     let class_fractions: Vec<f64> = class_counts.iter().map(|&c| c as f64 / n).collect();
-    let mask = phase_mask(z, &thresholds, options.invert);
+    let mut mask = phase_mask(z, &thresholds, options.invert);
+    if pre.fill_holes {
+        mask = crate::particles::fill_holes(&mask);
+    }
+    if pre.min_area_px > 1 {
+        mask = crate::particles::remove_small(&mask, pre.min_area_px);
+    }
     let area_fraction = mask.iter().filter(|&&m| m).count() as f64 / n;
     let (h, w) = z.dim();
     let (gr, gc) = options.grid.unwrap_or_else(|| e562_grid(area_fraction));
@@ -195,7 +358,7 @@ pub fn phase_analysis(
     let particles = particles(&blobs, chords, (h, w), area_fraction, um);
     let areas: Vec<usize> = blobs.iter().map(|b| b.area).collect();
     let warnings = fragility_warnings(z, &thresholds, options.invert, area_fraction, &areas);
-    Ok(PhaseReport {
+    let report = PhaseReport {
         thresholds,
         invert: options.invert,
         class_fractions,
@@ -206,7 +369,9 @@ pub fn phase_analysis(
         particles,
         pixel_size_m,
         warnings,
-    })
+        preprocess: pre.steps(),
+    };
+    Ok((report, mask))
 }
 
 /// Bins of the grey-level histogram the fragility checks use.
@@ -542,6 +707,95 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A gaussian deviate from two of the tests' uniforms (Box-Muller).
+    fn normal(st: &mut u64) -> f64 {
+        let (u, v) = (lcg(st).max(1e-300), lcg(st));
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+
+    #[test]
+    fn background_and_denoising_recover_a_phase_a_global_threshold_misses() {
+        // 3 % of discs (radius 5) of +90 over a matrix of 80 with a gradient of 40 % of the
+        // contrast and gaussian noise of sd 18 (CNR 5): the artefacts of carbide micrographs.
+        let (h, w) = (192, 256);
+        let mut st = 9u64;
+        let mut truth = Array2::from_elem((h, w), false);
+        let centres = [
+            (30, 40),
+            (60, 200),
+            (100, 120),
+            (150, 60),
+            (170, 220),
+            (40, 150),
+            (120, 20),
+            (90, 240),
+        ];
+        for &(cy, cx) in &centres {
+            for y in cy - 5..=cy + 5 {
+                for x in cx - 5..=cx + 5 {
+                    let (dy, dx) = (y as f64 - cy as f64, x as f64 - cx as f64);
+                    if dy * dy + dx * dx <= 25.0 {
+                        truth[[y, x]] = true;
+                    }
+                }
+            }
+        }
+        let true_fraction = truth.iter().filter(|&&t| t).count() as f64 / (h * w) as f64;
+        let z = Array2::from_shape_fn((h, w), |(y, x)| {
+            let ramp = 36.0 * (x as f64 / w as f64 + 0.5 * y as f64 / h as f64);
+            let phase = if truth[[y, x]] { 90.0 } else { 0.0 };
+            (80.0 + ramp + phase + 18.0 * normal(&mut st)) as f32
+        });
+        let plain = phase_analysis(&z, None, &PhaseOptions::default()).unwrap();
+        assert!(
+            (plain.area_fraction - true_fraction).abs() > 0.05,
+            "{}",
+            plain.area_fraction
+        );
+        assert!(
+            !plain.warnings.is_empty(),
+            "a fragile measurement is warned"
+        );
+        let recipe = PhaseOptions {
+            preprocess: Preprocess {
+                background: Background::Poly(1),
+                denoise: Denoise::Gaussian(1.5),
+                fill_holes: true,
+                min_area_px: 5,
+            },
+            ..Default::default()
+        };
+        let (r, mask) = phase_analysis_with_mask(&z, None, &recipe).unwrap();
+        assert!(
+            (r.area_fraction - true_fraction).abs() < 0.005,
+            "{} vs {true_fraction}",
+            r.area_fraction
+        );
+        assert_eq!(r.particles.count, centres.len());
+        assert_eq!(
+            r.preprocess,
+            ["poly:1", "gaussian:1.5", "fill-holes", "min-area:5"]
+        );
+        assert_eq!(
+            mask.iter().filter(|&&m| m).count() as f64 / (h * w) as f64,
+            r.area_fraction
+        );
+    }
+
+    #[test]
+    fn filter_options_parse_and_print_as_typed() {
+        for t in ["none", "gaussian:1.5"] {
+            assert_eq!(t.parse::<Denoise>().unwrap().to_string(), t);
+        }
+        for t in ["none", "poly:2"] {
+            assert_eq!(t.parse::<Background>().unwrap().to_string(), t);
+        }
+        assert!("gaussian:0".parse::<Denoise>().is_err());
+        assert!("gaussian:x".parse::<Denoise>().is_err());
+        assert!("poly:5".parse::<Background>().is_err());
+        assert!("rolling-ball:50".parse::<Background>().is_err());
     }
 
     #[test]

@@ -1,0 +1,274 @@
+//! Filters applied to a micrograph before a phase is thresholded: Gaussian denoising and the
+//! flat-field correction of a smooth background by a polynomial fitted to the matrix.
+//!
+//! Both keep the grey scale: the Gaussian is normalised, and the background correction adds the
+//! fitted surface's mean back, so a threshold in grey levels means the same before and after.
+
+use crate::threshold::otsu;
+use ndarray::Array2;
+
+/// Mirror index of `i` into `0..n` with the edge sample repeated (`d c b a | a b c d | d c b a`,
+/// SciPy's `reflect` mode).
+fn reflect(i: isize, n: usize) -> usize {
+    let n = n as isize;
+    let period = 2 * n;
+    let mut k = i.rem_euclid(period);
+    if k >= n {
+        k = period - 1 - k;
+    }
+    k as usize
+}
+
+/// The normalised Gaussian kernel of `sigma` pixels, radius `ceil(4 sigma)` (SciPy's truncate 4).
+fn kernel(sigma: f64) -> Vec<f64> {
+    let r = (4.0 * sigma).ceil() as isize;
+    let mut k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f64 = k.iter().sum();
+    k.iter_mut().for_each(|v| *v /= s);
+    k
+}
+
+/// Gaussian smoothing of `z` with standard deviation `sigma` pixels (> 0), separable (rows, then
+/// columns), edges reflected, sums in f64: `O(sigma)` per pixel.
+pub fn gaussian(z: &Array2<f32>, sigma: f64) -> Array2<f32> {
+    let (h, w) = z.dim();
+    if h == 0 || w == 0 || !(sigma > 0.0) {
+        return z.clone();
+    }
+    let k = kernel(sigma);
+    let r = (k.len() / 2) as isize;
+    let mut rows = Array2::<f64>::zeros((h, w));
+    for y in 0..h {
+        for x in 0..w {
+            rows[[y, x]] = k
+                .iter()
+                .enumerate()
+                .map(|(j, kj)| kj * z[[y, reflect(x as isize + j as isize - r, w)]] as f64)
+                .sum();
+        }
+    }
+    Array2::from_shape_fn((h, w), |(y, x)| {
+        k.iter()
+            .enumerate()
+            .map(|(j, kj)| kj * rows[[reflect(y as isize + j as isize - r, h), x]])
+            .sum::<f64>() as f32
+    })
+}
+
+/// The monomials `x^i y^j` with `i + j <= degree` at `(x, y)` in `[-1, 1]`.
+fn monomials(x: f64, y: f64, degree: usize, out: &mut Vec<f64>) {
+    out.clear();
+    for total in 0..=degree {
+        for j in 0..=total {
+            out.push(x.powi((total - j) as i32) * y.powi(j as i32));
+        }
+    }
+}
+
+/// Solves the symmetric positive (semi)definite system `a x = b` (`n x n`, row-major) by
+/// Gaussian elimination with partial pivoting; `None` when singular.
+fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[i * n + c].abs().total_cmp(&a[j * n + c].abs()))?;
+        if a[p * n + c].abs() < 1e-12 {
+            return None;
+        }
+        if p != c {
+            for k in 0..n {
+                a.swap(p * n + k, c * n + k);
+            }
+            b.swap(p, c);
+        }
+        for i in c + 1..n {
+            let f = a[i * n + c] / a[c * n + c];
+            for k in c..n {
+                a[i * n + k] -= f * a[c * n + k];
+            }
+            b[i] -= f * b[c];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for c in (0..n).rev() {
+        let s: f64 = (c + 1..n).map(|k| a[c * n + k] * x[k]).sum();
+        x[c] = (b[c] - s) / a[c * n + c];
+    }
+    Some(x)
+}
+
+/// Fits `sum c_ij x^i y^j` (`i + j <= degree`, coordinates scaled to `[-1, 1]`) to the pixels of
+/// `z` where `use_pixel` holds, by least squares; returns the fitted surface, or `None` when the
+/// pixels do not determine it.
+pub fn fit_polynomial(
+    z: &Array2<f32>,
+    degree: usize,
+    use_pixel: impl Fn(usize, usize) -> bool,
+) -> Option<Array2<f64>> {
+    let (h, w) = z.dim();
+    let sx = |x: usize| {
+        if w > 1 {
+            2.0 * x as f64 / (w - 1) as f64 - 1.0
+        } else {
+            0.0
+        }
+    };
+    let sy = |y: usize| {
+        if h > 1 {
+            2.0 * y as f64 / (h - 1) as f64 - 1.0
+        } else {
+            0.0
+        }
+    };
+    let n = (degree + 1) * (degree + 2) / 2;
+    let (mut ata, mut atb) = (vec![0.0; n * n], vec![0.0; n]);
+    let mut m = Vec::with_capacity(n);
+    for ((y, x), &v) in z.indexed_iter() {
+        if !use_pixel(y, x) {
+            continue;
+        }
+        monomials(sx(x), sy(y), degree, &mut m);
+        for i in 0..n {
+            atb[i] += m[i] * v as f64;
+            for j in 0..n {
+                ata[i * n + j] += m[i] * m[j];
+            }
+        }
+    }
+    let c = solve(ata, atb, n)?;
+    Some(Array2::from_shape_fn((h, w), |(y, x)| {
+        let mut mm = Vec::with_capacity(n);
+        monomials(sx(x), sy(y), degree, &mut mm);
+        mm.iter().zip(&c).map(|(a, b)| a * b).sum()
+    }))
+}
+
+/// Refits of [`flatten_background`]: the matrix is re-chosen from the residual this many times.
+pub const BACKGROUND_REFITS: usize = 3;
+
+/// Flat-field correction of a smooth background: a polynomial of `degree` is fitted to the
+/// matrix pixels (all pixels first, then, [`BACKGROUND_REFITS`] times, those on the matrix side
+/// of Otsu's threshold of the residual: below it, or above it with `invert`, the phase being
+/// dark), subtracted, and its mean added back. Particles of any size survive, unlike a top-hat
+/// of a fixed radius. Returns the corrected field, or `None` when the fit is undetermined.
+pub fn flatten_background(z: &Array2<f32>, degree: usize, invert: bool) -> Option<Array2<f32>> {
+    let mut fit = fit_polynomial(z, degree, |_, _| true)?;
+    for _ in 0..BACKGROUND_REFITS {
+        let residual = Array2::from_shape_fn(z.dim(), |p| (z[p] as f64 - fit[p]) as f32);
+        let Ok(t) = otsu(&residual) else { break };
+        let matrix = |y: usize, x: usize| {
+            let r = residual[[y, x]] as f64;
+            if invert {
+                r > t
+            } else {
+                r <= t
+            }
+        };
+        fit = fit_polynomial(z, degree, matrix)?;
+    }
+    let mean = fit.mean()?;
+    Some(Array2::from_shape_fn(z.dim(), |p| {
+        (z[p] as f64 - fit[p] + mean) as f32
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn reflection_repeats_the_edge_sample() {
+        let idx: Vec<usize> = (-4..8).map(|i| reflect(i, 4)).collect();
+        assert_eq!(idx, [3, 2, 1, 0, 0, 1, 2, 3, 3, 2, 1, 0]);
+    }
+
+    /// Against the 2D convolution with the outer product of the kernel, summed pixel by pixel.
+    #[test]
+    fn gaussian_equals_the_brute_force_convolution() {
+        let mut st = 3u64;
+        for (h, w, sigma) in [(7, 9, 0.7), (12, 5, 1.5), (1, 6, 1.0), (20, 20, 2.3)] {
+            let z = Array2::from_shape_fn((h, w), |_| (255.0 * lcg(&mut st)) as f32);
+            let k = kernel(sigma);
+            let r = (k.len() / 2) as isize;
+            let g = gaussian(&z, sigma);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut s = 0.0;
+                    for (a, ka) in k.iter().enumerate() {
+                        for (b, kb) in k.iter().enumerate() {
+                            let yy = reflect(y as isize + a as isize - r, h);
+                            let xx = reflect(x as isize + b as isize - r, w);
+                            s += ka * kb * z[[yy, xx]] as f64;
+                        }
+                    }
+                    assert!(
+                        (g[[y, x]] as f64 - s).abs() < 1e-3,
+                        "{h}x{w} s{sigma} at {y},{x}"
+                    );
+                }
+            }
+            // Normalised: the mean of a constant field is kept exactly.
+            let c = gaussian(&Array2::from_elem((h, w), 42.0f32), sigma);
+            assert!(c.iter().all(|&v| (v - 42.0).abs() < 1e-4));
+        }
+    }
+
+    #[test]
+    fn a_polynomial_background_is_removed_and_the_particles_kept() {
+        // Matrix 100 + a degree-2 gradient (x, y in [-1, 1]) of 140 grey levels; bright squares
+        // of +90 of 4 to 30 pixels a side.
+        let (h, w) = (96, 128);
+        let bg = |y: usize, x: usize| {
+            let (xs, ys) = (2.0 * x as f64 / 127.0 - 1.0, 2.0 * y as f64 / 95.0 - 1.0);
+            100.0 + 40.0 * xs + 30.0 * ys + 8.0 * xs * ys + 7.0 * xs * xs
+        };
+        let mut z = Array2::from_shape_fn((h, w), |(y, x)| bg(y, x) as f32);
+        let mut truth = 0usize;
+        for (y0, x0, side) in [
+            (5, 5, 4),
+            (20, 40, 30),
+            (60, 10, 12),
+            (70, 90, 20),
+            (10, 100, 6),
+        ] {
+            for y in y0..y0 + side {
+                for x in x0..x0 + side {
+                    z[[y, x]] += 90.0;
+                    truth += 1;
+                }
+            }
+        }
+        let flat = flatten_background(&z, 2, false).unwrap();
+        // The matrix is flat to rounding and the squares stand 90 above it.
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for ((y, x), &v) in flat.indexed_iter() {
+            if (z[[y, x]] as f64 - bg(y, x)).abs() < 1.0 {
+                lo = lo.min(v as f64);
+                hi = hi.max(v as f64);
+            }
+        }
+        assert!(hi - lo < 1e-3, "matrix spread {}", hi - lo);
+        let t = otsu(&flat).unwrap();
+        let phase = flat.iter().filter(|&&v| v as f64 > t).count();
+        assert_eq!(phase, truth);
+        // Without the correction, one threshold cannot separate them: the gradient (140
+        // levels) exceeds the phase contrast (90).
+        let t_raw = otsu(&z).unwrap();
+        let raw = z.iter().filter(|&&v| v as f64 > t_raw).count();
+        assert_ne!(raw, truth);
+    }
+
+    #[test]
+    fn an_undetermined_fit_is_none() {
+        let z = Array2::from_elem((1, 1), 5.0f32);
+        assert!(fit_polynomial(&z, 2, |_, _| true).is_none());
+        assert!(fit_polynomial(&z, 0, |_, _| true).is_some());
+    }
+}
