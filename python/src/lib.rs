@@ -349,7 +349,7 @@ fn phase(
         phase_analysis_with_mask, PhaseOptions, PhaseThreshold, Preprocess,
     };
     let z = image.as_array().to_owned();
-    let bad = |what: &str| move |e: String| PyValueError::new_err(format!("{what} {e}"));
+    let bad = |what: &'static str| move |e: String| PyValueError::new_err(format!("{what} {e}"));
     let options = PhaseOptions {
         threshold: threshold
             .parse::<PhaseThreshold>()

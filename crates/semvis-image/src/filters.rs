@@ -34,7 +34,7 @@ fn kernel(sigma: f64) -> Vec<f64> {
 /// columns), edges reflected, sums in f64: `O(sigma)` per pixel.
 pub fn gaussian(z: &Array2<f32>, sigma: f64) -> Array2<f32> {
     let (h, w) = z.dim();
-    if h == 0 || w == 0 || !(sigma > 0.0) {
+    if h == 0 || w == 0 || sigma.is_nan() || sigma <= 0.0 {
         return z.clone();
     }
     let k = kernel(sigma);
