@@ -331,27 +331,31 @@ pub fn phase_overlay(
             Some(((length_m / p * k as f64).round() as i32, label))
         });
         if let Some((px, label)) = bar.filter(|(px, _)| *px >= 4 && rows * k >= 40) {
-            // White on a black box, at the bottom left, readable over any grey level.
-            let (x0, y1) = (10, fh as i32 - 10);
-            root.draw(&Rectangle::new(
-                [(x0 - 4, y1 - 30), (x0 + px.max(60) + 4, y1 + 4)],
-                BLACK.filled(),
-            ))
-            .map_err(s)?;
-            root.draw(&Rectangle::new(
-                [(x0, y1 - 6), (x0 + px, y1)],
-                WHITE.filled(),
-            ))
-            .map_err(s)?;
-            root.draw(&Text::new(
-                label,
-                (x0, y1 - 26),
-                ("sans-serif", 16).into_font().color(&WHITE),
-            ))
-            .map_err(s)?;
+            draw_scale_bar(root, (10, fh as i32 - 10), px, label)?;
         }
         Ok(())
     })
+}
+
+/// A scale bar `px` pixels long ending at the bottom left corner `(x0, y1)` and its label above
+/// it, white on a black box that holds both: readable over any grey level.
+fn draw_scale_bar(root: &Area, (x0, y1): (i32, i32), px: i32, label: String) -> DrawResult {
+    root.draw(&Rectangle::new(
+        [(x0 - 4, y1 - 30), (x0 + px.max(60) + 4, y1 + 4)],
+        BLACK.filled(),
+    ))
+    .map_err(s)?;
+    root.draw(&Rectangle::new(
+        [(x0, y1 - 6), (x0 + px, y1)],
+        WHITE.filled(),
+    ))
+    .map_err(s)?;
+    root.draw(&Text::new(
+        label,
+        (x0, y1 - 26),
+        ("sans-serif", 16).into_font().color(&WHITE),
+    ))
+    .map_err(s)
 }
 
 /// A scale bar for a field `width_m` wide: the largest 1, 2 or 5 times a power of ten not above a
@@ -447,24 +451,8 @@ pub fn network_overlay(
             Some(((length_m / p * k).round() as i32, label))
         });
         if let Some((px, label)) = bar.filter(|(px, _)| *px >= 4) {
-            // White on a black outline, at the bottom left, readable over any grey level.
             let (x0, y1) = (ox as i32 + 10, oy as i32 + img_h as i32 - 10);
-            root.draw(&Rectangle::new(
-                [(x0 - 2, y1 - 8), (x0 + px + 2, y1 + 2)],
-                BLACK.filled(),
-            ))
-            .map_err(s)?;
-            root.draw(&Rectangle::new(
-                [(x0, y1 - 6), (x0 + px, y1)],
-                WHITE.filled(),
-            ))
-            .map_err(s)?;
-            root.draw(&Text::new(
-                label,
-                (x0, y1 - 26),
-                ("sans-serif", 16).into_font().color(&WHITE),
-            ))
-            .map_err(s)?;
+            draw_scale_bar(root, (x0, y1), px, label)?;
         }
         root.draw(&Text::new(
             title.to_string(),

@@ -22,6 +22,7 @@ from . import _native
 
 __all__ = [
     "__version__",
+    "__commit__",
     "Micrograph",
     "HeightField",
     "Network",
@@ -37,6 +38,8 @@ __all__ = [
 ]
 
 __version__: str = _native.version()
+#: The git commit semvis was built from (``unknown`` outside a git checkout).
+__commit__: str = _native.commit()
 
 #: Images declaring more pixels than this are refused unless ``max_pixels`` says otherwise.
 DEFAULT_MAX_PIXELS: int = 134_217_728

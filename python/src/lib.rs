@@ -470,6 +470,12 @@ fn version() -> &'static str {
     semvis::VERSION
 }
 
+/// The git commit of the build (`unknown` outside a git checkout).
+#[pyfunction]
+fn commit() -> &'static str {
+    semvis::COMMIT
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_micrograph, m)?)?;
@@ -486,5 +492,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(layered_options, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(commit, m)?)?;
     Ok(())
 }

@@ -344,7 +344,9 @@ def test_version_matches_the_crates():
     manifest = (ROOT / "Cargo.toml").read_text()
     line = next(l for l in manifest.splitlines() if l.startswith("version = "))
     assert semvis.__version__ == line.split('"')[1]
-    assert cli("--version").stdout.strip() == f"semvis {semvis.__version__}"
+    # The same build: the command line names the commit the extension was built from.
+    expected = f"semvis {semvis.__version__} (commit {semvis.__commit__})"
+    assert cli("--version").stdout.strip() == expected
 
 
 def test_the_worked_example_runs(tmp_path):

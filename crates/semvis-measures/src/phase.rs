@@ -701,17 +701,15 @@ fn nearest_neighbour_mean(points: &[(f64, f64)]) -> Option<f64> {
 mod tests {
     use super::*;
 
-    /// A small deterministic generator (the tests' own; any i.i.d. source would do).
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64
+    /// Uniform deviates in [0, 1) of a seeded ChaCha stream.
+    fn uniform(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+        use rand::Rng;
+        rng.gen::<f64>()
     }
 
     /// A gaussian deviate from two of the tests' uniforms (Box-Muller).
-    fn normal(st: &mut u64) -> f64 {
-        let (u, v) = (lcg(st).max(1e-300), lcg(st));
+    fn normal(st: &mut rand_chacha::ChaCha8Rng) -> f64 {
+        let (u, v) = (uniform(st).max(1e-300), uniform(st));
         (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
     }
 
@@ -720,7 +718,7 @@ mod tests {
         // 3 % of discs (radius 5) of +90 over a matrix of 80 with a gradient of 40 % of the
         // contrast and gaussian noise of sd 18 (CNR 5): the artefacts of carbide micrographs.
         let (h, w) = (192, 256);
-        let mut st = 9u64;
+        let mut st = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(9);
         let mut truth = Array2::from_elem((h, w), false);
         let centres = [
             (30, 40),
@@ -800,7 +798,7 @@ mod tests {
 
     #[test]
     fn fragility_is_warned_on_noise_and_not_on_a_clean_field() {
-        let mut st = 1u64;
+        let mut st = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
         // Clean: matrix 80 and 12 squares of 170 (about 15 %), each pixel +-3 of its level.
         let mut clean = Array2::from_shape_fn((120, 160), |_| 80.0f32);
         for k in 0..12 {
@@ -811,12 +809,12 @@ mod tests {
                 }
             }
         }
-        clean.mapv_inplace(|v| v + (6.0 * lcg(&mut st) - 3.0) as f32);
+        clean.mapv_inplace(|v| v + (6.0 * uniform(&mut st) - 3.0) as f32);
         let r = phase_analysis(&clean, None, &PhaseOptions::default()).unwrap();
         assert_eq!(r.particles.count, 12);
         assert!(r.warnings.is_empty(), "{:?}", r.warnings);
         // Noise alone: Otsu splits its one mode; a high threshold leaves thousands of specks.
-        let noise = Array2::from_shape_fn((120, 160), |_| (255.0 * lcg(&mut st)) as f32);
+        let noise = Array2::from_shape_fn((120, 160), |_| (255.0 * uniform(&mut st)) as f32);
         let r = phase_analysis(&noise, None, &PhaseOptions::default()).unwrap();
         assert!(
             r.warnings.iter().any(|w| w.contains("on a mode")),
@@ -837,7 +835,7 @@ mod tests {
         let crowd = Array2::from_shape_fn((50, 200), |(_, x)| match x % 10 {
             0 => 0.0,
             1 => 255.0,
-            _ => (49.0 + 2.0 * lcg(&mut st)) as f32,
+            _ => (49.0 + 2.0 * uniform(&mut st)) as f32,
         });
         let at50 = PhaseOptions {
             threshold: PhaseThreshold::Value(50.0),
