@@ -763,7 +763,7 @@ def python_field(quick):
 
 
 def bench_python(cfg):
-    """The issue's goal "calling semvis.network from Python costs at most 5 % more than the library
+    """The goal "calling semvis.network from Python costs at most 5 % more than the library
     call on a 6000-node network": the library (peers.rs: node set + Terrain + counts_with, in
     process) against the package's call timed in the Python process (py_network.py), fresh
     processes alternating, on the same .npy field, seed and algorithm (auto)."""
@@ -842,7 +842,7 @@ def python_report():
     if not rows:
         return []
     out = ["", "## Python package", "",
-           "The issue's goal: calling `semvis.network` from Python costs at most 5 % more than the "
+           "The goal: calling `semvis.network` from Python costs at most 5 % more than the "
            "library call on a 6000-node network. Both sides read the same float32 .npy field (the "
            "`network` group's random-6000 micrograph, made once into work/ by the package's reader) "
            "in a fresh process per run, alternating (library, then the Python sides, in every "

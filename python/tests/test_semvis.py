@@ -273,7 +273,7 @@ def test_analyze_equals_the_cli_features(tmp_path):
 
 
 def test_options_typed_beat_the_preset_even_when_equal_to_the_default(tmp_path):
-    # The case: resample 256 and random:1000 are the built-in defaults, and still beat
+    # Typed equal to the built-in defaults (resample 256, random:1000), they still beat
     # the article preset's 16 and all, on both front ends.
     one = MICROGRAPHS / "fbm_h030_256x192_8bit_zeissbar.tif"
     cli("analyze", str(one), "--out", str(tmp_path / "cli"), "--preset", "article",

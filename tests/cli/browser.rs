@@ -289,7 +289,7 @@ fn file_url(p: &Path) -> String {
     format!("file://{}", semvis::report::url_path(abs.to_str().unwrap()))
 }
 
-/// The names of the issue: quotes of both kinds, `#`, `%`, spaces, non-ASCII, bytes that are
+/// Hostile names: quotes of both kinds, `#`, `%`, spaces, non-ASCII, bytes that are
 /// not UTF-8, markup.
 pub(crate) fn hostile_batch(dir: &Path) -> PathBuf {
     use std::os::unix::ffi::OsStrExt;
