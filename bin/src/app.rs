@@ -112,7 +112,12 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Heightfield(args) => cmd::heightfield::run(args),
         Command::Hurst(args) => cmd::hurst::run(args),
         Command::Fractal(args) => cmd::fractal::run(args),
-        Command::Phase(args) => cmd::phase::run(args),
+        Command::Phase(args) => cmd::phase::run(
+            args,
+            matches
+                .subcommand_matches("phase")
+                .expect("the phase subcommand was parsed"),
+        ),
         Command::Network(args) => cmd::network::run(args),
         Command::Vg1d(args) => cmd::vg1d::run(args),
         Command::Analyze(args) => cmd::analyze::run(

@@ -286,6 +286,11 @@ def test_options_typed_beat_the_preset_even_when_equal_to_the_default(tmp_path):
     assert cli_params == py_params
     assert cli_params["resample"] == 256
     assert cli_params["nodes"] == "random:1000"
+    # The carbide preset's filters, one of them typed back to its default.
+    semvis.analyze(one, preset="carbide", min_area=0, out=tmp_path / "carbide")
+    carbide = json.loads((tmp_path / "carbide" / name).read_text())["parameters"]
+    assert carbide["background"] == "poly:2" and carbide["fill_holes"] is True
+    assert "min_area" not in carbide
     # Untyped options keep the preset's: the article's all-node network at 16 pixels.
     semvis.analyze(one, preset="article", out=tmp_path / "plain")
     plain = json.loads((tmp_path / "plain" / name).read_text())["parameters"]

@@ -2,6 +2,7 @@
 
 use semvis_fractal::SeriesKind;
 use semvis_image::CropSpec;
+use semvis_measures::phase::{Background, Denoise, Preprocess};
 use semvis_visibility::nodes::NodeSpec;
 use semvis_visibility::Criterion;
 use serde::{Deserialize, Serialize};
@@ -61,6 +62,24 @@ pub struct AnalyzeOptions {
         skip_serializing_if = "MaxWindow::is_quarter_series"
     )]
     pub hurst_max_window: MaxWindow,
+    /// Flat-field correction before the phase's threshold (`none`, `poly:K`). Default none (not
+    /// written into the JSON then, so earlier results keep their hash).
+    #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
+    pub background: Background,
+    /// Denoising before the phase's threshold (`none`, `gaussian:SIGMA`). Default none.
+    #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
+    pub denoise: Denoise,
+    /// Fill holes in the phase's particles. Default false.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub fill_holes: bool,
+    /// Remove phase particles smaller than this many pixels (0: keep all). Default 0.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub min_area: usize,
+}
+
+/// Whether `v` is its type's default (an option left out of the JSON).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// The largest window of the Hurst fits.
@@ -138,12 +157,16 @@ impl Default for AnalyzeOptions {
             figure_lattice: 12,
             edges: false,
             hurst_max_window: MaxWindow::QuarterSeries,
+            background: Background::None,
+            denoise: Denoise::None,
+            fill_holes: false,
+            min_area: 0,
         }
     }
 }
 
 /// The named option sets of `semvis analyze --preset`.
-pub const PRESETS: [&str; 2] = ["default", "article"];
+pub const PRESETS: [&str; 3] = ["default", "article", "carbide"];
 
 impl AnalyzeOptions {
     /// The article's features, x3, x4 and x5, as its text and tables best support them (the
@@ -160,12 +183,39 @@ impl AnalyzeOptions {
         }
     }
 
+    /// The carbide recipe: the defaults, and the phase measured after a degree-2 polynomial
+    /// background is fitted to the matrix and removed (illumination gradients, vignetting; keeps
+    /// particles of any size), Gaussian denoising of 1 pixel (shot noise), holes filled and
+    /// particles below 3 pixels dropped (specks of noise). For well-lit, low-noise micrographs it
+    /// changes little; not for phases whose particles are 1-2 pixels across (they are smoothed
+    /// away), nor for backgrounds that vary faster than a quadratic.
+    pub fn carbide() -> Self {
+        AnalyzeOptions {
+            background: Background::Poly(2),
+            denoise: Denoise::Gaussian(1.0),
+            fill_holes: true,
+            min_area: 3,
+            ..AnalyzeOptions::default()
+        }
+    }
+
     /// The options of a preset by name (see [`PRESETS`]).
     pub fn preset(name: &str) -> Option<Self> {
         match name {
             "default" => Some(AnalyzeOptions::default()),
             "article" => Some(AnalyzeOptions::article()),
+            "carbide" => Some(AnalyzeOptions::carbide()),
             _ => None,
+        }
+    }
+
+    /// The phase's filters (see [`semvis_measures::phase::Preprocess`]).
+    pub fn preprocess(&self) -> Preprocess {
+        Preprocess {
+            background: self.background,
+            denoise: self.denoise,
+            fill_holes: self.fill_holes,
+            min_area_px: self.min_area,
         }
     }
 
@@ -197,7 +247,7 @@ impl AnalyzeOptions {
 
 /// The options' names, as in the result JSON and [`AnalyzeOptions::layered`] (the command
 /// line's flags with `_` for `-`; `pixel_size_m` is `--pixel-size`, `hurst_as` is `--as`).
-pub const OPTION_NAMES: [&str; 16] = [
+pub const OPTION_NAMES: [&str; 20] = [
     "nodes",
     "resample",
     "crop",
@@ -214,9 +264,33 @@ pub const OPTION_NAMES: [&str; 16] = [
     "figure_lattice",
     "edges",
     "hurst_max_window",
+    "background",
+    "denoise",
+    "fill_holes",
+    "min_area",
 ];
 
 impl AnalyzeOptions {
+    /// Every option by its name in [`OPTION_NAMES`], with the values the result JSON leaves out
+    /// at their defaults (the largest Hurst window, the phase's filters) filled in.
+    pub fn to_json_map(&self) -> serde_json::Map<String, serde_json::Value> {
+        use serde_json::Value;
+        let Value::Object(mut m) = serde_json::to_value(self).expect("options serialise") else {
+            unreachable!("options serialise to an object")
+        };
+        let fill: [(&str, Value); 5] = [
+            ("hurst_max_window", self.hurst_max_window.to_string().into()),
+            ("background", self.background.to_string().into()),
+            ("denoise", self.denoise.to_string().into()),
+            ("fill_holes", self.fill_holes.into()),
+            ("min_area", self.min_area.into()),
+        ];
+        for (k, v) in fill {
+            m.entry(k).or_insert(v);
+        }
+        m
+    }
+
     /// The one precedence rule of options, shared by the command line and the Python package:
     /// the options the user gave (`given`, by [`OPTION_NAMES`], values as in the result JSON,
     /// `resample` 0 for full resolution) beat the preset's, whatever their value (an option
@@ -420,9 +494,10 @@ mod tests {
         let o = AnalyzeOptions::layered("article", &given(&[("resample", json!(0))])).unwrap();
         assert_eq!((o.resample, o.nodes), (None, NodeSpec::All));
         // Every option name is accepted with its default's JSON value.
-        let d = serde_json::to_value(AnalyzeOptions::default()).unwrap();
+        let d = AnalyzeOptions::default().to_json_map();
+        assert_eq!(d.len(), OPTION_NAMES.len());
         for name in OPTION_NAMES {
-            let v = d.get(name).cloned().unwrap_or(json!("quarter-series"));
+            let v = d[name].clone();
             let o = AnalyzeOptions::layered("default", &given(&[(name, v)])).unwrap();
             assert_eq!(o, AnalyzeOptions::default(), "{name}");
         }

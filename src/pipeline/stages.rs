@@ -12,7 +12,9 @@ use semvis_fractal::{
 };
 use semvis_image::{height_field_from_bytes, read_image_bytes, HeightField, ReadOptions};
 use semvis_measures::particles::LabelledParticles;
-use semvis_measures::phase::{phase_analysis, PhaseOptions, PhaseReport, PhaseThreshold};
+use semvis_measures::phase::{
+    phase_analysis_with_mask, PhaseOptions, PhaseReport, PhaseThreshold, Preprocess,
+};
 use semvis_measures::triads::undirected_census_from_triangles;
 use semvis_measures::{extreme_number, measure, ExtremeNumber};
 use semvis_visibility::graph::Csr;
@@ -130,7 +132,8 @@ fn run_stages(
     // measures.
     stage.set(Stage::Measures);
     let t = Instant::now();
-    let phase = phase_stage(&field, options, fractal.box_threshold).map_err(at(Stage::Measures))?;
+    let (phase, phase_pixels) =
+        phase_stage(&field, options, fractal.box_threshold).map_err(at(Stage::Measures))?;
     image.warnings.extend(phase.warnings.iter().cloned());
     timings.measures_s += t.elapsed().as_secs_f64();
 
@@ -139,9 +142,7 @@ fn run_stages(
     let (figure_files, edge_list, particles_file) = match out {
         Some(place) => {
             // The particles as counted, for the table and the overlay.
-            let mask =
-                semvis_measures::phase::phase_mask(&field.heights, &phase.thresholds, phase.invert);
-            let table = semvis_measures::particles::particle_table(&mask);
+            let table = semvis_measures::particles::particle_table(&phase_pixels);
             let file_name = format!("{}.particles.csv", place.stem);
             let file = place.dir.join(&file_name);
             let rows = super::particles::particle_rows(name, field.pixel_size_m, &table.particles);
@@ -271,23 +272,33 @@ pub fn measures_stage(
 }
 
 /// Phase: area fraction, E562 point count and particles of the bright phase (dark with
-/// `invert`) of the full-resolution field, binarised as box counting binarised it: at
-/// `box_threshold`, the threshold the fractal stage used (Otsu's unless one was given), so the
-/// histogram is not built twice.
+/// `invert`) of the full-resolution field, and its pixels as counted. Without filters it is
+/// binarised as box counting binarised it: at `box_threshold`, the threshold the fractal stage
+/// used (Otsu's unless one was given), so the histogram is not built twice; with the phase's
+/// filters ([`AnalyzeOptions::preprocess`]) at the given threshold, else Otsu's of the filtered
+/// field.
 pub fn phase_stage(
     field: &HeightField,
     options: &AnalyzeOptions,
     box_threshold: Option<f64>,
-) -> Result<PhaseReport, String> {
-    let threshold = box_threshold
+) -> Result<(PhaseReport, ndarray::Array2<bool>), String> {
+    let preprocess = options.preprocess();
+    let shared = if preprocess == Preprocess::default() {
+        box_threshold
+    } else {
+        None
+    };
+    let threshold = shared
         .or(options.threshold)
         .map_or(PhaseThreshold::Otsu, PhaseThreshold::Value);
     let phase_options = PhaseOptions {
         threshold,
         invert: options.invert,
-        ..PhaseOptions::default()
+        grid: None,
+        preprocess,
     };
-    phase_analysis(&field.heights, field.pixel_size_m, &phase_options).map_err(|e| e.to_string())
+    phase_analysis_with_mask(&field.heights, field.pixel_size_m, &phase_options)
+        .map_err(|e| e.to_string())
 }
 
 /// Fractal: the article's 3D Hurst method on the rows laid end to end (calibrated R/S, DFA-1,

@@ -410,3 +410,100 @@ fn denoising_and_a_background_fit_recover_a_noisy_micrograph_the_plain_threshold
     assert_eq!(bad.status.code(), Some(1));
     assert!(stderr(&bad).contains("gaussian:SIGMA"), "{}", stderr(&bad));
 }
+
+#[test]
+fn the_carbide_preset_is_the_recipe_in_phase_and_analyze_and_typed_flags_beat_it() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    let out = run(&[
+        "synth",
+        s(&input),
+        "--carbides",
+        "0.03",
+        "--seed",
+        "2",
+        "--noise",
+        "0.2",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let image = input.join("carbides_0.03_s2.tif");
+    let flags = [
+        "--background",
+        "poly:2",
+        "--denoise",
+        "gaussian:1",
+        "--fill-holes",
+        "--min-area",
+        "3",
+    ];
+    let mut explicit = vec!["phase", s(&image), "--json"];
+    explicit.extend(flags);
+    let by_flags = json_of(&run(&explicit));
+    let by_preset = json_of(&run(&["phase", s(&image), "--json", "--preset", "carbide"]));
+    assert_eq!(by_preset, by_flags);
+    // analyze: the same phase, recorded as the carbide protocol.
+    let out_dir = dir.path().join("out");
+    let args = [
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out_dir),
+        "--preset",
+        "carbide",
+    ];
+    // (The network's default options: any other is another protocol.)
+    let r = run(&[&args[..], &["-q"]].concat());
+    assert!(r.status.success(), "{}", stderr(&r));
+    let rec: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("carbides_0.03_s2.tif.json")).unwrap())
+            .unwrap();
+    let p = &rec["parameters"];
+    assert_eq!(
+        (
+            &p["background"],
+            &p["denoise"],
+            &p["fill_holes"],
+            &p["min_area"]
+        ),
+        (
+            &serde_json::json!("poly:2"),
+            &serde_json::json!("gaussian:1"),
+            &serde_json::json!(true),
+            &serde_json::json!(3)
+        )
+    );
+    let phase = &rec["result"]["phase"];
+    assert_eq!(phase["area_fraction"], by_flags["area_fraction"]);
+    assert_eq!(phase["particles"], by_flags["particles"]);
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("features.csv.protocol.json")).unwrap())
+            .unwrap();
+    assert_eq!(sidecar["protocol"], "carbide");
+    // A filter typed at its default beats the preset: no minimum area, another protocol.
+    let out2 = dir.path().join("out2");
+    let r = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out2),
+        "--preset",
+        "carbide",
+        "--min-area",
+        "0",
+        "-q",
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let rec: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out2.join("carbides_0.03_s2.tif.json")).unwrap())
+            .unwrap();
+    assert!(
+        rec["parameters"].get("min_area").is_none(),
+        "{}",
+        rec["parameters"]
+    );
+    assert_eq!(rec["parameters"]["background"], "poly:2");
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out2.join("features.csv.protocol.json")).unwrap())
+            .unwrap();
+    assert!(sidecar["protocol"].as_str().unwrap().starts_with("custom-"));
+}

@@ -3,6 +3,7 @@
 use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
+use semvis::measures::phase::{Background, Denoise};
 use semvis::pipeline::{
     analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
     OptionError, Outcome, Progress, ShardSpec, PRESETS,
@@ -116,11 +117,26 @@ pub struct Args {
     /// or a number of samples.
     #[arg(long, default_value_t = AnalyzeOptions::default().hurst_max_window, value_name = "W")]
     pub hurst_max_window: MaxWindow,
-    /// Start from a named option set: default, or article (the article's x3, x4, x5: the all-node
-    /// network of the micrograph averaged to a 16-pixel longer side; see README).
+    /// Start from a named option set: default; article (the article's x3, x4, x5: the all-node
+    /// network of the micrograph averaged to a 16-pixel longer side); or carbide (the phase
+    /// measured after --background poly:2 --denoise gaussian:1 --fill-holes --min-area 3; see
+    /// README).
     /// Options typed on the command line override the preset's, even when equal to the default.
     #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
     pub preset: String,
+    /// The phase (area fraction, particles): flat-field correction before its threshold, none or
+    /// poly:K (a polynomial of degree K, 1-4, fitted to the matrix and removed).
+    #[arg(long, default_value_t = AnalyzeOptions::default().background, value_name = "SPEC")]
+    pub background: Background,
+    /// The phase: denoising before its threshold, none or gaussian:SIGMA (pixels).
+    #[arg(long, default_value_t = AnalyzeOptions::default().denoise, value_name = "SPEC")]
+    pub denoise: Denoise,
+    /// The phase: fill holes in its particles.
+    #[arg(long)]
+    pub fill_holes: bool,
+    /// The phase: drop particles smaller than this many pixels.
+    #[arg(long, default_value_t = AnalyzeOptions::default().min_area, value_name = "PX")]
+    pub min_area: usize,
     /// Recompute images even when their result exists for the same parameters.
     #[arg(long)]
     pub force: bool,
@@ -145,7 +161,7 @@ fn usage(e: &OptionError) -> String {
 
 /// The arguments of [`Args`] that are analyze options, with their names in
 /// [`semvis::pipeline::OPTION_NAMES`].
-const OPTION_ARGS: [(&str, &str); 16] = [
+const OPTION_ARGS: [(&str, &str); 20] = [
     ("nodes", "nodes"),
     ("resample", "resample"),
     ("crop", "crop"),
@@ -162,6 +178,10 @@ const OPTION_ARGS: [(&str, &str); 16] = [
     ("figure_lattice", "figure_lattice"),
     ("edges", "edges"),
     ("hurst_max_window", "hurst_max_window"),
+    ("background", "background"),
+    ("denoise", "denoise"),
+    ("fill_holes", "fill_holes"),
+    ("min_area", "min_area"),
 ];
 
 impl Args {
@@ -169,15 +189,11 @@ impl Args {
     /// equal to its default counts too) over the preset's, by the library's one rule
     /// ([`AnalyzeOptions::layered`]).
     fn options(&self, matches: &clap::ArgMatches) -> Result<AnalyzeOptions, OptionError> {
-        let given = serde_json::to_value(self.given()).expect("options serialise");
+        let given = self.given().to_json_map();
         let mut typed = serde_json::Map::new();
         for (arg, option) in OPTION_ARGS {
             if matches.value_source(arg) == Some(clap::parser::ValueSource::CommandLine) {
-                // The JSON leaves out the default largest window; name it.
-                let value = given.get(option).cloned().unwrap_or_else(|| {
-                    serde_json::Value::String(self.hurst_max_window.to_string())
-                });
-                typed.insert(option.to_string(), value);
+                typed.insert(option.to_string(), given[option].clone());
             }
         }
         AnalyzeOptions::layered(&self.preset, &typed)
@@ -206,6 +222,10 @@ impl Args {
             figure_lattice: self.figure_lattice,
             edges: self.edges,
             hurst_max_window: self.hurst_max_window,
+            background: self.background,
+            denoise: self.denoise,
+            fill_holes: self.fill_holes,
+            min_area: self.min_area,
         }
     }
 }

@@ -7,7 +7,7 @@ use semvis::measures::particles::particle_table;
 use semvis::measures::phase::{
     phase_analysis_with_mask, Background, Denoise, PhaseOptions, PhaseThreshold, Preprocess,
 };
-use semvis::pipeline::{particle_rows, particles_csv};
+use semvis::pipeline::{particle_rows, particles_csv, AnalyzeOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -43,6 +43,11 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Start from a named recipe: default (no filters) or carbide (--background poly:2 --denoise
+    /// gaussian:1 --fill-holes --min-area 3, as `analyze --preset carbide`); filter flags typed
+    /// on the command line beat it.
+    #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(["default", "carbide"]))]
+    pub preset: String,
     /// Flat-field correction before the threshold: none, or poly:K (a polynomial of degree K,
     /// 1-4, fitted to the matrix pixels and subtracted; does not cap particle size).
     #[arg(long, default_value_t = Background::None, value_name = "SPEC")]
@@ -76,7 +81,37 @@ fn parse_grid(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-pub fn run(args: Args) -> Result<ExitCode> {
+/// The filters: the preset's, with each filter flag typed on the command line in its place.
+fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Preprocess {
+    let base = AnalyzeOptions::preset(&args.preset)
+        .expect("clap checked the name")
+        .preprocess();
+    let typed = |id: &str| matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
+    Preprocess {
+        background: if typed("background") {
+            args.background
+        } else {
+            base.background
+        },
+        denoise: if typed("denoise") {
+            args.denoise
+        } else {
+            base.denoise
+        },
+        fill_holes: if typed("fill_holes") {
+            args.fill_holes
+        } else {
+            base.fill_holes
+        },
+        min_area_px: if typed("min_area") {
+            args.min_area
+        } else {
+            base.min_area_px
+        },
+    }
+}
+
+pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
     let read = ReadOptions {
         page: args.page,
         crop: args.crop,
@@ -93,12 +128,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         threshold: args.threshold,
         invert: args.invert,
         grid: args.grid,
-        preprocess: Preprocess {
-            background: args.background,
-            denoise: args.denoise,
-            fill_holes: args.fill_holes,
-            min_area_px: args.min_area,
-        },
+        preprocess: preprocess(&args, matches),
     };
     let (r, mask) = phase_analysis_with_mask(&field.heights, field.pixel_size_m, &options)
         .with_context(|| name.clone())?;
