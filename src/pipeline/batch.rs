@@ -658,9 +658,9 @@ fn run_one(
     })
 }
 
-/// The particle tables `<name>.particles.csv` of `names` (in that order) as one table; an image
-/// without one (analysed by a build before particle tables) adds no rows.
-fn joined_particles(out_dir: &Path, names: &[&str]) -> Vec<u8> {
+/// The rows of the particle tables `<name>.particles.csv` of `names` (in that order); an image
+/// without one (analysed by a build before particle tables) adds none.
+fn joined_particles(out_dir: &Path, names: &[&str]) -> Vec<Vec<String>> {
     let mut rows: Vec<Vec<String>> = Vec::new();
     for name in names {
         let p = out_dir.join(format!("{}.particles.csv", stem_of(name)));
@@ -673,7 +673,7 @@ fn joined_particles(out_dir: &Path, names: &[&str]) -> Vec<u8> {
                 .map(|rec| rec.iter().map(str::to_string).collect()),
         );
     }
-    super::particles::particles_csv(&rows)
+    rows
 }
 
 fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
@@ -770,18 +770,63 @@ pub(crate) fn write_rows(
                 (r[file].clone(), num(area), num(point))
             })
             .collect();
+        let names: Vec<&str> = features.iter().map(|r| r[0].as_str()).collect();
+        let particles = joined_particles(out_dir, &names);
+        let (width, height, pixel) = (col("width"), col("height"), col("pixel_size_m"));
+        let field_areas: Vec<(String, Option<f64>)> = features
+            .iter()
+            .map(|r| {
+                let um2 = r[pixel].parse::<f64>().ok().and_then(|p| {
+                    let (w, h) = (
+                        r[width].parse::<f64>().ok()?,
+                        r[height].parse::<f64>().ok()?,
+                    );
+                    Some(w * h * (p * 1e6).powi(2))
+                });
+                (r[file].clone(), um2)
+            })
+            .collect();
+        let pcol = |c: &str| {
+            super::particles::PARTICLE_COLUMNS
+                .iter()
+                .position(|n| *n == c)
+                .expect(c)
+        };
+        let (pf, dpx, dum, border) = (
+            pcol("file"),
+            pcol("equivalent_diameter_px"),
+            pcol("equivalent_diameter_um"),
+            pcol("touching_border"),
+        );
+        let field_particles: Vec<super::specimens::FieldParticle> = particles
+            .iter()
+            .map(|r| super::specimens::FieldParticle {
+                file: r[pf].clone(),
+                diameter_px: r[dpx].parse().unwrap_or(f64::NAN),
+                diameter_um: r[dum].parse().ok(),
+                touching_border: r[border] == "true",
+            })
+            .collect();
+        let pooled = super::specimens::specimen_particle_summaries(&field_areas, &field_particles);
         let rows: Vec<Vec<String>> = super::specimens::specimen_phase_summaries(&fields)
             .iter()
-            .map(|s| s.cells())
+            .zip(&pooled)
+            .map(|(s, p)| {
+                debug_assert_eq!(s.specimen, p.specimen);
+                let mut cells = s.cells();
+                cells.extend(p.cells());
+                cells
+            })
             .collect();
-        w(
-            &out_dir.join(name),
-            csv_bytes(&super::specimens::SPECIMEN_COLUMNS, &rows),
-        )?;
-    }
-    if let Some(name) = &tables.particles {
-        let names: Vec<&str> = features.iter().map(|r| r[0].as_str()).collect();
-        w(&out_dir.join(name), joined_particles(out_dir, &names))?;
+        let mut header = super::specimens::SPECIMEN_COLUMNS.to_vec();
+        header.extend(super::specimens::SPECIMEN_PARTICLE_COLUMNS);
+        w(&out_dir.join(name), csv_bytes(&header, &rows))?;
+        if let Some(name) = &tables.particles {
+            w(
+                &out_dir.join(name),
+                super::particles::particles_csv(&particles),
+            )?;
+        }
     }
     let sidecar = Protocol {
         parameter_hash: Some(parameter_hash(options)),

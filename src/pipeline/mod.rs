@@ -46,7 +46,9 @@
 //!   followed; these do not count as failures). Both CSVs are rebuilt atomically from the JSONs at the end of a run.
 //! - `specimens.csv`: per specimen (images grouped by [`specimen_of_file`], as `predict
 //!   --features` groups them), the fields' mean area fraction and the ASTM E562 statistics of their
-//!   point fractions (mean, sd, 95 % CI, relative accuracy): [`specimens`], [`SPECIMEN_COLUMNS`].
+//!   point fractions (mean, sd, 95 % CI, relative accuracy): [`specimens`], [`SPECIMEN_COLUMNS`];
+//!   then the particles not touching a border pooled over the fields (count, per µm², diameter
+//!   percentiles): [`SPECIMEN_PARTICLE_COLUMNS`].
 //!   Not written per shard; `semvis merge` writes it.
 //! - `particles.csv`: every particle of every analysed image (`file`, `id`, centroid, area,
 //!   equivalent diameter, Feret, perimeter, circularity, touching border:
@@ -109,7 +111,10 @@ pub use record::{
     stage_versions, Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId,
     NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, STAGE_VERSIONS,
 };
-pub use specimens::{specimen_phase_summaries, SpecimenPhase, SPECIMEN_COLUMNS};
+pub use specimens::{
+    specimen_particle_summaries, specimen_phase_summaries, FieldParticle, SpecimenParticles,
+    SpecimenPhase, SPECIMEN_COLUMNS, SPECIMEN_PARTICLE_COLUMNS,
+};
 pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};
 
 use std::path::{Path, PathBuf};

@@ -82,6 +82,108 @@ impl SpecimenPhase {
     }
 }
 
+/// The particle statistics of one specimen's fields: particles not touching a field's border,
+/// pooled over its fields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpecimenParticles {
+    /// The specimen (file-name prefix, see [`specimen_of_file`]).
+    pub specimen: String,
+    /// Particles not touching their field's border, all fields.
+    pub particles: usize,
+    /// Those particles per square micrometre of the fields (`None` unless every field is
+    /// calibrated).
+    pub per_um2: Option<f64>,
+    /// Their equivalent-circle diameters: 10th, 50th and 90th percentiles (`None`: no particle).
+    pub equivalent_diameter_p10_p50_p90: Option<[f64; 3]>,
+    /// `um` when every particle's diameter is calibrated, else `px`.
+    pub diameter_unit: &'static str,
+}
+
+/// The columns [`SpecimenParticles::cells`] adds to [`SPECIMEN_COLUMNS`] in `specimens.csv`.
+pub const SPECIMEN_PARTICLE_COLUMNS: [&str; 6] = [
+    "particles",
+    "particles_per_um2",
+    "equivalent_diameter_p10",
+    "equivalent_diameter_p50",
+    "equivalent_diameter_p90",
+    "equivalent_diameter_unit",
+];
+
+/// One particle of a field for [`specimen_particle_summaries`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldParticle {
+    /// The field's file.
+    pub file: String,
+    /// Equivalent diameter, pixels.
+    pub diameter_px: f64,
+    /// Equivalent diameter, micrometres (`None`: uncalibrated).
+    pub diameter_um: Option<f64>,
+    /// Touches the field's border (left out: its size is unknown).
+    pub touching_border: bool,
+}
+
+/// Pools the particles of each specimen's fields (`fields`: file and field area in square
+/// micrometres, `None` when uncalibrated); specimens in name order, one per specimen of
+/// `fields`.
+pub fn specimen_particle_summaries(
+    fields: &[(String, Option<f64>)],
+    particles: &[FieldParticle],
+) -> Vec<SpecimenParticles> {
+    type Group<'a> = (Vec<Option<f64>>, Vec<&'a FieldParticle>);
+    let mut groups: std::collections::BTreeMap<String, Group> = Default::default();
+    for (file, area) in fields {
+        groups
+            .entry(specimen_of_file(file))
+            .or_default()
+            .0
+            .push(*area);
+    }
+    for p in particles.iter().filter(|p| !p.touching_border) {
+        if let Some(g) = groups.get_mut(&specimen_of_file(&p.file)) {
+            g.1.push(p);
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(specimen, (areas, ps))| {
+            let calibrated = ps.iter().all(|p| p.diameter_um.is_some());
+            let mut d: Vec<f64> = ps
+                .iter()
+                .map(|p| match (calibrated, p.diameter_um) {
+                    (true, Some(um)) => um,
+                    _ => p.diameter_px,
+                })
+                .collect();
+            d.sort_by(f64::total_cmp);
+            let area: Option<f64> = areas.iter().copied().sum();
+            SpecimenParticles {
+                specimen,
+                particles: ps.len(),
+                per_um2: area.filter(|a| *a > 0.0).map(|a| ps.len() as f64 / a),
+                equivalent_diameter_p10_p50_p90: (!d.is_empty())
+                    .then(|| [0.1, 0.5, 0.9].map(|q| semvis_measures::phase::percentile(&d, q))),
+                diameter_unit: if calibrated { "um" } else { "px" },
+            }
+        })
+        .collect()
+}
+
+impl SpecimenParticles {
+    /// The cells of [`SPECIMEN_PARTICLE_COLUMNS`]; empty where undefined.
+    pub fn cells(&self) -> Vec<String> {
+        let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+        let q = |i: usize| opt(self.equivalent_diameter_p10_p50_p90.map(|d| d[i]));
+        vec![
+            self.particles.to_string(),
+            opt(self.per_um2),
+            q(0),
+            q(1),
+            q(2),
+            self.diameter_unit.to_string(),
+        ]
+    }
+}
+
 /// Warnings for specimens whose images differ in magnification (by more than 1 %) or detector:
 /// such fields are not comparable. `images` are `(file, acquisition)` pairs.
 pub fn acquisition_warnings(
@@ -156,6 +258,43 @@ mod tests {
         let s2 = &s[1];
         assert_eq!((s2.specimen.as_str(), s2.point_count.fields), ("S2", 1));
         assert_eq!(s2.cells()[6], "");
+    }
+
+    #[test]
+    fn particles_pool_over_a_specimens_fields_without_the_border_ones() {
+        let p = |file: &str, px: f64, um: Option<f64>, border: bool| FieldParticle {
+            file: file.into(),
+            diameter_px: px,
+            diameter_um: um,
+            touching_border: border,
+        };
+        let fields = vec![
+            ("S1_a.tif".to_string(), Some(100.0)),
+            ("S1_b.tif".to_string(), Some(50.0)),
+            ("S2_a.tif".to_string(), None),
+            ("S3_a.tif".to_string(), Some(10.0)),
+        ];
+        let particles = vec![
+            p("S1_a.tif", 10.0, Some(0.1), false),
+            p("S1_a.tif", 20.0, Some(0.2), false),
+            p("S1_b.tif", 30.0, Some(0.3), false),
+            p("S1_b.tif", 99.0, Some(0.99), true),
+            p("S2_a.tif", 4.0, None, false),
+            p("S2_a.tif", 8.0, None, false),
+        ];
+        let s = specimen_particle_summaries(&fields, &particles);
+        assert_eq!(s.len(), 3);
+        // S1: 3 interior particles over 150 µm²; diameters 0.1, 0.2, 0.3 µm: p10 = 0.1 + 0.2 *
+        // 0.1 (NumPy's linear), p50 = 0.2, p90 = 0.2 + 0.8 * 0.1.
+        assert_eq!((s[0].specimen.as_str(), s[0].particles), ("S1", 3));
+        assert!((s[0].per_um2.unwrap() - 0.02).abs() < 1e-15);
+        let [a, b, c] = s[0].equivalent_diameter_p10_p50_p90.unwrap();
+        assert!((a - 0.12).abs() < 1e-12 && (b - 0.2).abs() < 1e-12 && (c - 0.28).abs() < 1e-12);
+        assert_eq!(s[0].diameter_unit, "um");
+        // S2 uncalibrated: pixels, no density; S3 no particles: empty cells.
+        assert_eq!((s[1].diameter_unit, s[1].per_um2), ("px", None));
+        assert_eq!(s[1].equivalent_diameter_p10_p50_p90.unwrap()[1], 6.0);
+        assert_eq!(s[2].cells(), ["0", "0", "", "", "", "um"]);
     }
 
     #[test]

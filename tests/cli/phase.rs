@@ -358,6 +358,34 @@ fn analyze_lists_every_particle_of_every_image_and_draws_the_phase() {
         expected.extend(rows);
     }
     assert_eq!(all, expected);
+    // specimens.csv pools the interior particles of the specimen's two fields.
+    let (sh, specimens) = csv_table(&out_dir.join("specimens.csv"));
+    let scol = |c: &str| sh.iter().position(|h| h == c).unwrap();
+    assert_eq!(specimens.len(), 1, "{specimens:?}");
+    let border = header.iter().position(|h| h == "touching_border").unwrap();
+    let interior = all.iter().filter(|r| r[border] == "false").count();
+    assert_eq!(specimens[0][scol("particles")], interior.to_string());
+    assert_eq!(specimens[0][scol("equivalent_diameter_unit")], "um");
+    let median: f64 = specimens[0][scol("equivalent_diameter_p50")]
+        .parse()
+        .unwrap();
+    let d = header
+        .iter()
+        .position(|h| h == "equivalent_diameter_um")
+        .unwrap();
+    let mut ds: Vec<f64> = all
+        .iter()
+        .filter(|r| r[border] == "false")
+        .map(|r| r[d].parse().unwrap())
+        .collect();
+    ds.sort_by(f64::total_cmp);
+    let n = ds.len();
+    let mid = if n % 2 == 1 {
+        ds[n / 2]
+    } else {
+        (ds[n / 2 - 1] + ds[n / 2]) / 2.0
+    };
+    assert!((median - mid).abs() < 1e-12, "{median} vs {mid}");
 }
 
 #[test]

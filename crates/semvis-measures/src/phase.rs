@@ -613,7 +613,9 @@ pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
     (blobs, labelled)
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+/// The `p` quantile (0..1) of ascending `sorted` (not empty), by linear interpolation between
+/// closest ranks (NumPy's default).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     // Linear interpolation between closest ranks (NumPy's default).
     let pos = p * (sorted.len() - 1) as f64;
     let (i, f) = (pos.floor() as usize, pos - pos.floor());
