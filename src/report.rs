@@ -473,6 +473,7 @@ pub fn report_html(
                         }
                     }
                 }
+                (particle_distributions(out))
                 @if let Some(p) = &opts.predictions { (predictions_html(p)) }
                 (PreEscaped(DEFINITIONS))
                 script { (PreEscaped(SCRIPT)) }
@@ -538,6 +539,58 @@ fn image_section(i: usize, r: &ImageRecord, out: &Path, page_dir: &Path) -> Mark
             }
             @if !img.warnings.is_empty() {
                 ul.warn { @for w in &img.warnings { li { (w) } } }
+            }
+        }
+    }
+}
+
+/// Per specimen, the distribution of its particles' equivalent diameters (those not touching a
+/// field's border, from `particles.csv`); nothing when the batch has no particle table.
+fn particle_distributions(out: &Path) -> Markup {
+    use crate::pipeline::PARTICLE_COLUMNS;
+    let Ok(mut r) = csv::Reader::from_path(out.join("particles.csv")) else {
+        return html! {};
+    };
+    let col = |c: &str| PARTICLE_COLUMNS.iter().position(|n| *n == c).expect(c);
+    let (file, px, um, border) = (
+        col("file"),
+        col("equivalent_diameter_px"),
+        col("equivalent_diameter_um"),
+        col("touching_border"),
+    );
+    // Per specimen: diameters in µm where every one is calibrated, else in pixels.
+    let mut groups: std::collections::BTreeMap<String, (Vec<f64>, Vec<Option<f64>>)> =
+        Default::default();
+    for row in r.records().filter_map(Result::ok) {
+        if row.get(border) != Some("false") {
+            continue;
+        }
+        let g = groups
+            .entry(crate::pipeline::specimen_of_file(
+                row.get(file).unwrap_or(""),
+            ))
+            .or_default();
+        g.0.push(row.get(px).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN));
+        g.1.push(row.get(um).and_then(|v| v.parse().ok()));
+    }
+    if groups.is_empty() {
+        return html! {};
+    }
+    html! {
+        h2 #particles { "Particles per specimen" }
+        p {
+            "Equivalent-circle diameters of the particles not touching a field's border, all of a \
+             specimen's fields together (" code { "particles.csv" } " lists every particle)."
+        }
+        div {
+            @for (specimen, (px, um)) in &groups {
+                @let calibrated = um.iter().all(Option::is_some);
+                @let d: Vec<f64> = if calibrated { um.iter().flatten().copied().collect() } else { px.clone() };
+                div.hist {
+                    (specimen) ": " (d.len()) " particles, diameter (" (if calibrated { "µm" } else { "px" }) ")"
+                    br;
+                    (histogram_svg(&d))
+                }
             }
         }
     }

@@ -358,6 +358,15 @@ fn analyze_lists_every_particle_of_every_image_and_draws_the_phase() {
         expected.extend(rows);
     }
     assert_eq!(all, expected);
+    // The report draws the specimen's diameter distribution.
+    let r = run(&["report", s(&out_dir)]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    let section = html
+        .split("id=\"particles\"")
+        .nth(1)
+        .expect("a particles section");
+    assert!(section.contains("carbides: "), "one specimen, named");
     // specimens.csv pools the interior particles of the specimen's two fields.
     let (sh, specimens) = csv_table(&out_dir.join("specimens.csv"));
     let scol = |c: &str| sh.iter().position(|h| h == c).unwrap();
