@@ -128,7 +128,7 @@ pub struct Args {
     /// poly:K (a polynomial of degree K, 1-4, fitted to the matrix and removed).
     #[arg(long, default_value_t = AnalyzeOptions::default().background, value_name = "SPEC")]
     pub background: Background,
-    /// The phase: denoising before its threshold, none or gaussian:SIGMA (pixels).
+    /// The phase: denoising before its threshold, none, gaussian:SIGMA or median:R (pixels).
     #[arg(long, default_value_t = AnalyzeOptions::default().denoise, value_name = "SPEC")]
     pub denoise: Denoise,
     /// The phase: fill holes in its particles.

@@ -52,7 +52,7 @@ pub struct Args {
     /// 1-4, fitted to the matrix pixels and subtracted; does not cap particle size).
     #[arg(long, default_value_t = Background::None, value_name = "SPEC")]
     pub background: Background,
-    /// Denoising before the threshold: none, or gaussian:SIGMA (pixels).
+    /// Denoising before the threshold: none, gaussian:SIGMA or median:R (pixels).
     #[arg(long, default_value_t = Denoise::None, value_name = "SPEC")]
     pub denoise: Denoise,
     /// Fill holes in the particles (background the border cannot reach).

@@ -57,6 +57,30 @@ pub fn gaussian(z: &Array2<f32>, sigma: f64) -> Array2<f32> {
     })
 }
 
+/// Median filter of `z` over the (2r + 1) x (2r + 1) square around each pixel, edges reflected
+/// (SciPy's `median_filter` with `size = 2r + 1`, mode `reflect`). Removes isolated outliers
+/// (salt-and-pepper noise, single hot pixels) while keeping edges; `O(r^2)` per pixel, meant
+/// for small radii.
+pub fn median(z: &Array2<f32>, r: usize) -> Array2<f32> {
+    let (h, w) = z.dim();
+    if h == 0 || w == 0 || r == 0 {
+        return z.clone();
+    }
+    let r = r as isize;
+    let side = (2 * r + 1) as usize;
+    let mut window = Vec::with_capacity(side * side);
+    Array2::from_shape_fn((h, w), |(y, x)| {
+        window.clear();
+        for dy in -r..=r {
+            for dx in -r..=r {
+                window.push(z[[reflect(y as isize + dy, h), reflect(x as isize + dx, w)]]);
+            }
+        }
+        let mid = window.len() / 2;
+        *window.select_nth_unstable_by(mid, f32::total_cmp).1
+    })
+}
+
 /// The monomials `x^i y^j` with `i + j <= degree` at `(x, y)` in `[-1, 1]`.
 fn monomials(x: f64, y: f64, degree: usize, out: &mut Vec<f64>) {
     out.clear();
@@ -218,6 +242,26 @@ mod tests {
             let c = gaussian(&Array2::from_elem((h, w), 42.0f32), sigma);
             assert!(c.iter().all(|&v| (v - 42.0).abs() < 1e-4));
         }
+    }
+
+    #[test]
+    fn the_median_is_worked_by_hand_and_removes_isolated_outliers() {
+        // 3x3 of 1..9 with r = 1: the centre sees all nine (median 5); the corner (0,0) sees,
+        // reflected, rows 0,0,1 x columns 0,0,1: 1 1 2 / 1 1 2 / 4 4 5 -> sorted median 2.
+        let z = Array2::from_shape_fn((3, 3), |(y, x)| (3 * y + x + 1) as f32);
+        let m = median(&z, 1);
+        assert_eq!(m[[1, 1]], 5.0);
+        assert_eq!(m[[0, 0]], 2.0);
+        // A flat field with single hot and cold pixels comes back flat.
+        let mut f = Array2::from_elem((20, 20), 100.0f32);
+        for (y, x, v) in [(3, 4, 255.0), (10, 10, 0.0), (0, 19, 255.0), (19, 0, 0.0)] {
+            f[[y, x]] = v;
+        }
+        assert!(median(&f, 1).iter().all(|&v| v == 100.0));
+        // A step edge stays where it is.
+        let step = Array2::from_shape_fn((10, 10), |(_, x)| if x < 5 { 0.0f32 } else { 1.0 });
+        assert_eq!(median(&step, 2), step);
+        assert_eq!(median(&z, 0), z);
     }
 
     #[test]

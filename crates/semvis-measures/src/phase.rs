@@ -69,21 +69,34 @@ pub enum Denoise {
     /// Gaussian smoothing of this standard deviation, pixels
     /// ([`semvis_image::filters::gaussian`]).
     Gaussian(f64),
+    /// The median of the (2R + 1)^2 square of this radius R, pixels
+    /// ([`semvis_image::filters::median`]).
+    Median(usize),
 }
 
 impl FromStr for Denoise {
     type Err = String;
 
-    /// Parses `none` or `gaussian:SIGMA` (pixels, above 0 and at most 50).
+    /// Parses `none`, `gaussian:SIGMA` (pixels, above 0 and at most 50) or `median:R` (pixels,
+    /// 1 to 10).
     fn from_str(s: &str) -> Result<Self, String> {
         let t = s.trim();
         if t == "none" {
             return Ok(Denoise::None);
         }
+        if let Some(r) = t.strip_prefix("median:") {
+            return match r.trim().parse::<usize>() {
+                Ok(r) if (1..=10).contains(&r) => Ok(Denoise::Median(r)),
+                _ => Err(format!(
+                    "{s:?}: expected median:R with R from 1 to 10 pixels"
+                )),
+            };
+        }
         match t.strip_prefix("gaussian:").map(|v| v.trim().parse::<f64>()) {
             Some(Ok(sigma)) if sigma > 0.0 && sigma <= 50.0 => Ok(Denoise::Gaussian(sigma)),
             _ => Err(format!(
-                "{s:?}: expected none or gaussian:SIGMA with SIGMA in pixels, above 0 and at most 50"
+                "{s:?}: expected none, median:R or gaussian:SIGMA with SIGMA in pixels, above 0 \
+                 and at most 50"
             )),
         }
     }
@@ -94,6 +107,7 @@ impl std::fmt::Display for Denoise {
         match self {
             Denoise::None => f.write_str("none"),
             Denoise::Gaussian(s) => write!(f, "gaussian:{s}"),
+            Denoise::Median(r) => write!(f, "median:{r}"),
         }
     }
 }
@@ -314,11 +328,16 @@ pub fn phase_analysis_with_mask(
             )?,
         );
     }
-    if let Denoise::Gaussian(sigma) = pre.denoise {
-        prepared = Some(semvis_image::filters::gaussian(
-            prepared.as_ref().unwrap_or(z),
-            sigma,
-        ));
+    match pre.denoise {
+        Denoise::None => {}
+        Denoise::Gaussian(sigma) => {
+            let base = prepared.as_ref().unwrap_or(z);
+            prepared = Some(semvis_image::filters::gaussian(base, sigma));
+        }
+        Denoise::Median(r) => {
+            let base = prepared.as_ref().unwrap_or(z);
+            prepared = Some(semvis_image::filters::median(base, r));
+        }
     }
     let z = prepared.as_ref().unwrap_or(z);
     let thresholds = match options.threshold {
@@ -786,7 +805,7 @@ mod tests {
 
     #[test]
     fn filter_options_parse_and_print_as_typed() {
-        for t in ["none", "gaussian:1.5"] {
+        for t in ["none", "gaussian:1.5", "median:2"] {
             assert_eq!(t.parse::<Denoise>().unwrap().to_string(), t);
         }
         for t in ["none", "poly:2"] {
@@ -794,6 +813,8 @@ mod tests {
         }
         assert!("gaussian:0".parse::<Denoise>().is_err());
         assert!("gaussian:x".parse::<Denoise>().is_err());
+        assert!("median:0".parse::<Denoise>().is_err());
+        assert!("median:11".parse::<Denoise>().is_err());
         assert!("poly:5".parse::<Background>().is_err());
         assert!("rolling-ball:50".parse::<Background>().is_err());
     }
