@@ -397,22 +397,19 @@ fn analyze_lists_every_particle_of_every_image_and_draws_the_phase() {
     assert!((median - mid).abs() < 1e-12, "{median} vs {mid}");
 }
 
+/// `synth --carbides 0.03 --seed 2 --noise 0.2` into `dir`: 3 % carbides, 24 particles, under shot
+/// noise of a fifth of full scale; returns the micrograph (its truth CSV beside it).
+fn noisy_carbides(dir: &std::path::Path) -> std::path::PathBuf {
+    let args = ["--carbides", "0.03", "--seed", "2", "--noise", "0.2"];
+    let out = run(&[&["synth", s(dir)][..], &args].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    dir.join("carbides_0.03_s2.tif")
+}
+
 #[test]
 fn denoising_and_a_background_fit_recover_a_noisy_micrograph_the_plain_threshold_misses() {
     let dir = tempdir();
-    // 3 % carbides, 24 particles, under shot noise of a fifth of full scale.
-    let out = run(&[
-        "synth",
-        s(dir.path()),
-        "--carbides",
-        "0.03",
-        "--seed",
-        "2",
-        "--noise",
-        "0.2",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let image = dir.path().join("carbides_0.03_s2.tif");
+    let image = noisy_carbides(dir.path());
     let truth = std::fs::read_to_string(dir.path().join("carbides_0.03_s2.truth.csv")).unwrap();
     let cells: Vec<&str> = truth.lines().nth(1).unwrap().split(',').collect();
     let (fraction, particles): (f64, u64) = (cells[1].parse().unwrap(), cells[2].parse().unwrap());
@@ -452,18 +449,7 @@ fn denoising_and_a_background_fit_recover_a_noisy_micrograph_the_plain_threshold
 fn the_carbide_preset_is_the_recipe_in_phase_and_analyze_and_typed_flags_beat_it() {
     let dir = tempdir();
     let input = dir.path().join("in");
-    let out = run(&[
-        "synth",
-        s(&input),
-        "--carbides",
-        "0.03",
-        "--seed",
-        "2",
-        "--noise",
-        "0.2",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let image = input.join("carbides_0.03_s2.tif");
+    let image = noisy_carbides(&input);
     let flags = [
         "--background",
         "poly:2",

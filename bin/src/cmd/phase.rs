@@ -81,34 +81,22 @@ fn parse_grid(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-/// The filters: the preset's, with each filter flag typed on the command line in its place.
-fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Preprocess {
-    let base = AnalyzeOptions::preset(&args.preset)
-        .expect("clap checked the name")
-        .preprocess();
-    let typed = |id: &str| matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
-    Preprocess {
-        background: if typed("background") {
-            args.background
-        } else {
-            base.background
-        },
-        denoise: if typed("denoise") {
-            args.denoise
-        } else {
-            base.denoise
-        },
-        fill_holes: if typed("fill_holes") {
-            args.fill_holes
-        } else {
-            base.fill_holes
-        },
-        min_area_px: if typed("min_area") {
-            args.min_area
-        } else {
-            base.min_area_px
-        },
-    }
+/// The filters: the preset's, with each filter flag typed on the command line in its place, by
+/// the library's one precedence rule ([`AnalyzeOptions::layered`]).
+fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Result<Preprocess> {
+    use serde_json::json;
+    let values = [
+        ("background", json!(args.background.to_string())),
+        ("denoise", json!(args.denoise.to_string())),
+        ("fill_holes", json!(args.fill_holes)),
+        ("min_area", json!(args.min_area)),
+    ];
+    let typed: serde_json::Map<String, serde_json::Value> = values
+        .into_iter()
+        .filter(|(id, _)| matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+        .map(|(id, v)| (id.to_string(), v))
+        .collect();
+    Ok(AnalyzeOptions::layered(&args.preset, &typed)?.preprocess())
 }
 
 pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
@@ -128,7 +116,7 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
         threshold: args.threshold,
         invert: args.invert,
         grid: args.grid,
-        preprocess: preprocess(&args, matches),
+        preprocess: preprocess(&args, matches)?,
     };
     let (r, mask) = phase_analysis_with_mask(&field.heights, field.pixel_size_m, &options)
         .with_context(|| name.clone())?;
