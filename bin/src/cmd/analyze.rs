@@ -23,8 +23,11 @@ Per image: height field -> exact 3D visibility network -> network measures -> Hu
 box counting. Writes OUT/<name>.json (every number, parameters and their hash, calibration, crop,
 timings, version), OUT/features.csv (one row per image, sorted by file), OUT/errors.csv
 (file,stage,message; non-micrographs appear with stage `skipped`) and OUT/specimens.csv (per
-specimen, i.e. file-name prefix: mean area fraction, ASTM E562 point-count mean, sd, 95 % CI). Re-running skips images whose
-JSON holds the same parameters and input content; --force recomputes.
+specimen, i.e. file-name prefix: mean area fraction, ASTM E562 point-count mean, sd, 95 % CI; the
+interior particles' count, density and diameter percentiles), OUT/particles.csv (every particle of
+every image) and OUT/run.json (command line, version, commit, host, times, options, counts).
+Re-running skips images whose JSON holds the same parameters and input content and was written by
+this build (version, commit, stage versions); --force recomputes.
 
 Sharded (job arrays): `--manifest M --shard K/N` analyses the K-th of N shards of a manifest made
 by `semvis manifest` (K from 0; in a Slurm array task K and N default from SLURM_ARRAY_TASK_ID -
