@@ -547,32 +547,16 @@ fn image_section(i: usize, r: &ImageRecord, out: &Path, page_dir: &Path) -> Mark
 /// Per specimen, the distribution of its particles' equivalent diameters (those not touching a
 /// field's border, from `particles.csv`); nothing when the batch has no particle table.
 fn particle_distributions(out: &Path) -> Markup {
-    use crate::pipeline::PARTICLE_COLUMNS;
     let Ok(mut r) = csv::Reader::from_path(out.join("particles.csv")) else {
         return html! {};
     };
-    let col = |c: &str| PARTICLE_COLUMNS.iter().position(|n| *n == c).expect(c);
-    let (file, px, um, border) = (
-        col("file"),
-        col("equivalent_diameter_px"),
-        col("equivalent_diameter_um"),
-        col("touching_border"),
-    );
-    // Per specimen: diameters in µm where every one is calibrated, else in pixels.
-    let mut groups: std::collections::BTreeMap<String, (Vec<f64>, Vec<Option<f64>>)> =
-        Default::default();
-    for row in r.records().filter_map(Result::ok) {
-        if row.get(border) != Some("false") {
-            continue;
-        }
-        let g = groups
-            .entry(crate::pipeline::specimen_of_file(
-                row.get(file).unwrap_or(""),
-            ))
-            .or_default();
-        g.0.push(row.get(px).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN));
-        g.1.push(row.get(um).and_then(|v| v.parse().ok()));
-    }
+    let rows: Vec<Vec<String>> = r
+        .records()
+        .filter_map(Result::ok)
+        .map(|row| row.iter().map(str::to_string).collect())
+        .filter(|row: &Vec<String>| row.len() == crate::pipeline::PARTICLE_COLUMNS.len())
+        .collect();
+    let groups = crate::pipeline::specimen_diameters(&crate::pipeline::field_particles(&rows));
     if groups.is_empty() {
         return html! {};
     }
@@ -583,13 +567,11 @@ fn particle_distributions(out: &Path) -> Markup {
              specimen's fields together (" code { "particles.csv" } " lists every particle)."
         }
         div {
-            @for (specimen, (px, um)) in &groups {
-                @let calibrated = um.iter().all(Option::is_some);
-                @let d: Vec<f64> = if calibrated { um.iter().flatten().copied().collect() } else { px.clone() };
+            @for (specimen, (d, unit)) in &groups {
                 div.hist {
-                    (specimen) ": " (d.len()) " particles, diameter (" (if calibrated { "µm" } else { "px" }) ")"
+                    (specimen) ": " (d.len()) " particles, diameter (" (if *unit == "um" { "µm" } else { "px" }) ")"
                     br;
-                    (histogram_svg(&d))
+                    (histogram_svg(d))
                 }
             }
         }

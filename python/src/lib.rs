@@ -344,9 +344,8 @@ fn phase(
     fill_holes: bool,
     min_area: usize,
 ) -> PyResult<(String, String)> {
-    use semvis::measures::particles::particle_table;
     use semvis::measures::phase::{
-        phase_analysis_with_mask, PhaseOptions, PhaseThreshold, Preprocess,
+        phase_analysis_with_particles, PhaseOptions, PhaseThreshold, Preprocess,
     };
     let z = image.as_array().to_owned();
     let bad = |what: &'static str| move |e: String| PyValueError::new_err(format!("{what} {e}"));
@@ -364,9 +363,8 @@ fn phase(
         },
     };
     let run = || -> Result<(String, Vec<u8>), PyErr> {
-        let (r, mask) =
-            phase_analysis_with_mask(&z, pixel_size_m, &options).map_err(value_error)?;
-        let table = particle_table(&mask);
+        let (r, table) =
+            phase_analysis_with_particles(&z, pixel_size_m, &options).map_err(value_error)?;
         let rows = semvis::pipeline::particle_rows(name, pixel_size_m, &table.particles);
         Ok((json(&r), semvis::pipeline::particles_csv(&rows)))
     };

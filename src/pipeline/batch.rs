@@ -786,27 +786,7 @@ pub(crate) fn write_rows(
                 (r[file].clone(), um2)
             })
             .collect();
-        let pcol = |c: &str| {
-            super::particles::PARTICLE_COLUMNS
-                .iter()
-                .position(|n| *n == c)
-                .expect(c)
-        };
-        let (pf, dpx, dum, border) = (
-            pcol("file"),
-            pcol("equivalent_diameter_px"),
-            pcol("equivalent_diameter_um"),
-            pcol("touching_border"),
-        );
-        let field_particles: Vec<super::specimens::FieldParticle> = particles
-            .iter()
-            .map(|r| super::specimens::FieldParticle {
-                file: r[pf].clone(),
-                diameter_px: r[dpx].parse().unwrap_or(f64::NAN),
-                diameter_um: r[dum].parse().ok(),
-                touching_border: r[border] == "true",
-            })
-            .collect();
+        let field_particles = super::specimens::field_particles(&particles);
         let pooled = super::specimens::specimen_particle_summaries(&field_areas, &field_particles);
         let rows: Vec<Vec<String>> = super::specimens::specimen_phase_summaries(&fields)
             .iter()

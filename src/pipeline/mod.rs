@@ -112,8 +112,8 @@ pub use record::{
     NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, STAGE_VERSIONS,
 };
 pub use specimens::{
-    specimen_particle_summaries, specimen_phase_summaries, FieldParticle, SpecimenParticles,
-    SpecimenPhase, SPECIMEN_COLUMNS, SPECIMEN_PARTICLE_COLUMNS,
+    field_particles, specimen_diameters, specimen_particle_summaries, specimen_phase_summaries,
+    FieldParticle, SpecimenParticles, SpecimenPhase, SPECIMEN_COLUMNS, SPECIMEN_PARTICLE_COLUMNS,
 };
 pub use stages::{analyze_bytes, analyze_image, analyze_image_named, OutputPlace};
 

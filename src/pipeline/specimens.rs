@@ -146,14 +146,7 @@ pub fn specimen_particle_summaries(
     groups
         .into_iter()
         .map(|(specimen, (areas, ps))| {
-            let calibrated = ps.iter().all(|p| p.diameter_um.is_some());
-            let mut d: Vec<f64> = ps
-                .iter()
-                .map(|p| match (calibrated, p.diameter_um) {
-                    (true, Some(um)) => um,
-                    _ => p.diameter_px,
-                })
-                .collect();
+            let (mut d, diameter_unit) = diameters_of(&ps);
             d.sort_by(f64::total_cmp);
             let area: Option<f64> = areas.iter().copied().sum();
             SpecimenParticles {
@@ -162,8 +155,61 @@ pub fn specimen_particle_summaries(
                 per_um2: area.filter(|a| *a > 0.0).map(|a| ps.len() as f64 / a),
                 equivalent_diameter_p10_p50_p90: (!d.is_empty())
                     .then(|| [0.1, 0.5, 0.9].map(|q| semvis_measures::phase::percentile(&d, q))),
-                diameter_unit: if calibrated { "um" } else { "px" },
+                diameter_unit,
             }
+        })
+        .collect()
+}
+
+/// The equivalent diameters of `particles`: in micrometres (`um`) when every one is
+/// calibrated, else in pixels (`px`).
+fn diameters_of(particles: &[&FieldParticle]) -> (Vec<f64>, &'static str) {
+    let calibrated = particles.iter().all(|p| p.diameter_um.is_some());
+    let d = particles
+        .iter()
+        .map(|p| match (calibrated, p.diameter_um) {
+            (true, Some(um)) => um,
+            _ => p.diameter_px,
+        })
+        .collect();
+    (d, if calibrated { "um" } else { "px" })
+}
+
+/// Per specimen (in name order), the equivalent diameters of its particles not touching a
+/// field's border, and their unit (`um` or `px`, as [`specimen_particle_summaries`] gives them).
+pub fn specimen_diameters(
+    particles: &[FieldParticle],
+) -> std::collections::BTreeMap<String, (Vec<f64>, &'static str)> {
+    let mut groups: std::collections::BTreeMap<String, Vec<&FieldParticle>> = Default::default();
+    for p in particles.iter().filter(|p| !p.touching_border) {
+        groups.entry(specimen_of_file(&p.file)).or_default().push(p);
+    }
+    groups
+        .into_iter()
+        .map(|(specimen, ps)| (specimen, diameters_of(&ps)))
+        .collect()
+}
+
+/// The [`FieldParticle`]s of particle-table rows ([`super::particles::PARTICLE_COLUMNS`]).
+pub fn field_particles(rows: &[Vec<String>]) -> Vec<FieldParticle> {
+    let col = |c: &str| {
+        super::particles::PARTICLE_COLUMNS
+            .iter()
+            .position(|n| *n == c)
+            .expect(c)
+    };
+    let (file, px, um, border) = (
+        col("file"),
+        col("equivalent_diameter_px"),
+        col("equivalent_diameter_um"),
+        col("touching_border"),
+    );
+    rows.iter()
+        .map(|r| FieldParticle {
+            file: r[file].clone(),
+            diameter_px: r[px].parse().unwrap_or(f64::NAN),
+            diameter_um: r[um].parse().ok(),
+            touching_border: r[border] == "true",
         })
         .collect()
 }

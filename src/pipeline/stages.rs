@@ -13,7 +13,8 @@ use semvis_fractal::{
 use semvis_image::{height_field_from_bytes, read_image_bytes, HeightField, ReadOptions};
 use semvis_measures::particles::LabelledParticles;
 use semvis_measures::phase::{
-    phase_analysis_with_mask, PhaseOptions, PhaseReport, PhaseThreshold, Preprocess,
+    phase_analysis, phase_analysis_with_particles, PhaseError, PhaseOptions, PhaseReport,
+    PhaseThreshold, Preprocess,
 };
 use semvis_measures::triads::undirected_census_from_triangles;
 use semvis_measures::{extreme_number, measure, ExtremeNumber};
@@ -132,17 +133,17 @@ fn run_stages(
     // measures.
     stage.set(Stage::Measures);
     let t = Instant::now();
-    let (phase, phase_pixels) =
-        phase_stage(&field, options, fractal.box_threshold).map_err(at(Stage::Measures))?;
+    let (phase, phase_particles) =
+        phase_stage(&field, options, fractal.box_threshold, out.is_some())
+            .map_err(at(Stage::Measures))?;
     image.warnings.extend(phase.warnings.iter().cloned());
     timings.measures_s += t.elapsed().as_secs_f64();
 
     stage.set(Stage::Figures);
     let t = Instant::now();
-    let (figure_files, edge_list, particles_file) = match out {
-        Some(place) => {
+    let (figure_files, edge_list, particles_file) = match (out, &phase_particles) {
+        (Some(place), Some(table)) => {
             // The particles as counted, for the table and the overlay.
-            let table = semvis_measures::particles::particle_table(&phase_pixels);
             let file_name = format!("{}.particles.csv", place.stem);
             let file = place.dir.join(&file_name);
             let rows = super::particles::particle_rows(name, field.pixel_size_m, &table.particles);
@@ -155,11 +156,11 @@ fn run_stages(
                 seed,
                 &net,
                 &fractal,
-                (&field, &phase, &table),
+                (&field, &phase, table),
             )?;
             (figures, edges, Some(file_name))
         }
-        None => (Vec::new(), None, None),
+        _ => (Vec::new(), None, None),
     };
     timings.figures_s = t.elapsed().as_secs_f64();
     timings.total_s = t_all.elapsed().as_secs_f64();
@@ -272,8 +273,8 @@ pub fn measures_stage(
 }
 
 /// Phase: area fraction, E562 point count and particles of the bright phase (dark with
-/// `invert`) of the full-resolution field, and its pixels as counted. Without filters it is
-/// binarised as box counting binarised it: at `box_threshold`, the threshold the fractal stage
+/// `invert`) of the full-resolution field, and with `particles` its particle table as counted
+/// (labelled once for both). Without filters it is binarised as box counting binarised it: at `box_threshold`, the threshold the fractal stage
 /// used (Otsu's unless one was given), so the histogram is not built twice; with the phase's
 /// filters ([`AnalyzeOptions::preprocess`]) at the given threshold, else Otsu's of the filtered
 /// field.
@@ -281,7 +282,8 @@ pub fn phase_stage(
     field: &HeightField,
     options: &AnalyzeOptions,
     box_threshold: Option<f64>,
-) -> Result<(PhaseReport, ndarray::Array2<bool>), String> {
+    particles: bool,
+) -> Result<(PhaseReport, Option<LabelledParticles>), String> {
     let preprocess = options.preprocess();
     let shared = if preprocess == Preprocess::default() {
         box_threshold
@@ -297,8 +299,16 @@ pub fn phase_stage(
         grid: None,
         preprocess,
     };
-    phase_analysis_with_mask(&field.heights, field.pixel_size_m, &phase_options)
-        .map_err(|e| e.to_string())
+    let e = |e: PhaseError| e.to_string();
+    if particles {
+        phase_analysis_with_particles(&field.heights, field.pixel_size_m, &phase_options)
+            .map(|(r, t)| (r, Some(t)))
+            .map_err(e)
+    } else {
+        phase_analysis(&field.heights, field.pixel_size_m, &phase_options)
+            .map(|r| (r, None))
+            .map_err(e)
+    }
 }
 
 /// Fractal: the article's 3D Hurst method on the rows laid end to end (calibrated R/S, DFA-1,

@@ -3,9 +3,9 @@
 
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
-use semvis::measures::particles::particle_table;
 use semvis::measures::phase::{
-    phase_analysis_with_mask, Background, Denoise, PhaseOptions, PhaseThreshold, Preprocess,
+    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions,
+    PhaseThreshold, Preprocess,
 };
 use semvis::pipeline::{particle_rows, particles_csv, AnalyzeOptions};
 use std::path::PathBuf;
@@ -118,10 +118,17 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
         grid: args.grid,
         preprocess: preprocess(&args, matches)?,
     };
-    let (r, mask) = phase_analysis_with_mask(&field.heights, field.pixel_size_m, &options)
-        .with_context(|| name.clone())?;
-    if args.overlay.is_some() || args.particles.is_some() {
-        let table = particle_table(&mask);
+    let table_wanted = args.overlay.is_some() || args.particles.is_some();
+    let (r, table) = if table_wanted {
+        let (r, t) = phase_analysis_with_particles(&field.heights, field.pixel_size_m, &options)
+            .with_context(|| name.clone())?;
+        (r, Some(t))
+    } else {
+        let r = phase_analysis(&field.heights, field.pixel_size_m, &options)
+            .with_context(|| name.clone())?;
+        (r, None)
+    };
+    if let Some(table) = table {
         if let Some(path) = &args.overlay {
             let file = args
                 .image

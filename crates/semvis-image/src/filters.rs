@@ -160,10 +160,10 @@ pub fn fit_polynomial(
         }
     }
     let c = solve(ata, atb, n)?;
+    // One buffer for every pixel's monomials.
     Some(Array2::from_shape_fn((h, w), |(y, x)| {
-        let mut mm = Vec::with_capacity(n);
-        monomials(sx(x), sy(y), degree, &mut mm);
-        mm.iter().zip(&c).map(|(a, b)| a * b).sum()
+        monomials(sx(x), sy(y), degree, &mut m);
+        m.iter().zip(&c).map(|(a, b)| a * b).sum()
     }))
 }
 

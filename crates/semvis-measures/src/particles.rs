@@ -21,7 +21,7 @@
 //! - `aspect_ratio`: `feret_max / feret_min`; `circularity`: `4 pi A / P^2` (none when `P` is 0).
 //! - `touching_border`: a pixel in the first or last row or column (its true size is unknown).
 
-use crate::phase::label_runs;
+use crate::phase::{label_runs, Blob, LabelledRun};
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
@@ -199,11 +199,19 @@ fn feret(hull: &[(i64, i64)]) -> (f64, f64) {
 
 /// The particle table of `mask` (8-connected particles; see the module docs).
 pub fn particle_table(mask: &Array2<bool>) -> LabelledParticles {
-    let (h, w) = mask.dim();
     let (blobs, runs) = label_runs(mask);
+    table_from_runs(mask.dim(), &blobs, &runs)
+}
+
+/// The particle table of an `(h, w)` mask already labelled into `blobs` and their `runs`.
+pub(crate) fn table_from_runs(
+    (h, w): (usize, usize),
+    blobs: &[Blob],
+    runs: &[LabelledRun],
+) -> LabelledParticles {
     let mut labels = Array2::<u32>::zeros((h, w));
     let mut corners: Vec<Vec<(i64, i64)>> = vec![Vec::new(); blobs.len()];
-    for &(y, start, end, k) in &runs {
+    for &(y, start, end, k) in runs {
         for x in start..end {
             labels[[y, x]] = k + 1;
         }

@@ -9,6 +9,7 @@
 //!
 //! Lengths are in pixels, and in micrometres where the pixel size is known.
 
+use crate::particles::LabelledParticles;
 use ndarray::Array2;
 use semvis_image::threshold::{multi_otsu, otsu, ThresholdError};
 use serde::{Deserialize, Serialize};
@@ -304,16 +305,27 @@ pub fn phase_analysis(
     pixel_size_m: Option<f64>,
     options: &PhaseOptions,
 ) -> Result<PhaseReport, PhaseError> {
-    phase_analysis_with_mask(z, pixel_size_m, options).map(|(r, _)| r)
+    analyse(z, pixel_size_m, options, false).map(|(r, _)| r)
 }
 
-/// [`phase_analysis`], and the phase's pixels as counted (after every filter of
-/// [`PhaseOptions::preprocess`]), for the particle table and the overlay.
-pub fn phase_analysis_with_mask(
+/// [`phase_analysis`], and the particle table of the phase's pixels as counted (after every
+/// filter of [`PhaseOptions::preprocess`]), for `--particles` and the overlay: labelled once for
+/// both.
+pub fn phase_analysis_with_particles(
     z: &Array2<f32>,
     pixel_size_m: Option<f64>,
     options: &PhaseOptions,
-) -> Result<(PhaseReport, Array2<bool>), PhaseError> {
+) -> Result<(PhaseReport, LabelledParticles), PhaseError> {
+    let (r, table) = analyse(z, pixel_size_m, options, true)?;
+    Ok((r, table.expect("asked for")))
+}
+
+fn analyse(
+    z: &Array2<f32>,
+    pixel_size_m: Option<f64>,
+    options: &PhaseOptions,
+    with_table: bool,
+) -> Result<(PhaseReport, Option<LabelledParticles>), PhaseError> {
     let pre = &options.preprocess;
     let mut prepared: Option<Array2<f32>> = None;
     if let Background::Poly(degree) = pre.background {
@@ -373,8 +385,9 @@ pub fn phase_analysis_with_mask(
         .filter(|&(y, x)| mask[[y, x]])
         .count();
     let um = pixel_size_m.map(|p| p * 1e6);
-    let (blobs, chords) = label(&mask);
-    let particles = particles(&blobs, chords, (h, w), area_fraction, um);
+    let (blobs, runs) = label_runs(&mask);
+    let particles = particles(&blobs, runs.len(), (h, w), area_fraction, um);
+    let table = with_table.then(|| crate::particles::table_from_runs((h, w), &blobs, &runs));
     let areas: Vec<usize> = blobs.iter().map(|b| b.area).collect();
     let warnings = fragility_warnings(z, &thresholds, options.invert, area_fraction, &areas);
     let report = PhaseReport {
@@ -390,7 +403,7 @@ pub fn phase_analysis_with_mask(
         warnings,
         preprocess: pre.steps(),
     };
-    Ok((report, mask))
+    Ok((report, table))
 }
 
 /// Bins of the grey-level histogram the fragility checks use.
@@ -540,19 +553,13 @@ fn find(parent: &mut [u32], mut a: u32) -> u32 {
     a
 }
 
-/// 8-connected components of `mask` from its row runs: a run joins every run of the row above
-/// that overlaps it or touches it diagonally (columns `start - 1 ..= end`), by union-find. Returns
-/// the particles and the number of runs (the chords along the rows).
-fn label(mask: &Array2<bool>) -> (Vec<Blob>, usize) {
-    let (blobs, runs) = label_runs(mask);
-    (blobs, runs.len())
-}
-
 /// A row run of a labelled particle: row, columns `start..end`, particle index (in the order of
 /// the particles' first pixels, row by row).
 pub(crate) type LabelledRun = (usize, usize, usize, u32);
 
-/// The particles of `mask` (see [`label`]) and every run with its particle's index.
+/// 8-connected components of `mask` from its row runs: a run joins every run of the row above
+/// that overlaps it or touches it diagonally (columns `start - 1 ..= end`), by union-find.
+/// Returns the particles and every run (the chords along the rows) with its particle's index.
 pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
     let (h, w) = mask.dim();
     let mut parent: Vec<u32> = Vec::new();
@@ -786,7 +793,8 @@ mod tests {
             },
             ..Default::default()
         };
-        let (r, mask) = phase_analysis_with_mask(&z, None, &recipe).unwrap();
+        let (r, table) = phase_analysis_with_particles(&z, None, &recipe).unwrap();
+        let mask = table.labels.mapv(|l| l != 0);
         assert!(
             (r.area_fraction - true_fraction).abs() < 0.005,
             "{} vs {true_fraction}",
@@ -1080,7 +1088,8 @@ mod tests {
             let (h, w) = (1 + trial % 13, 1 + (trial * 7) % 17);
             let density = 0.2 + 0.6 * next();
             let mask = Array2::from_shape_fn((h, w), |_| next() < density);
-            let (blobs, runs) = label(&mask);
+            let (blobs, runs) = label_runs(&mask);
+            let runs = runs.len();
             let mut got: Vec<(usize, bool)> = blobs.iter().map(|b| (b.area, b.border)).collect();
             got.sort();
             assert_eq!(got, flood(&mask), "trial {trial}: {mask:?}");
