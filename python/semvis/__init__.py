@@ -241,10 +241,12 @@ def phase(
     invert: bool = False,
     grid: Optional[tuple] = None,
     pixel_size_m: Optional[float] = None,
-    background: str = "none",
-    denoise: str = "none",
-    fill_holes: bool = False,
-    min_area: int = 0,
+    preset: str = "default",
+    background: Optional[str] = None,
+    denoise: Optional[str] = None,
+    fill_holes: Optional[bool] = None,
+    min_area: Optional[int] = None,
+    split: Optional[str] = None,
     **read_options: Any,
 ) -> dict:
     """The phase analysis of a micrograph (a path, read as ``read_micrograph`` reads it with
@@ -256,12 +258,27 @@ def phase(
 
     ``threshold``: ``otsu``, ``multi-otsu:K`` or a grey level; ``invert``: the phase is the
     darkest class; ``grid``: the E562 grid ``(rows, cols)``; ``pixel_size_m`` overrides the
-    calibration; ``background`` (``none``, ``poly:K``), ``denoise`` (``none``,
-    ``gaussian:SIGMA``), ``fill_holes`` and ``min_area`` (pixels) as ``semvis phase``'s flags."""
+    calibration. The filters as ``semvis phase``'s flags: ``preset`` (``default`` or
+    ``carbide``), then ``background`` (``none``, ``poly:K``, ``rolling-ball:R``, ``tophat:R``; R
+    in pixels, ``2um`` or ``auto``), ``denoise`` (``none``, ``gaussian:SIGMA``, ``median:R``),
+    ``fill_holes``, ``min_area`` (pixels) and ``split`` (``none``, ``watershed``); those given
+    beat the preset's."""
     import io
 
     import pandas as pd
 
+    given = {
+        k: v
+        for k, v in dict(
+            background=background,
+            denoise=denoise,
+            fill_holes=fill_holes,
+            min_area=min_area,
+            split=split,
+        ).items()
+        if v is not None
+    }
+    filters = json.loads(_native.layered_options(preset, json.dumps(given)))
     name = "array"
     if isinstance(image, (str, os.PathLike)):
         name = os.fspath(image)
@@ -270,7 +287,9 @@ def phase(
         pixel_size_m = image.pixel_size_m
     report, csv_text = _native.phase(
         _heights_of(image), name, pixel_size_m, str(threshold), invert, grid,
-        background, denoise, fill_holes, min_area,
+        filters.get("background", "none"), filters.get("denoise", "none"),
+        filters.get("fill_holes", False), filters.get("min_area", 0),
+        filters.get("split", "none"),
     )
     result = json.loads(report)
     result["particle_table"] = pd.read_csv(io.StringIO(csv_text))

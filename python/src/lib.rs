@@ -329,7 +329,7 @@ fn box_counting(
 /// (the CSV of `semvis phase --particles`, file column `name`).
 #[pyfunction]
 #[pyo3(signature = (image, name, pixel_size_m=None, threshold="otsu", invert=false, grid=None,
-    background="none", denoise="none", fill_holes=false, min_area=0))]
+    background="none", denoise="none", fill_holes=false, min_area=0, split="none"))]
 #[allow(clippy::too_many_arguments)]
 fn phase(
     py: Python<'_>,
@@ -343,6 +343,7 @@ fn phase(
     denoise: &str,
     fill_holes: bool,
     min_area: usize,
+    split: &str,
 ) -> PyResult<(String, String)> {
     use semvis::measures::phase::{
         phase_analysis_with_particles, PhaseOptions, PhaseThreshold, Preprocess,
@@ -360,6 +361,7 @@ fn phase(
             denoise: denoise.parse().map_err(bad("denoise"))?,
             fill_holes,
             min_area_px: min_area,
+            split: split.parse().map_err(bad("split"))?,
         },
     };
     let run = || -> Result<(String, Vec<u8>), PyErr> {

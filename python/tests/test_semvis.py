@@ -246,6 +246,15 @@ def test_phase_equals_the_cli_with_its_particle_table(tmp_path):
     assert arr["particle_table"]["area_um2"].isna().all()
     with pytest.raises(ValueError, match="threshold"):
         semvis.phase(image, threshold="sometimes")
+    # The carbide preset and a filter typed over it, as the CLI layers them.
+    ref = cli_json("phase", str(image), "--json", "--preset", "carbide", "--split", "none")
+    got = semvis.phase(image, preset="carbide", split="none")
+    assert got["preprocess"] == ref["preprocess"]
+    assert "split:watershed" not in got["preprocess"] and "fill-holes" in got["preprocess"]
+    assert got["area_fraction"] == ref["area_fraction"]
+    assert got["particles"] == ref["particles"]
+    with pytest.raises(ValueError, match="split"):
+        semvis.phase(image, split="voronoi")
 
 
 # --- analyze and predict -------------------------------------------------------------------
@@ -290,6 +299,7 @@ def test_options_typed_beat_the_preset_even_when_equal_to_the_default(tmp_path):
     semvis.analyze(one, preset="carbide", min_area=0, out=tmp_path / "carbide")
     carbide = json.loads((tmp_path / "carbide" / name).read_text())["parameters"]
     assert carbide["background"] == "poly:2" and carbide["fill_holes"] is True
+    assert carbide["split"] == "watershed" and carbide["denoise"] == "gaussian:auto"
     assert "min_area" not in carbide
     # Untyped options keep the preset's: the article's all-node network at 16 pixels.
     semvis.analyze(one, preset="article", out=tmp_path / "plain")

@@ -2,7 +2,7 @@
 
 use semvis_fractal::SeriesKind;
 use semvis_image::CropSpec;
-use semvis_measures::phase::{Background, Denoise, Preprocess};
+use semvis_measures::phase::{Background, Denoise, Preprocess, Split};
 use semvis_visibility::nodes::NodeSpec;
 use semvis_visibility::Criterion;
 use serde::{Deserialize, Serialize};
@@ -75,6 +75,9 @@ pub struct AnalyzeOptions {
     /// Remove phase particles smaller than this many pixels (0: keep all). Default 0.
     #[serde(default, skip_serializing_if = "is_default")]
     pub min_area: usize,
+    /// Separate touching phase particles (`none`, `watershed`). Default none.
+    #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
+    pub split: Split,
 }
 
 /// Whether `v` is its type's default (an option left out of the JSON).
@@ -161,6 +164,7 @@ impl Default for AnalyzeOptions {
             denoise: Denoise::None,
             fill_holes: false,
             min_area: 0,
+            split: Split::None,
         }
     }
 }
@@ -185,16 +189,21 @@ impl AnalyzeOptions {
 
     /// The carbide recipe: the defaults, and the phase measured after a degree-2 polynomial
     /// background is fitted to the matrix and removed (illumination gradients, vignetting; keeps
-    /// particles of any size), Gaussian denoising of 1 pixel (shot noise), holes filled and
-    /// particles below 3 pixels dropped (specks of noise). For well-lit, low-noise micrographs it
-    /// changes little; not for phases whose particles are 1-2 pixels across (they are smoothed
-    /// away), nor for backgrounds that vary faster than a quadratic.
+    /// particles of any size), the least Gaussian smoothing after which the measurement is not
+    /// fragile (`gaussian:auto`: shot noise, without merging close particles more than the noise
+    /// requires), holes filled, particles below 3 pixels dropped (specks of noise) and touching
+    /// particles split by the distance-transform watershed. For well-lit, low-noise micrographs
+    /// it changes the area fraction little; not for phases whose particles are 1-2 pixels across
+    /// (they are smoothed or dropped), nor for backgrounds that vary faster than a quadratic (try
+    /// `--background rolling-ball:auto`), nor when elongated particles must not be cut (`--split
+    /// none`).
     pub fn carbide() -> Self {
         AnalyzeOptions {
             background: Background::Poly(2),
-            denoise: Denoise::Gaussian(1.0),
+            denoise: Denoise::GaussianAuto,
             fill_holes: true,
             min_area: 3,
+            split: Split::Watershed,
             ..AnalyzeOptions::default()
         }
     }
@@ -216,6 +225,7 @@ impl AnalyzeOptions {
             denoise: self.denoise,
             fill_holes: self.fill_holes,
             min_area_px: self.min_area,
+            split: self.split,
         }
     }
 
@@ -247,7 +257,7 @@ impl AnalyzeOptions {
 
 /// The options' names, as in the result JSON and [`AnalyzeOptions::layered`] (the command
 /// line's flags with `_` for `-`; `pixel_size_m` is `--pixel-size`, `hurst_as` is `--as`).
-pub const OPTION_NAMES: [&str; 20] = [
+pub const OPTION_NAMES: [&str; 21] = [
     "nodes",
     "resample",
     "crop",
@@ -268,6 +278,7 @@ pub const OPTION_NAMES: [&str; 20] = [
     "denoise",
     "fill_holes",
     "min_area",
+    "split",
 ];
 
 impl AnalyzeOptions {
@@ -278,12 +289,13 @@ impl AnalyzeOptions {
         let Value::Object(mut m) = serde_json::to_value(self).expect("options serialise") else {
             unreachable!("options serialise to an object")
         };
-        let fill: [(&str, Value); 5] = [
+        let fill: [(&str, Value); 6] = [
             ("hurst_max_window", self.hurst_max_window.to_string().into()),
             ("background", self.background.to_string().into()),
             ("denoise", self.denoise.to_string().into()),
             ("fill_holes", self.fill_holes.into()),
             ("min_area", self.min_area.into()),
+            ("split", self.split.to_string().into()),
         ];
         for (k, v) in fill {
             m.entry(k).or_insert(v);

@@ -454,10 +454,12 @@ fn the_carbide_preset_is_the_recipe_in_phase_and_analyze_and_typed_flags_beat_it
         "--background",
         "poly:2",
         "--denoise",
-        "gaussian:1",
+        "gaussian:auto",
         "--fill-holes",
         "--min-area",
         "3",
+        "--split",
+        "watershed",
     ];
     let mut explicit = vec!["phase", s(&image), "--json"];
     explicit.extend(flags);
@@ -486,13 +488,15 @@ fn the_carbide_preset_is_the_recipe_in_phase_and_analyze_and_typed_flags_beat_it
             &p["background"],
             &p["denoise"],
             &p["fill_holes"],
-            &p["min_area"]
+            &p["min_area"],
+            &p["split"]
         ),
         (
             &serde_json::json!("poly:2"),
-            &serde_json::json!("gaussian:1"),
+            &serde_json::json!("gaussian:auto"),
             &serde_json::json!(true),
-            &serde_json::json!(3)
+            &serde_json::json!(3),
+            &serde_json::json!("watershed")
         )
     );
     let phase = &rec["result"]["phase"];

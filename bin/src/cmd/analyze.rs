@@ -3,7 +3,7 @@
 use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
-use semvis::measures::phase::{Background, Denoise};
+use semvis::measures::phase::{Background, Denoise, Split};
 use semvis::pipeline::{
     analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
     OptionError, Outcome, Progress, ShardSpec, PRESETS,
@@ -122,16 +122,20 @@ pub struct Args {
     pub hurst_max_window: MaxWindow,
     /// Start from a named option set: default; article (the article's x3, x4, x5: the all-node
     /// network of the micrograph averaged to a 16-pixel longer side); or carbide (the phase
-    /// measured after --background poly:2 --denoise gaussian:1 --fill-holes --min-area 3; see
+    /// measured after --background poly:2 --denoise gaussian:auto --fill-holes --min-area 3
+    /// --split watershed; see
     /// README).
     /// Options typed on the command line override the preset's, even when equal to the default.
     #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
     pub preset: String,
-    /// The phase (area fraction, particles): flat-field correction before its threshold, none or
-    /// poly:K (a polynomial of degree K, 1-4, fitted to the matrix and removed).
+    /// The phase (area fraction, particles): flat-field correction before its threshold: none,
+    /// poly:K (a polynomial of degree K, 1-4, fitted to the matrix and removed), rolling-ball:R
+    /// (ImageJ's sliding paraboloid) or tophat:R (flat octagon), R in pixels, in µm (2um) or auto
+    /// (above the largest particle of a first pass).
     #[arg(long, default_value_t = AnalyzeOptions::default().background, value_name = "SPEC")]
     pub background: Background,
-    /// The phase: denoising before its threshold, none, gaussian:SIGMA or median:R (pixels).
+    /// The phase: denoising before its threshold, none, gaussian:SIGMA or median:R (pixels), or
+    /// gaussian:auto (the least Gaussian after which the measurement is not fragile).
     #[arg(long, default_value_t = AnalyzeOptions::default().denoise, value_name = "SPEC")]
     pub denoise: Denoise,
     /// The phase: fill holes in its particles.
@@ -140,6 +144,10 @@ pub struct Args {
     /// The phase: drop particles smaller than this many pixels.
     #[arg(long, default_value_t = AnalyzeOptions::default().min_area, value_name = "PX")]
     pub min_area: usize,
+    /// The phase: separate touching particles, none or watershed (distance transform,
+    /// marker-controlled watershed; the area fraction is measured before the cut).
+    #[arg(long, default_value_t = AnalyzeOptions::default().split, value_name = "SPEC")]
+    pub split: Split,
     /// Recompute images even when their result exists for the same parameters.
     #[arg(long)]
     pub force: bool,
@@ -164,7 +172,7 @@ fn usage(e: &OptionError) -> String {
 
 /// The arguments of [`Args`] that are analyze options, with their names in
 /// [`semvis::pipeline::OPTION_NAMES`].
-const OPTION_ARGS: [(&str, &str); 20] = [
+const OPTION_ARGS: [(&str, &str); 21] = [
     ("nodes", "nodes"),
     ("resample", "resample"),
     ("crop", "crop"),
@@ -185,6 +193,7 @@ const OPTION_ARGS: [(&str, &str); 20] = [
     ("denoise", "denoise"),
     ("fill_holes", "fill_holes"),
     ("min_area", "min_area"),
+    ("split", "split"),
 ];
 
 impl Args {
@@ -229,6 +238,7 @@ impl Args {
             denoise: self.denoise,
             fill_holes: self.fill_holes,
             min_area: self.min_area,
+            split: self.split,
         }
     }
 }

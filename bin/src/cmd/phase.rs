@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
 use semvis::measures::phase::{
-    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions,
+    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions, Split,
     PhaseThreshold, Preprocess,
 };
 use semvis::pipeline::{particle_rows, particles_csv, AnalyzeOptions};
@@ -44,15 +44,21 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Start from a named recipe: default (no filters) or carbide (--background poly:2 --denoise
-    /// gaussian:1 --fill-holes --min-area 3, as `analyze --preset carbide`); filter flags typed
+    /// gaussian:auto --fill-holes --min-area 3 --split watershed, as `analyze --preset carbide`);
+    /// filter flags typed
     /// on the command line beat it.
     #[arg(long, default_value = "default", value_name = "NAME", value_parser = clap::builder::PossibleValuesParser::new(["default", "carbide"]))]
     pub preset: String,
-    /// Flat-field correction before the threshold: none, or poly:K (a polynomial of degree K,
-    /// 1-4, fitted to the matrix pixels and subtracted; does not cap particle size).
+    /// Flat-field correction before the threshold: none; poly:K (a polynomial of degree K, 1-4,
+    /// fitted to the matrix pixels and subtracted; does not cap particle size); rolling-ball:R
+    /// (ImageJ's sliding paraboloid of radius R) or tophat:R (the white top-hat by a flat octagon
+    /// of radius R; particles wider than it lose their interior), R in pixels, in µm (2um) or
+    /// auto (twice the largest inscribed radius of a first pass, plus one).
     #[arg(long, default_value_t = Background::None, value_name = "SPEC")]
     pub background: Background,
-    /// Denoising before the threshold: none, gaussian:SIGMA or median:R (pixels).
+    /// Denoising before the threshold: none, gaussian:SIGMA or median:R (pixels), or
+    /// gaussian:auto (the least of 0.5, 0.7, 1, 1.4, 2, 2.8, 4 px after which the measurement is
+    /// not fragile).
     #[arg(long, default_value_t = Denoise::None, value_name = "SPEC")]
     pub denoise: Denoise,
     /// Fill holes in the particles (background the border cannot reach).
@@ -61,6 +67,11 @@ pub struct Args {
     /// Remove particles smaller than this many pixels.
     #[arg(long, default_value_t = 0, value_name = "PX")]
     pub min_area: usize,
+    /// Separate touching particles: none, or watershed (distance transform, h-maxima markers of
+    /// 0.5 px, marker-controlled watershed, a one-pixel cut; the area fraction is measured before
+    /// the cut).
+    #[arg(long, default_value_t = Split::None, value_name = "SPEC")]
+    pub split: Split,
     /// Write the micrograph with the counted particles' outlines (red; blue where they touch the
     /// border), the threshold and area fraction in the title, to this PNG.
     #[arg(long, value_name = "FILE.png")]
@@ -90,6 +101,7 @@ fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Result<Preprocess> {
         ("denoise", json!(args.denoise.to_string())),
         ("fill_holes", json!(args.fill_holes)),
         ("min_area", json!(args.min_area)),
+        ("split", json!(args.split.to_string())),
     ];
     let typed: serde_json::Map<String, serde_json::Value> = values
         .into_iter()

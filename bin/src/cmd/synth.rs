@@ -33,6 +33,31 @@ pub struct Args {
     /// Shot noise of the carbide micrograph (standard deviation at full scale, share of it).
     #[arg(long, default_value_t = CarbideSpec::default().noise, requires = "carbides")]
     pub noise: f64,
+    /// Illumination gradient: an additive linear ramp in a random direction, peak to peak, as a
+    /// share of the phase contrast (e.g. 0.4).
+    #[arg(long, default_value_t = 0.0, requires = "carbides", value_parser = share(0.0, 4.0))]
+    pub gradient: f64,
+    /// Vignetting: the signal times 1 - V (r / r_corner)^2 (e.g. 0.3).
+    #[arg(long, default_value_t = 0.0, requires = "carbides", value_parser = share(0.0, 0.9))]
+    pub vignette: f64,
+    /// Secondary-electron edge effects, 0-1: bright rims inside particle edges, grey interiors
+    /// in large particles, a halo outside.
+    #[arg(long, default_value_t = 0.0, requires = "carbides", value_parser = share(0.0, 1.0))]
+    pub edge_rims: f64,
+    /// Share of placements that are clusters of 3-8 touching particles (e.g. 0.3).
+    #[arg(long, default_value_t = 0.0, requires = "carbides", value_parser = share(0.0, 1.0))]
+    pub touching: f64,
+    /// Large particles (60-140 px equivalent diameter) placed among the others.
+    #[arg(long, default_value_t = 0, requires = "carbides", value_name = "N")]
+    pub large: usize,
+}
+
+/// A parser of a number in `[lo, hi]`.
+fn share(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
+    move |s: &str| match s.trim().parse::<f64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?}: expected a number from {lo} to {hi}")),
+    }
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -43,6 +68,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
             fraction,
             seed: args.seed,
             noise: args.noise,
+            gradient: args.gradient,
+            vignette: args.vignette,
+            edge_rims: args.edge_rims,
+            touching: args.touching,
+            large: args.large,
             ..CarbideSpec::default()
         };
         let bits = if args.bits == 16 {

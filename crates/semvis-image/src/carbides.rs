@@ -6,6 +6,11 @@
 //! without touching one another (so each is one 8-connected particle), pixel by pixel in raster
 //! order until the phase holds exactly `round(fraction * pixels)` pixels: the last particle may be
 //! cut short.
+//!
+//! The artefacts of real SEM images of carbides can be added, each off by default (the models of
+//! `../shared/notes/carbide-artefacts.md`): large particles placed first, clusters of touching
+//! particles, bright secondary-electron rims at the edges with grey interiors and a halo, an
+//! illumination gradient and vignetting after the beam blur, and shot noise last.
 
 use crate::synth::try_fbm_surface;
 use crate::ImageError;
@@ -36,6 +41,21 @@ pub struct CarbideSpec {
     /// Shot noise: standard deviation at full scale, as a share of full scale (0: none); it
     /// grows with the square root of the signal.
     pub noise: f64,
+    /// Additive linear illumination ramp in a random direction, peak to peak, as a share of the
+    /// phase contrast (0: none; the note's 0.4).
+    pub gradient: f64,
+    /// Vignetting: the signal times `1 - V (r / r_corner)^2` about the centre (0: none; 0.3).
+    pub vignette: f64,
+    /// Secondary-electron edge effects, 0-1: a bright rim inside the boundary (+0.3 R of the
+    /// contrast, decaying over 1.5 px), interiors greying towards `1 - 0.6 R` of the contrast
+    /// deep inside large particles (over 8 px), a halo outside (+0.45 R, over 1 px).
+    pub edge_rims: f64,
+    /// Share of placements that are clusters of 3-8 touching round particles (each impinging on
+    /// an earlier one: centres [`CLUSTER_OVERLAP`] of the sum of their radii apart), each cluster
+    /// one 8-connected particle, clusters kept apart (0: none).
+    pub touching: f64,
+    /// Large particles of 60-140 px equivalent diameter placed before the others (0: none).
+    pub large: usize,
 }
 
 impl Default for CarbideSpec {
@@ -50,6 +70,11 @@ impl Default for CarbideSpec {
             seed: 1,
             blur_px: 0.8,
             noise: 0.03,
+            gradient: 0.0,
+            vignette: 0.0,
+            edge_rims: 0.0,
+            touching: 0.0,
+            large: 0,
         }
     }
 }
@@ -59,10 +84,13 @@ impl Default for CarbideSpec {
 pub struct CarbideTruth {
     /// Carbide pixels / all pixels of the noiseless image.
     pub area_fraction: f64,
-    /// Particles placed (each one 8-connected particle).
+    /// Particles placed (each one 8-connected particle; a cluster counts once).
     pub particles: usize,
     /// Of which touching the image border.
     pub touching_border: usize,
+    /// The particles a split of touching ones should find: the particles placed, each cluster
+    /// counted by its members that added at least half their own area to it.
+    pub members: usize,
 }
 
 fn bad(detail: String) -> ImageError {
@@ -85,47 +113,81 @@ pub fn carbide_mask(spec: &CarbideSpec) -> Result<(Array2<bool>, CarbideTruth), 
     let diameter = LogNormal::new(spec.median_diameter_px.max(1.0).ln(), spec.sigma.max(0.0))
         .map_err(|e| bad(e.to_string()))?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    // Artefacts draw from streams of their own, so the default images stay as they were.
+    let mut cluster_rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0xc1_0057e2);
     let mut mask = Array2::from_elem((h, w), false);
-    let (mut count, mut placed, mut border, mut misses) = (0usize, 0usize, 0usize, 0usize);
+    let (mut count, mut placed, mut border, mut misses, mut members) = (0, 0, 0, 0usize, 0);
+    let mut large_left = spec.large;
+    let mut pixels: Vec<(usize, usize)> = Vec::new();
+    let mut shape = std::collections::BTreeSet::new();
     while count < target {
-        let d: f64 = diameter.sample(&mut rng);
-        let aspect = if rng.gen::<f64>() < spec.elongated {
-            rng.gen_range(2.0..4.0)
+        let cluster = large_left == 0
+            && spec.touching > 0.0
+            && cluster_rng.gen::<f64>() < spec.touching;
+        let size = if cluster {
+            cluster_rng.gen_range(3..=8)
         } else {
-            1.0
+            1
         };
-        let (a, b) = (0.5 * d * f64::sqrt(aspect), 0.5 * d / f64::sqrt(aspect));
-        let theta: f64 = rng.gen_range(0.0..std::f64::consts::PI);
-        let (cy, cx) = (rng.gen_range(0.0..h as f64), rng.gen_range(0.0..w as f64));
-        let (s, c) = theta.sin_cos();
-        let r = a.ceil() as i64 + 1;
-        let inside = |y: i64, x: i64| {
-            let (dy, dx) = (y as f64 - cy, x as f64 - cx);
-            let (u, v) = (dx * c + dy * s, -dx * s + dy * c);
-            (u / a).powi(2) + (v / b).powi(2) <= 1.0
-        };
-        let (y0, y1) = ((cy as i64 - r).max(0), (cy as i64 + r).min(h as i64 - 1));
-        let (x0, x1) = ((cx as i64 - r).max(0), (cx as i64 + r).min(w as i64 - 1));
-        let mut pixels = Vec::new();
-        let mut clear = true;
-        'scan: for y in y0..=y1 {
-            for x in x0..=x1 {
-                if !inside(y, x) {
-                    continue;
-                }
-                // No pixel of another particle within the 8-neighbourhood.
-                for ny in (y - 1).max(0)..=(y + 1).min(h as i64 - 1) {
-                    for nx in (x - 1).max(0)..=(x + 1).min(w as i64 - 1) {
-                        if mask[[ny as usize, nx as usize]] {
-                            clear = false;
-                            break 'scan;
-                        }
+        shape.clear();
+        let mut contributing = 0;
+        let mut centres: Vec<(f64, f64, f64)> = Vec::new();
+        for k in 0..size {
+            let mut d: f64 = diameter.sample(&mut rng);
+            if large_left > 0 {
+                d = cluster_rng.gen_range(60.0..140.0);
+            }
+            let mut aspect = if rng.gen::<f64>() < spec.elongated {
+                rng.gen_range(2.0..4.0)
+            } else {
+                1.0
+            };
+            if cluster && k > 0 {
+                // Round members of about the first's size, each impinging on one earlier member
+                // and no nearer to any other: each keeps a core a split can find.
+                aspect = 1.0;
+                d = 2.0 * centres[0].2 * cluster_rng.gen_range(0.8..1.25);
+            } else if cluster {
+                // Beads of a few pixels have no neck to cut: clusters of particles at least the
+                // median size.
+                aspect = 1.0;
+                d = d.max(spec.median_diameter_px);
+            }
+            let theta: f64 = rng.gen_range(0.0..std::f64::consts::PI);
+            let (py, px) = if k == 0 {
+                (rng.gen_range(0.0..h as f64), rng.gen_range(0.0..w as f64))
+            } else {
+                let mut spot = None;
+                for _ in 0..CLUSTER_TRIES {
+                    let (qy, qx, qr) = centres[cluster_rng.gen_range(0..centres.len())];
+                    let phi: f64 = cluster_rng.gen_range(0.0..2.0 * std::f64::consts::PI);
+                    let reach = CLUSTER_OVERLAP * (qr + 0.5 * d);
+                    let (py, px) = (qy + reach * phi.sin(), qx + reach * phi.cos());
+                    let apart = centres.iter().all(|&(oy, ox, or)| {
+                        (oy - py).hypot(ox - px) >= CLUSTER_OVERLAP * (or + 0.5 * d) - 1e-9
+                    });
+                    if apart {
+                        spot = Some((py, px));
+                        break;
                     }
                 }
-                pixels.push((y as usize, x as usize));
+                let Some(spot) = spot else { continue };
+                spot
+            };
+            centres.push((py, px, 0.5 * d));
+            let before = shape.len();
+            let own = ellipse(&mut shape, (h, w), (py, px), d, aspect, theta);
+            if own > 0 && 2 * (shape.len() - before) >= own {
+                contributing += 1;
             }
         }
-        if !clear || pixels.is_empty() {
+        // No pixel of another particle within the 8-neighbourhood of the new one.
+        let clear = !shape.is_empty()
+            && shape.iter().all(|&(y, x)| {
+                (y.saturating_sub(1)..=(y + 1).min(h - 1))
+                    .all(|ny| (x.saturating_sub(1)..=(x + 1).min(w - 1)).all(|nx| !mask[[ny, nx]]))
+            });
+        if !clear {
             misses += 1;
             if misses > 200_000 {
                 return Err(bad(format!(
@@ -136,8 +198,11 @@ pub fn carbide_mask(spec: &CarbideSpec) -> Result<(Array2<bool>, CarbideTruth), 
             }
             continue;
         }
+        large_left = large_left.saturating_sub(1);
+        pixels.clear();
+        pixels.extend(shape.iter().copied());
         let mut touches = false;
-        for (y, x) in pixels {
+        for &(y, x) in &pixels {
             if count == target {
                 break;
             }
@@ -146,16 +211,88 @@ pub fn carbide_mask(spec: &CarbideSpec) -> Result<(Array2<bool>, CarbideTruth), 
             touches |= y == 0 || x == 0 || y + 1 == h || x + 1 == w;
         }
         placed += 1;
+        members += contributing.max(1);
         border += usize::from(touches);
     }
+    // A cluster cut short by the exact count may fall apart: count what is there.
+    let particles = if spec.touching > 0.0 {
+        components(&mask)
+    } else {
+        placed
+    };
     Ok((
         mask,
         CarbideTruth {
             area_fraction: count as f64 / (h * w) as f64,
-            particles: placed,
+            particles,
             touching_border: border,
+            members: members + particles - placed.min(particles),
         },
     ))
+}
+
+/// Centre distance of a cluster's touching members, as a share of the sum of their
+/// (equivalent-circle) radii: they impinge, each keeping a core of its own.
+pub const CLUSTER_OVERLAP: f64 = 0.9;
+
+/// Placements tried for each member of a cluster before it is left out.
+const CLUSTER_TRIES: usize = 20;
+
+/// Adds to `shape` the pixels of the ellipse of diameter `d` (of the circle of its area),
+/// `aspect` and orientation `theta` centred at `(cy, cx)`, inside the field; returns its own
+/// pixel count.
+fn ellipse(
+    shape: &mut std::collections::BTreeSet<(usize, usize)>,
+    (h, w): (usize, usize),
+    (cy, cx): (f64, f64),
+    d: f64,
+    aspect: f64,
+    theta: f64,
+) -> usize {
+    let (a, b) = (0.5 * d * f64::sqrt(aspect), 0.5 * d / f64::sqrt(aspect));
+    let (s, c) = theta.sin_cos();
+    let r = a.ceil() as i64 + 1;
+    let (y0, y1) = ((cy as i64 - r).max(0), (cy as i64 + r).min(h as i64 - 1));
+    let (x0, x1) = ((cx as i64 - r).max(0), (cx as i64 + r).min(w as i64 - 1));
+    let mut own = 0;
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (dy, dx) = (y as f64 - cy, x as f64 - cx);
+            let (u, v) = (dx * c + dy * s, -dx * s + dy * c);
+            if (u / a).powi(2) + (v / b).powi(2) <= 1.0 {
+                shape.insert((y as usize, x as usize));
+                own += 1;
+            }
+        }
+    }
+    own
+}
+
+/// 8-connected components of `mask`.
+fn components(mask: &Array2<bool>) -> usize {
+    let (h, w) = mask.dim();
+    let mut seen = Array2::from_elem((h, w), false);
+    let mut stack = Vec::new();
+    let mut n = 0;
+    for ((y, x), &m) in mask.indexed_iter() {
+        if !m || seen[[y, x]] {
+            continue;
+        }
+        n += 1;
+        seen[[y, x]] = true;
+        stack.push((y, x));
+        while let Some((py, px)) = stack.pop() {
+            for ny in py.saturating_sub(1)..=(py + 1).min(h - 1) {
+                for nx in px.saturating_sub(1)..=(px + 1).min(w - 1) {
+                    if mask[[ny, nx]] && !seen[[ny, nx]] {
+                        seen[[ny, nx]] = true;
+                        stack.push((ny, nx));
+                    }
+                }
+            }
+        }
+    }
+    n
 }
 
 /// The grey levels (0..=65535 for 16 bits, 0..=255 for 8) of a carbide micrograph: matrix around
@@ -173,15 +310,59 @@ pub fn carbide_grey(
             (a.min(v as f64), b.max(v as f64))
         });
     let span = if hi > lo { hi - lo } else { 1.0 };
+    const MATRIX: f64 = 0.30;
+    const CONTRAST: f64 = 0.50;
+    let rims = spec.edge_rims.clamp(0.0, 1.0);
+    let (inside, outside) = if rims > 0.0 {
+        let d_in = crate::morphology::squared_distance_transform(&mask);
+        let d_out = crate::morphology::squared_distance_transform(&mask.mapv(|m| !m));
+        (Some(d_in), Some(d_out))
+    } else {
+        (None, None)
+    };
     let ideal = Array2::from_shape_fn(mask.dim(), |(y, x)| {
         let t = (texture[[y, x]] as f64 - lo) / span - 0.5;
         if mask[[y, x]] {
-            0.80 + 0.02 * t
+            let mut c = 1.0;
+            if let Some(d) = &inside {
+                // Distance from the pixel's centre to the boundary, about half a pixel less than
+                // to the first matrix pixel.
+                let d = (d[[y, x]].sqrt() - 0.5).max(0.0);
+                c += 0.3 * rims * (-d / 1.5).exp() - 0.6 * rims * (1.0 - (-d / 8.0).exp());
+            }
+            MATRIX + CONTRAST * c + 0.02 * t
         } else {
-            0.30 + 0.16 * t
+            let halo = outside
+                .as_ref()
+                .map_or(0.0, |d| 0.45 * rims * (-(d[[y, x]].sqrt() - 0.5).max(0.0)).exp());
+            MATRIX + CONTRAST * halo + 0.16 * t
         }
     });
-    let blurred = gaussian_blur(&ideal, spec.blur_px);
+    let mut blurred = gaussian_blur(&ideal, spec.blur_px);
+    let (h, w) = mask.dim();
+    if spec.gradient != 0.0 || spec.vignette != 0.0 {
+        let mut art = ChaCha8Rng::seed_from_u64(spec.seed ^ 0x9a_d1e7);
+        let phi: f64 = art.gen_range(0.0..2.0 * std::f64::consts::PI);
+        let (s, c) = phi.sin_cos();
+        let (cy, cx) = ((h as f64 - 1.0) / 2.0, (w as f64 - 1.0) / 2.0);
+        let corner2 = cy * cy + cx * cx;
+        // The ramp's projection spans [-reach, reach] over the field.
+        let reach = (c * cx).abs() + (s * cy).abs();
+        for ((y, x), v) in blurred.indexed_iter_mut() {
+            let (dy, dx) = (y as f64 - cy, x as f64 - cx);
+            let along = if reach > 0.0 {
+                (dx * c + dy * s) / reach
+            } else {
+                0.0
+            };
+            let r2 = if corner2 > 0.0 {
+                (dy * dy + dx * dx) / corner2
+            } else {
+                0.0
+            };
+            *v = (*v + 0.5 * spec.gradient * CONTRAST * along) * (1.0 - spec.vignette * r2);
+        }
+    }
     let full = if sixteen_bit { 65535.0 } else { 255.0 };
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(0x9e37_79b9));
     let normal = Normal::new(0.0, 1.0).expect("unit normal");
@@ -223,11 +404,12 @@ pub fn carbide_tiff(
 }
 
 impl CarbideTruth {
-    /// The truth as a CSV row `file,area_fraction,particles,touching_border` (with its header).
+    /// The truth as a CSV row `file,area_fraction,particles,touching_border,members` (with its
+    /// header).
     pub fn csv(&self, file: &str) -> String {
         format!(
-            "file,area_fraction,particles,touching_border\n{file},{},{},{}\n",
-            self.area_fraction, self.particles, self.touching_border
+            "file,area_fraction,particles,touching_border,members\n{file},{},{},{},{}\n",
+            self.area_fraction, self.particles, self.touching_border, self.members
         )
     }
 }

@@ -39,22 +39,33 @@ pub fn gaussian(z: &Array2<f32>, sigma: f64) -> Array2<f32> {
     }
     let k = kernel(sigma);
     let r = (k.len() / 2) as isize;
+    // Rows: each row padded by reflection once, then a straight dot product per pixel.
     let mut rows = Array2::<f64>::zeros((h, w));
+    let mut padded = vec![0.0f64; w + 2 * r as usize];
     for y in 0..h {
-        for x in 0..w {
-            rows[[y, x]] = k
-                .iter()
-                .enumerate()
-                .map(|(j, kj)| kj * z[[y, reflect(x as isize + j as isize - r, w)]] as f64)
-                .sum();
+        for (i, p) in padded.iter_mut().enumerate() {
+            *p = z[[y, reflect(i as isize - r, w)]] as f64;
+        }
+        for (x, out) in rows.row_mut(y).iter_mut().enumerate() {
+            *out = k.iter().zip(&padded[x..]).map(|(a, b)| a * b).sum();
         }
     }
-    Array2::from_shape_fn((h, w), |(y, x)| {
-        k.iter()
-            .enumerate()
-            .map(|(j, kj)| kj * rows[[reflect(y as isize + j as isize - r, h), x]])
-            .sum::<f64>() as f32
-    })
+    // Columns: whole rows at a time, so the inner loop runs along memory.
+    let mut out = Array2::<f32>::zeros((h, w));
+    let mut acc = vec![0.0f64; w];
+    for y in 0..h {
+        acc.fill(0.0);
+        for (j, kj) in k.iter().enumerate() {
+            let src = rows.row(reflect(y as isize + j as isize - r, h));
+            for (a, s) in acc.iter_mut().zip(src.iter()) {
+                *a += kj * s;
+            }
+        }
+        for (o, a) in out.row_mut(y).iter_mut().zip(&acc) {
+            *o = *a as f32;
+        }
+    }
+    out
 }
 
 /// Median filter of `z` over the (2r + 1) x (2r + 1) square around each pixel, edges reflected
@@ -81,14 +92,25 @@ pub fn median(z: &Array2<f32>, r: usize) -> Array2<f32> {
     })
 }
 
-/// The monomials `x^i y^j` with `i + j <= degree` at `(x, y)` in `[-1, 1]`.
-fn monomials(x: f64, y: f64, degree: usize, out: &mut Vec<f64>) {
-    out.clear();
-    for total in 0..=degree {
-        for j in 0..=total {
-            out.push(x.powi((total - j) as i32) * y.powi(j as i32));
-        }
-    }
+/// The exponents `(i, j)` of the monomials `x^i y^j` with `i + j <= degree`, by total degree.
+fn exponents(degree: usize) -> Vec<(usize, usize)> {
+    (0..=degree)
+        .flat_map(|total| (0..=total).map(move |j| (total - j, j)))
+        .collect()
+}
+
+/// `coordinate^p` for `p` in `0..=top`, for each of `n` grid positions scaled to `[-1, 1]`.
+fn power_table(n: usize, top: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|i| {
+            let c = if n > 1 {
+                2.0 * i as f64 / (n - 1) as f64 - 1.0
+            } else {
+                0.0
+            };
+            (0..=top).map(|p| c.powi(p as i32)).collect()
+        })
+        .collect()
 }
 
 /// Solves the symmetric positive (semi)definite system `a x = b` (`n x n`, row-major) by
@@ -123,48 +145,58 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
 
 /// Fits `sum c_ij x^i y^j` (`i + j <= degree`, coordinates scaled to `[-1, 1]`) to the pixels of
 /// `z` where `use_pixel` holds, by least squares; returns the fitted surface, or `None` when the
-/// pixels do not determine it.
+/// pixels do not determine it. The normal equations are summed row by row from the power sums
+/// of the columns used (`sum x^p` and `sum x^p z`), `3 degree + 2` products a pixel.
 pub fn fit_polynomial(
     z: &Array2<f32>,
     degree: usize,
     use_pixel: impl Fn(usize, usize) -> bool,
 ) -> Option<Array2<f64>> {
     let (h, w) = z.dim();
-    let sx = |x: usize| {
-        if w > 1 {
-            2.0 * x as f64 / (w - 1) as f64 - 1.0
-        } else {
-            0.0
-        }
-    };
-    let sy = |y: usize| {
-        if h > 1 {
-            2.0 * y as f64 / (h - 1) as f64 - 1.0
-        } else {
-            0.0
-        }
-    };
-    let n = (degree + 1) * (degree + 2) / 2;
+    let terms = exponents(degree);
+    let n = terms.len();
+    let xp = power_table(w, 2 * degree);
+    let yp = power_table(h, 2 * degree);
     let (mut ata, mut atb) = (vec![0.0; n * n], vec![0.0; n]);
-    let mut m = Vec::with_capacity(n);
-    for ((y, x), &v) in z.indexed_iter() {
-        if !use_pixel(y, x) {
-            continue;
+    let (mut sx, mut sv) = (vec![0.0; 2 * degree + 1], vec![0.0; degree + 1]);
+    for y in 0..h {
+        sx.fill(0.0);
+        sv.fill(0.0);
+        for x in 0..w {
+            if !use_pixel(y, x) {
+                continue;
+            }
+            let v = z[[y, x]] as f64;
+            let px = &xp[x];
+            for (s, p) in sx.iter_mut().zip(px) {
+                *s += p;
+            }
+            for (s, p) in sv.iter_mut().zip(px) {
+                *s += p * v;
+            }
         }
-        monomials(sx(x), sy(y), degree, &mut m);
-        for i in 0..n {
-            atb[i] += m[i] * v as f64;
-            for j in 0..n {
-                ata[i * n + j] += m[i] * m[j];
+        let py = &yp[y];
+        for (a, &(ia, ja)) in terms.iter().enumerate() {
+            atb[a] += sv[ia] * py[ja];
+            for (b, &(ib, jb)) in terms.iter().enumerate() {
+                ata[a * n + b] += sx[ia + ib] * py[ja + jb];
             }
         }
     }
     let c = solve(ata, atb, n)?;
-    // One buffer for every pixel's monomials.
-    Some(Array2::from_shape_fn((h, w), |(y, x)| {
-        monomials(sx(x), sy(y), degree, &mut m);
-        m.iter().zip(&c).map(|(a, b)| a * b).sum()
-    }))
+    // Per row, the polynomial in x: q_i = sum_j c_ij y^j.
+    let mut q = vec![0.0; degree + 1];
+    let mut out = Array2::zeros((h, w));
+    for y in 0..h {
+        q.fill(0.0);
+        for (&(i, j), cij) in terms.iter().zip(&c) {
+            q[i] += cij * yp[y][j];
+        }
+        for x in 0..w {
+            out[[y, x]] = q.iter().zip(&xp[x]).map(|(a, b)| a * b).sum();
+        }
+    }
+    Some(out)
 }
 
 /// Refits of [`flatten_background`]: the matrix is re-chosen from the residual this many times.

@@ -57,6 +57,7 @@ pub mod export;
 pub mod filters;
 mod format;
 pub mod micrograph;
+pub mod morphology;
 pub mod ops;
 mod raster;
 pub mod series;

@@ -33,6 +33,7 @@ pub mod extrema;
 pub mod graph;
 pub mod particles;
 pub mod phase;
+pub mod split;
 pub mod triads;
 pub mod triangles;
 

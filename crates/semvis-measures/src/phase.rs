@@ -11,6 +11,7 @@
 
 use crate::particles::LabelledParticles;
 use ndarray::Array2;
+use semvis_image::morphology::{squared_distance_transform, subtract_background, Element};
 use semvis_image::threshold::{multi_otsu, otsu, ThresholdError};
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
@@ -73,17 +74,27 @@ pub enum Denoise {
     /// The median of the (2R + 1)^2 square of this radius R, pixels
     /// ([`semvis_image::filters::median`]).
     Median(usize),
+    /// The least Gaussian of [`AUTO_SIGMAS`] after which the measurement is not fragile (no
+    /// warning of [`fragility_warnings`]), else the largest: as little smoothing as the noise
+    /// allows, so close particles in dense fields stay apart.
+    GaussianAuto,
 }
+
+/// The Gaussian standard deviations, pixels, that `gaussian:auto` tries in turn.
+pub const AUTO_SIGMAS: [f64; 7] = [0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0];
 
 impl FromStr for Denoise {
     type Err = String;
 
-    /// Parses `none`, `gaussian:SIGMA` (pixels, above 0 and at most 50) or `median:R` (pixels,
-    /// 1 to 10).
+    /// Parses `none`, `gaussian:SIGMA` (pixels, above 0 and at most 50), `gaussian:auto` or
+    /// `median:R` (pixels, 1 to 10).
     fn from_str(s: &str) -> Result<Self, String> {
         let t = s.trim();
         if t == "none" {
             return Ok(Denoise::None);
+        }
+        if t == "gaussian:auto" {
+            return Ok(Denoise::GaussianAuto);
         }
         if let Some(r) = t.strip_prefix("median:") {
             return match r.trim().parse::<usize>() {
@@ -96,8 +107,8 @@ impl FromStr for Denoise {
         match t.strip_prefix("gaussian:").map(|v| v.trim().parse::<f64>()) {
             Some(Ok(sigma)) if sigma > 0.0 && sigma <= 50.0 => Ok(Denoise::Gaussian(sigma)),
             _ => Err(format!(
-                "{s:?}: expected none, median:R or gaussian:SIGMA with SIGMA in pixels, above 0 \
-                 and at most 50"
+                "{s:?}: expected none, median:R, gaussian:auto or gaussian:SIGMA with SIGMA in \
+                 pixels, above 0 and at most 50"
             )),
         }
     }
@@ -109,12 +120,56 @@ impl std::fmt::Display for Denoise {
             Denoise::None => f.write_str("none"),
             Denoise::Gaussian(s) => write!(f, "gaussian:{s}"),
             Denoise::Median(r) => write!(f, "median:{r}"),
+            Denoise::GaussianAuto => f.write_str("gaussian:auto"),
+        }
+    }
+}
+
+/// A structuring element's radius, as given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Radius {
+    /// Pixels.
+    Px(f64),
+    /// Micrometres (the image must be calibrated).
+    Um(f64),
+    /// From the image ([`auto_radius_px`]): larger than every particle of a first pass.
+    Auto,
+}
+
+impl FromStr for Radius {
+    type Err = String;
+
+    /// Parses `auto`, pixels (`50`, `50px`) or micrometres (`2um`, `2µm`), above 0.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t == "auto" {
+            return Ok(Radius::Auto);
+        }
+        let (number, um) = match t.strip_suffix("um").or_else(|| t.strip_suffix("µm")) {
+            Some(n) => (n, true),
+            None => (t.strip_suffix("px").unwrap_or(t), false),
+        };
+        match number.trim().parse::<f64>() {
+            Ok(v) if v > 0.0 && v.is_finite() => Ok(if um { Radius::Um(v) } else { Radius::Px(v) }),
+            _ => Err(format!(
+                "{s:?}: expected a radius above 0 in pixels (50), micrometres (2um) or auto"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Radius {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Radius::Px(v) => write!(f, "{v}"),
+            Radius::Um(v) => write!(f, "{v}um"),
+            Radius::Auto => f.write_str("auto"),
         }
     }
 }
 
 /// Flat-field correction of a smooth background before the threshold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Background {
     /// None.
     #[default]
@@ -122,20 +177,38 @@ pub enum Background {
     /// A polynomial of this degree (1-4) fitted to the matrix pixels and subtracted
     /// ([`semvis_image::filters::flatten_background`]).
     Poly(usize),
+    /// The rolling ball's paraboloid of this radius (ImageJ's sliding paraboloid; grey levels
+    /// scaled as ImageJ's 8-bit ball, see [`semvis_image::morphology::ball_curvature`]): the
+    /// opening is subtracted ([`semvis_image::morphology::subtract_background`]).
+    RollingBall(Radius),
+    /// The white top-hat by the flat octagon of this radius (the black one for a dark phase):
+    /// particles wider than the element lose their interior, so give a radius above the largest
+    /// particle's (or `auto`).
+    TopHat(Radius),
 }
 
 impl FromStr for Background {
     type Err = String;
 
-    /// Parses `none` or `poly:K` (K from 1 to 4).
+    /// Parses `none`, `poly:K` (K from 1 to 4), `rolling-ball:R` or `tophat:R` (R as
+    /// [`Radius`]: `50`, `2um`, `auto`).
     fn from_str(s: &str) -> Result<Self, String> {
         let t = s.trim();
         if t == "none" {
             return Ok(Background::None);
         }
+        if let Some(r) = t.strip_prefix("rolling-ball:") {
+            return r.parse().map(Background::RollingBall);
+        }
+        if let Some(r) = t.strip_prefix("tophat:") {
+            return r.parse().map(Background::TopHat);
+        }
         match t.strip_prefix("poly:").map(|v| v.trim().parse::<usize>()) {
             Some(Ok(k)) if (1..=4).contains(&k) => Ok(Background::Poly(k)),
-            _ => Err(format!("{s:?}: expected none or poly:K with K from 1 to 4")),
+            _ => Err(format!(
+                "{s:?}: expected none, poly:K with K from 1 to 4, rolling-ball:R or tophat:R (R in \
+                 pixels, with um for micrometres, or auto)"
+            )),
         }
     }
 }
@@ -145,12 +218,49 @@ impl std::fmt::Display for Background {
         match self {
             Background::None => f.write_str("none"),
             Background::Poly(k) => write!(f, "poly:{k}"),
+            Background::RollingBall(r) => write!(f, "rolling-ball:{r}"),
+            Background::TopHat(r) => write!(f, "tophat:{r}"),
         }
     }
 }
 
+/// Separating touching particles after the threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Split {
+    /// None: each 8-connected blob is one particle.
+    #[default]
+    None,
+    /// The distance transform's marker-controlled watershed ([`crate::split::split_touching`],
+    /// markers of dynamic [`crate::split::DEFAULT_H_PX`]): particles joined by a neck are cut.
+    /// Isolated elongated particles can be over-split (a few per cent): opt in.
+    Watershed,
+}
+
+impl FromStr for Split {
+    type Err = String;
+
+    /// Parses `none` or `watershed`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "none" => Ok(Split::None),
+            "watershed" => Ok(Split::Watershed),
+            _ => Err(format!("{s:?}: expected none or watershed")),
+        }
+    }
+}
+
+impl std::fmt::Display for Split {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Split::None => "none",
+            Split::Watershed => "watershed",
+        })
+    }
+}
+
 /// What is done to the micrograph before and after the threshold, in this order: background
-/// correction, denoising, threshold, filling holes, removing small particles.
+/// correction, denoising, threshold, filling holes, removing small particles, splitting touching
+/// ones (the split only separates particles: the area fraction is measured before it).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Preprocess {
     /// Flat-field correction.
@@ -161,6 +271,8 @@ pub struct Preprocess {
     pub fill_holes: bool,
     /// Remove particles smaller than this, pixels (0 or 1: keep all).
     pub min_area_px: usize,
+    /// Separate touching particles.
+    pub split: Split,
 }
 
 impl Preprocess {
@@ -179,6 +291,9 @@ impl Preprocess {
         }
         if self.min_area_px > 1 {
             v.push(format!("min-area:{}", self.min_area_px));
+        }
+        if self.split != Split::None {
+            v.push(format!("split:{}", self.split));
         }
         v
     }
@@ -215,6 +330,12 @@ pub enum PhaseError {
         height: usize,
         /// Image columns.
         width: usize,
+    },
+    /// A background radius in micrometres for an image without a pixel size.
+    #[error("--background {background}: the radius is in micrometres but the image has no pixel size; give it in pixels")]
+    Uncalibrated {
+        /// The background option.
+        background: String,
     },
     /// The grid has no point, or more points than the image has pixels.
     #[error("point grid {rows}x{cols} does not fit a {height}x{width} image")]
@@ -327,18 +448,50 @@ fn analyse(
     with_table: bool,
 ) -> Result<(PhaseReport, Option<LabelledParticles>), PhaseError> {
     let pre = &options.preprocess;
+    let mut steps = pre.steps();
     let mut prepared: Option<Array2<f32>> = None;
-    if let Background::Poly(degree) = pre.background {
-        let (height, width) = z.dim();
-        prepared = Some(
-            semvis_image::filters::flatten_background(z, degree, options.invert).ok_or(
-                PhaseError::Background {
-                    degree,
-                    height,
-                    width,
+    let (height, width) = z.dim();
+    match pre.background {
+        Background::None => {}
+        Background::Poly(degree) => {
+            prepared = Some(
+                semvis_image::filters::flatten_background(z, degree, options.invert).ok_or(
+                    PhaseError::Background {
+                        degree,
+                        height,
+                        width,
+                    },
+                )?,
+            );
+        }
+        Background::RollingBall(radius) | Background::TopHat(radius) => {
+            let r = match radius {
+                Radius::Px(r) => r,
+                Radius::Um(um) => match pixel_size_m {
+                    Some(p) if p > 0.0 => um * 1e-6 / p,
+                    _ => {
+                        return Err(PhaseError::Uncalibrated {
+                            background: pre.background.to_string(),
+                        })
+                    }
                 },
-            )?,
-        );
+                Radius::Auto => auto_radius_px(z, options.invert),
+            };
+            let element = if matches!(pre.background, Background::TopHat(_)) {
+                // Beyond the field's half-perimeter the octagon covers the field from every
+                // pixel: larger radii give the same result.
+                let r = (r.round() as usize).clamp(1, height + width);
+                steps[0] = format!("tophat:{r}");
+                Element::Octagon(r)
+            } else {
+                steps[0] = format!("rolling-ball:{}", (r * 100.0).round() / 100.0);
+                Element::Ball(r)
+            };
+            if radius == Radius::Auto || matches!(radius, Radius::Um(_)) {
+                steps[0] = format!("{} ({})", steps[0], pre.background);
+            }
+            prepared = Some(subtract_background(z, element, options.invert));
+        }
     }
     match pre.denoise {
         Denoise::None => {}
@@ -350,13 +503,16 @@ fn analyse(
             let base = prepared.as_ref().unwrap_or(z);
             prepared = Some(semvis_image::filters::median(base, r));
         }
+        Denoise::GaussianAuto => {
+            let base = prepared.as_ref().unwrap_or(z);
+            let (sigma, smooth) = least_robust_smoothing(base, options)?;
+            let i = steps.iter().position(|s| s == "gaussian:auto").expect("listed");
+            steps[i] = format!("gaussian:{sigma} (gaussian:auto)");
+            prepared = Some(smooth);
+        }
     }
     let z = prepared.as_ref().unwrap_or(z);
-    let thresholds = match options.threshold {
-        PhaseThreshold::Otsu => vec![otsu(z)?],
-        PhaseThreshold::MultiOtsu(k) => multi_otsu(z, k)?,
-        PhaseThreshold::Value(v) => vec![v],
-    };
+    let thresholds = thresholds_of(z, options.threshold)?;
     let n = z.len() as f64;
     let mut class_counts = vec![0usize; thresholds.len() + 1];
     for &v in z.iter() {
@@ -384,6 +540,9 @@ fn analyse(
     let points_in_phase = grid_points(h, w, gr, gc)
         .filter(|&(y, x)| mask[[y, x]])
         .count();
+    if pre.split == Split::Watershed {
+        mask = crate::split::split_touching(&mask, crate::split::DEFAULT_H_PX);
+    }
     let um = pixel_size_m.map(|p| p * 1e6);
     let (blobs, runs) = label_runs(&mask);
     let particles = particles(&blobs, runs.len(), (h, w), area_fraction, um);
@@ -401,9 +560,75 @@ fn analyse(
         particles,
         pixel_size_m,
         warnings,
-        preprocess: pre.steps(),
+        preprocess: steps,
     };
     Ok((report, table))
+}
+
+/// The least of [`AUTO_SIGMAS`] whose smoothing of `z` gives a phase without fragility
+/// warnings (threshold of `options`, holes and small particles as `options` says), and the
+/// smoothed field; the largest when none does.
+fn least_robust_smoothing(
+    z: &Array2<f32>,
+    options: &PhaseOptions,
+) -> Result<(f64, Array2<f32>), PhaseError> {
+    let pre = &options.preprocess;
+    let mut last = None;
+    for sigma in AUTO_SIGMAS {
+        let smooth = semvis_image::filters::gaussian(z, sigma);
+        let thresholds = thresholds_of(&smooth, options.threshold)?;
+        let mut mask = phase_mask(&smooth, &thresholds, options.invert);
+        if pre.fill_holes {
+            mask = crate::particles::fill_holes(&mask);
+        }
+        if pre.min_area_px > 1 {
+            mask = crate::particles::remove_small(&mask, pre.min_area_px);
+        }
+        let fraction = mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64;
+        let (blobs, _) = label_runs(&mask);
+        let areas: Vec<usize> = blobs.iter().map(|b| b.area).collect();
+        if fragility_warnings(&smooth, &thresholds, options.invert, fraction, &areas).is_empty() {
+            return Ok((sigma, smooth));
+        }
+        last = Some((sigma, smooth));
+    }
+    Ok(last.expect("a ladder of sigmas"))
+}
+
+fn thresholds_of(z: &Array2<f32>, threshold: PhaseThreshold) -> Result<Vec<f64>, PhaseError> {
+    Ok(match threshold {
+        PhaseThreshold::Otsu => vec![otsu(z)?],
+        PhaseThreshold::MultiOtsu(k) => multi_otsu(z, k)?,
+        PhaseThreshold::Value(v) => vec![v],
+    })
+}
+
+/// Smallest radius `auto` gives, pixels.
+pub const AUTO_RADIUS_MIN_PX: f64 = 5.0;
+
+/// The background radius of `auto`, pixels: `2 rho + 1` for `rho` the largest distance from a
+/// phase pixel to the matrix (the largest particle's inscribed radius) in a first pass (degree-2
+/// polynomial background, Gaussian of 1 pixel, Otsu, holes filled, specks below 3 pixels
+/// dropped), so that no particle of that pass fits the element; at least
+/// [`AUTO_RADIUS_MIN_PX`], at most half the field's shorter side.
+pub fn auto_radius_px(z: &Array2<f32>, invert: bool) -> f64 {
+    let (h, w) = z.dim();
+    let upper = (h.min(w) as f64 / 2.0).max(AUTO_RADIUS_MIN_PX);
+    let flat = semvis_image::filters::flatten_background(z, 2, invert);
+    let smooth = semvis_image::filters::gaussian(flat.as_ref().unwrap_or(z), 1.0);
+    let Ok(t) = otsu(&smooth) else {
+        return AUTO_RADIUS_MIN_PX;
+    };
+    let mask = crate::particles::remove_small(
+        &crate::particles::fill_holes(&phase_mask(&smooth, &[t], invert)),
+        3,
+    );
+    let rho = squared_distance_transform(&mask)
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |a, &b| a.max(b))
+        .sqrt();
+    (2.0 * rho + 1.0).clamp(AUTO_RADIUS_MIN_PX, upper)
 }
 
 /// Bins of the grey-level histogram the fragility checks use.
@@ -790,6 +1015,7 @@ mod tests {
                 denoise: Denoise::Gaussian(1.5),
                 fill_holes: true,
                 min_area_px: 5,
+                split: Split::None,
             },
             ..Default::default()
         };
@@ -816,15 +1042,36 @@ mod tests {
         for t in ["none", "gaussian:1.5", "median:2"] {
             assert_eq!(t.parse::<Denoise>().unwrap().to_string(), t);
         }
-        for t in ["none", "poly:2"] {
+        for t in [
+            "none",
+            "poly:2",
+            "rolling-ball:50",
+            "tophat:2.5um",
+            "tophat:auto",
+            "rolling-ball:auto",
+        ] {
             assert_eq!(t.parse::<Background>().unwrap().to_string(), t);
         }
+        assert_eq!(
+            "tophat:30px".parse::<Background>().unwrap(),
+            Background::TopHat(Radius::Px(30.0))
+        );
+        assert_eq!(
+            "rolling-ball:2µm".parse::<Background>().unwrap(),
+            Background::RollingBall(Radius::Um(2.0))
+        );
+        assert!("tophat:0".parse::<Background>().is_err());
+        assert!("tophat:-3".parse::<Background>().is_err());
+        assert!("rolling-ball:".parse::<Background>().is_err());
+        for t in ["none", "watershed"] {
+            assert_eq!(t.parse::<Split>().unwrap().to_string(), t);
+        }
+        assert!("voronoi".parse::<Split>().is_err());
         assert!("gaussian:0".parse::<Denoise>().is_err());
         assert!("gaussian:x".parse::<Denoise>().is_err());
         assert!("median:0".parse::<Denoise>().is_err());
         assert!("median:11".parse::<Denoise>().is_err());
         assert!("poly:5".parse::<Background>().is_err());
-        assert!("rolling-ball:50".parse::<Background>().is_err());
     }
 
     #[test]

@@ -1,0 +1,290 @@
+//! Separating touching particles: the Euclidean distance transform of the phase, its h-maxima as
+//! markers (one per particle core), and a marker-controlled watershed of the distance flooded
+//! from them; a one-pixel cut is then removed where two basins meet, so that the parts are
+//! separate 8-connected particles.
+//!
+//! The cut pixels leave the particle mask only: the area fraction is measured before the split.
+
+use ndarray::Array2;
+use semvis_image::morphology::squared_distance_transform;
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, VecDeque};
+
+/// Default dynamic of the markers, pixels: a neck must be this much narrower (in distance to the
+/// background) than both cores it joins to be cut (ImageJ's watershed uses 0.5).
+pub const DEFAULT_H_PX: f64 = 0.5;
+
+const NEIGHBOURS: [(isize, isize); 8] = [
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+];
+
+fn neighbours(
+    (y, x): (usize, usize),
+    (h, w): (usize, usize),
+) -> impl Iterator<Item = (usize, usize)> {
+    NEIGHBOURS.iter().filter_map(move |&(dy, dx)| {
+        let (yy, xx) = (y as isize + dy, x as isize + dx);
+        (yy >= 0 && xx >= 0 && (yy as usize) < h && (xx as usize) < w)
+            .then_some((yy as usize, xx as usize))
+    })
+}
+
+/// A heap entry: highest value first, then first pushed (deterministic ties).
+#[derive(PartialEq)]
+struct Entry {
+    value: f64,
+    order: u64,
+    at: (usize, usize),
+}
+
+impl Eq for Entry {}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.value
+            .total_cmp(&other.value)
+            .then(other.order.cmp(&self.order))
+    }
+}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// The Euclidean distance, pixels, from each phase pixel to the nearest pixel outside the phase
+/// (0 outside; the border of the field is not background).
+pub fn distance_transform(mask: &Array2<bool>) -> Array2<f64> {
+    squared_distance_transform(mask).mapv(f64::sqrt)
+}
+
+/// Morphological reconstruction by dilation of `marker` under `mask_values` (`marker <=
+/// mask_values`), 8-connected, within `domain`: the greatest `r <= mask_values` whose every
+/// value is reached from a marker value along a path that never dips below it.
+fn reconstruct(marker: &Array2<f64>, mask_values: &Array2<f64>, domain: &Array2<bool>) -> Array2<f64> {
+    let dim = marker.dim();
+    let mut r = marker.clone();
+    let mut heap = BinaryHeap::new();
+    let mut order = 0u64;
+    for ((y, x), &m) in domain.indexed_iter() {
+        if m {
+            heap.push(Entry {
+                value: r[[y, x]],
+                order,
+                at: (y, x),
+            });
+            order += 1;
+        }
+    }
+    while let Some(Entry { value, at, .. }) = heap.pop() {
+        if value < r[at] {
+            continue; // stale
+        }
+        for q in neighbours(at, dim) {
+            if !domain[q] {
+                continue;
+            }
+            let reach = value.min(mask_values[q]);
+            if reach > r[q] {
+                r[q] = reach;
+                heap.push(Entry {
+                    value: reach,
+                    order,
+                    at: q,
+                });
+                order += 1;
+            }
+        }
+    }
+    r
+}
+
+/// Markers of the particle cores: the regional maxima (8-connected plateaus with no higher
+/// neighbour) of the h-maxima transform of the distance `d` within `domain`, labelled 1, 2, ...
+/// in raster order of their first pixel; 0 elsewhere. Returns the labels and their count.
+pub fn h_maxima_markers(d: &Array2<f64>, domain: &Array2<bool>, h: f64) -> (Array2<u32>, u32) {
+    let dim = d.dim();
+    let lowered = Array2::from_shape_fn(dim, |p| if domain[p] { d[p] - h } else { d[p] });
+    let hm = reconstruct(&lowered, d, domain);
+    let mut labels = Array2::<u32>::zeros(dim);
+    let mut seen = Array2::from_elem(dim, false);
+    let mut count = 0u32;
+    let mut plateau = Vec::new();
+    let mut queue = VecDeque::new();
+    for ((y, x), &m) in domain.indexed_iter() {
+        if !m || seen[[y, x]] {
+            continue;
+        }
+        // The plateau of equal values around (y, x); a maximum when no neighbour is higher.
+        let v = hm[[y, x]];
+        plateau.clear();
+        queue.push_back((y, x));
+        seen[[y, x]] = true;
+        let mut maximal = true;
+        while let Some(p) = queue.pop_front() {
+            plateau.push(p);
+            for q in neighbours(p, dim) {
+                if !domain[q] {
+                    continue;
+                }
+                if hm[q] > v {
+                    maximal = false;
+                } else if hm[q] == v && !seen[q] {
+                    seen[q] = true;
+                    queue.push_back(q);
+                }
+            }
+        }
+        if maximal {
+            count += 1;
+            for &p in &plateau {
+                labels[p] = count;
+            }
+        }
+    }
+    (labels, count)
+}
+
+/// Marker-controlled watershed of the distance `d` within `domain`: every pixel joins the basin
+/// of the marker that floods it first, pixels flooded highest distance first (a priority flood
+/// from the markers, ties by arrival); pixels no marker reaches stay 0.
+pub fn watershed(d: &Array2<f64>, markers: &Array2<u32>, domain: &Array2<bool>) -> Array2<u32> {
+    let dim = d.dim();
+    let mut labels = markers.clone();
+    let mut heap = BinaryHeap::new();
+    let mut order = 0u64;
+    for ((y, x), &l) in markers.indexed_iter() {
+        if l > 0 {
+            heap.push(Entry {
+                value: d[[y, x]],
+                order,
+                at: (y, x),
+            });
+            order += 1;
+        }
+    }
+    while let Some(Entry { at, .. }) = heap.pop() {
+        let l = labels[at];
+        for q in neighbours(at, dim) {
+            if domain[q] && labels[q] == 0 {
+                labels[q] = l;
+                heap.push(Entry {
+                    value: d[q],
+                    order,
+                    at: q,
+                });
+                order += 1;
+            }
+        }
+    }
+    labels
+}
+
+/// The phase `mask` with touching particles separated: distance transform, markers of dynamic
+/// `h_px` ([`h_maxima_markers`]), [`watershed`], and every pixel that has an 8-neighbour of a
+/// lower basin label removed, so no two basins stay 8-connected. A particle with one core is
+/// left whole.
+pub fn split_touching(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
+    let dim = mask.dim();
+    let d = distance_transform(mask);
+    let (markers, _) = h_maxima_markers(&d, mask, h_px);
+    let basins = watershed(&d, &markers, mask);
+    Array2::from_shape_fn(dim, |p| {
+        mask[p] && !neighbours(p, dim).any(|q| basins[q] != 0 && basins[q] < basins[p])
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::particle_table;
+
+    fn disc(mask: &mut Array2<bool>, cy: f64, cx: f64, r: f64) -> usize {
+        let mut n = 0;
+        for ((y, x), m) in mask.indexed_iter_mut() {
+            if (y as f64 - cy).powi(2) + (x as f64 - cx).powi(2) <= r * r {
+                n += usize::from(!*m);
+                *m = true;
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn two_touching_discs_become_two_particles_of_their_areas() {
+        // Discs of radius 10 and 7 whose centres are 15 apart overlap in a lens; the watershed
+        // cut lies in the neck, so each part keeps about its disc minus half the lens.
+        let mut mask = Array2::from_elem((40, 60), false);
+        let a = disc(&mut mask, 20.0, 18.0, 10.0);
+        let both = a + disc(&mut mask, 20.0, 33.0, 7.0);
+        let mut alone = Array2::from_elem((40, 60), false);
+        assert_eq!(disc(&mut alone, 20.0, 33.0, 7.0), 149);
+        assert_eq!(particle_table(&mask).particles.len(), 1);
+        let split = split_touching(&mask, DEFAULT_H_PX);
+        let mut areas: Vec<usize> = particle_table(&split)
+            .particles
+            .iter()
+            .map(|p| p.area_px)
+            .collect();
+        areas.sort();
+        assert_eq!(areas.len(), 2, "{areas:?}");
+        // Disc areas by pixel count: 317 and 149, overlapping in a lens of 9 pixels. The
+        // discs' circles cross at x = 18 + 9.2, y = +-3.9: the cut follows that chord (about 8
+        // pixels, one line). Each part keeps its disc less at most the lens, and the cut's
+        // pixels come out of one of them.
+        let b = 149;
+        let lens = a + b - both;
+        assert_eq!(lens, 9);
+        let cut = both - areas.iter().sum::<usize>();
+        assert!((7..=11).contains(&cut), "cut {cut}");
+        assert!((a - lens..=a).contains(&areas[1]), "{areas:?}");
+        assert!((b - lens - cut..=b).contains(&areas[0]), "{areas:?}");
+        // Only split pixels leave; nothing is added.
+        assert!(split.iter().zip(mask.iter()).all(|(s, m)| !s | m));
+    }
+
+    #[test]
+    fn one_disc_and_a_square_stay_whole() {
+        let mut mask = Array2::from_elem((30, 30), false);
+        disc(&mut mask, 10.0, 10.0, 6.0);
+        for y in 20..28 {
+            for x in 18..28 {
+                mask[[y, x]] = true;
+            }
+        }
+        assert_eq!(split_touching(&mask, DEFAULT_H_PX), mask);
+    }
+
+    #[test]
+    fn markers_and_basins_by_hand() {
+        // A 1x7 strip whose distances are 1 2 1 2 3 2 1 (two bumps): with h = 0.5 both tops are
+        // markers, and the watershed splits at the dip.
+        let d = Array2::from_shape_vec((1, 7), vec![1.0, 2.0, 1.0, 2.0, 3.0, 2.0, 1.0]).unwrap();
+        let domain = Array2::from_elem((1, 7), true);
+        let (m, n) = h_maxima_markers(&d, &domain, 0.5);
+        assert_eq!(n, 2);
+        assert_eq!(m.as_slice().unwrap(), &[0, 1, 0, 0, 2, 0, 0]);
+        let b = watershed(&d, &m, &domain);
+        assert_eq!(b[[0, 0]], 1);
+        assert_eq!(&b.as_slice().unwrap()[3..], &[2, 2, 2, 2]);
+        // With h = 1.5 the dip (1 below the lower top) is too shallow: one marker, at the top.
+        let (m, n) = h_maxima_markers(&d, &domain, 1.5);
+        assert_eq!(n, 1);
+        assert_eq!(m[[0, 4]], 1);
+        // Exact distances: a 3x3 block in 5x5: centre 2, edges 1.
+        let mut block = Array2::from_elem((5, 5), false);
+        block.slice_mut(ndarray::s![1..4, 1..4]).fill(true);
+        let dt = distance_transform(&block);
+        assert_eq!(dt[[2, 2]], 2.0);
+        assert_eq!(dt[[1, 2]], 1.0);
+        assert_eq!(dt[[0, 0]], 0.0);
+    }
+}
