@@ -112,11 +112,18 @@ test-slurm: bootstrap
 	$(CARGO) build --release --bin semvis
 	bash scripts/slurm/test-cluster.sh target/release/semvis
 
-# The ground-truth study (issue: carbide area fraction): 40 synthetic specimens x 3 micrographs of
-# known carbide content through analyze, the join and train (LOO); rewrites docs/validation.md and
-# its figures (about 4 minutes on 2 cores).
+# The ground-truth study: 40 synthetic specimens x 3 micrographs of known carbide content through
+# analyze, the join and train (LOO), and the carbide artefact study (11 micrographs with SEM
+# artefacts: semvis's recipes and the scikit-image pipelines of benches/peers/carbide.py, in the
+# peers' venv); rewrites docs/validation.md and its figures (about 6 minutes on 2 cores).
+ARTEFACTS := target/validation/artefacts
 validate: build
-	$(SEMVIS) validate --out target/validation --doc docs/validation.md
+	test -x $(PEERS_VENV)/bin/python || $(PYTHON) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/pip install -q -r benches/peers/requirements.txt
+	$(SEMVIS) synth $(ARTEFACTS) --artefact-set
+	$(PEERS_VENV)/bin/python benches/peers/carbide.py $(ARTEFACTS) --out $(ARTEFACTS)/peers.json
+	$(SEMVIS) validate --out target/validation --doc docs/validation.md --artefacts $(ARTEFACTS) \
+		--artefact-peers $(ARTEFACTS)/peers.json
 
 # Ten 8192 x 8192 16-bit micrographs through analyze --jobs 2: the peak resident memory must stay
 # below 4 GiB (a few minutes and 134 MB of disk; the test is #[ignore]d in make test).

@@ -11,6 +11,7 @@ pub use semvis_models as models;
 pub use semvis_stats as stats;
 pub use semvis_visibility as visibility;
 
+pub mod artefacts;
 pub mod figures;
 pub mod output;
 pub mod pipeline;

@@ -1196,6 +1196,34 @@ def sem_fields(tmp):
     return out
 
 
+def bench_carbide(cfg):
+    """semvis phase --preset carbide against the scikit-image carbide pipelines of carbide.py
+    (whole process each, same run) on two images of the artefact set of `make validate`: all
+    artefacts but rims at 5 %, and noise at 25 %."""
+    import tempfile
+
+    print("carbide recipe vs scikit-image pipelines (whole process)", flush=True)
+    tmp = Path(tempfile.mkdtemp(prefix="semvis-carbide-"))
+    try:
+        subprocess.run([SEMVIS, "synth", tmp, "--artefact-set"], check=True, capture_output=True)
+        for image in ["combined_05.tif", "noise_25.tif"]:
+            f = tmp / image
+            sem = Side("semvis phase --preset carbide",
+                       [SEMVIS, "phase", f, "--preset", "carbide", "--json"],
+                       lambda o: o["area_fraction"], compute_key="-")
+            for name in ["scikit-image ImageJ-like", "scikit-image carde-like"]:
+                sk = Side(name, [PY, HERE / "carbide.py", "--one", name, f],
+                          lambda o: o.get("area_fraction"), compute_key="-")
+                ss, ks = alternate([sem, sk], cfg["reps"])
+                goal = (("ratio", 20, ">= 20x the ImageJ-like pipeline, whole process")
+                        if name.endswith("ImageJ-like") else None)
+                note = (f"area fraction semvis {ss['answer']:.4f}, {name} {ks['answer']:.4f}"
+                        if ss["answer"] is not None and ks["answer"] is not None else "")
+                record("carbide", f"{image} (1024x768)", ss, ks, goal, None, note)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def bench_phase(cfg):
     """semvis phase against scikit-image on the pixels semvis analyses: every page of every shared
     micrograph, the cropped height field `semvis heightfield --save-npy` writes (into a temporary
@@ -2201,6 +2229,7 @@ def keep_earlier_groups(groups, scaling):
 # the executables each group runs
 NEEDS = {"startup": [SEMVIS], "vg1d": [LIB], "triads": [SEMVIS, LIB], "hurst": [LIB],
          "models": [LIB_MODELS], "terrain": [LIB], "network": [LIB], "phase": [SEMVIS],
+         "carbide": [SEMVIS],
          "metadata": [SEMVIS], "scaling": [LIB], "python": [LIB, PYVENV_PY]}
 
 
@@ -2210,7 +2239,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
-    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,metadata,scaling",
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,carbide,metadata,scaling",
                     help="comma-separated groups to run (python, the package against the "
                     "library, only when named: it needs target/pyvenv, `make test-python`)")
     a = ap.parse_args()
@@ -2279,6 +2308,8 @@ def main():
             bench_network(cfg)
         elif g == "phase":
             bench_phase(cfg)
+        elif g == "carbide":
+            bench_carbide(cfg)
         elif g == "metadata":
             bench_metadata(cfg)
         elif g == "scaling":

@@ -4,8 +4,8 @@
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
 use semvis::measures::phase::{
-    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions, Split,
-    PhaseThreshold, Preprocess,
+    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions,
+    PhaseThreshold, Preprocess, Split,
 };
 use semvis::pipeline::{particle_rows, particles_csv, AnalyzeOptions};
 use std::path::PathBuf;

@@ -47,6 +47,10 @@ pub struct Args {
     /// Share of placements that are clusters of 3-8 touching particles (e.g. 0.3).
     #[arg(long, default_value_t = 0.0, requires = "carbides", value_parser = share(0.0, 1.0))]
     pub touching: f64,
+    /// Instead of the demo set: the carbide artefact study's micrographs and truth.csv (`make
+    /// validate`; `semvis validate --artefacts DIR`).
+    #[arg(long, conflicts_with = "carbides")]
+    pub artefact_set: bool,
     /// Large particles (60-140 px equivalent diameter) placed among the others.
     #[arg(long, default_value_t = 0, requires = "carbides", value_name = "N")]
     pub large: usize,
@@ -61,6 +65,14 @@ fn share(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
+    if args.artefact_set {
+        let written =
+            semvis::artefacts::write_artefact_set(&args.dir).map_err(anyhow::Error::msg)?;
+        for p in written {
+            println!("{}", p.display());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if let Some(fraction) = args.carbides {
         let spec = CarbideSpec {
             rows: args.rows,

@@ -34,6 +34,14 @@ pub struct Args {
     /// Seed of the specimens and images.
     #[arg(long, default_value_t = StudySpec::default().seed)]
     pub seed: u64,
+    /// Also the carbide artefact study on the micrographs in this folder (written by `semvis synth
+    /// DIR --artefact-set`): plain Otsu and the carbide preset against the truth.
+    #[arg(long, value_name = "DIR")]
+    pub artefacts: Option<PathBuf>,
+    /// The peer pipelines' results on the artefact set (`benches/peers/carbide.py --out FILE`),
+    /// as further columns.
+    #[arg(long, value_name = "FILE.json", requires = "artefacts")]
+    pub artefact_peers: Option<PathBuf>,
     /// Seed of the models.
     #[arg(long, default_value_t = StudySpec::default().model_seed)]
     pub model_seed: u64,
@@ -91,7 +99,32 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 )
             }
         );
-        semvis::output::write_atomic(doc, result.markdown(&command).as_bytes())
+        let mut md = result.markdown(&command);
+        if let Some(dir) = &args.artefacts {
+            let peers = match &args.artefact_peers {
+                Some(f) => {
+                    let text = std::fs::read(f).with_context(|| f.display().to_string())?;
+                    serde_json::from_slice(&text).with_context(|| f.display().to_string())?
+                }
+                None => semvis::artefacts::PeerResults::default(),
+            };
+            let rows =
+                semvis::artefacts::run_artefact_study(dir, &peers).map_err(anyhow::Error::msg)?;
+            let mut command = format!(
+                "semvis synth {0} --artefact-set && semvis validate --artefacts {0}",
+                dir.display()
+            );
+            if let Some(f) = &args.artefact_peers {
+                command = format!(
+                    "semvis synth {0} --artefact-set && python benches/peers/carbide.py {0} --out \
+                     {1} && semvis validate --artefacts {0} --artefact-peers {1}",
+                    dir.display(),
+                    f.display()
+                );
+            }
+            md.push_str(&semvis::artefacts::artefact_markdown(&rows, &command));
+        }
+        semvis::output::write_atomic(doc, md.as_bytes())
             .with_context(|| doc.display().to_string())?;
         eprintln!("semvis validate: {}", doc.display());
     }

@@ -121,9 +121,8 @@ pub fn carbide_mask(spec: &CarbideSpec) -> Result<(Array2<bool>, CarbideTruth), 
     let mut pixels: Vec<(usize, usize)> = Vec::new();
     let mut shape = std::collections::BTreeSet::new();
     while count < target {
-        let cluster = large_left == 0
-            && spec.touching > 0.0
-            && cluster_rng.gen::<f64>() < spec.touching;
+        let cluster =
+            large_left == 0 && spec.touching > 0.0 && cluster_rng.gen::<f64>() < spec.touching;
         let size = if cluster {
             cluster_rng.gen_range(3..=8)
         } else {
@@ -332,9 +331,9 @@ pub fn carbide_grey(
             }
             MATRIX + CONTRAST * c + 0.02 * t
         } else {
-            let halo = outside
-                .as_ref()
-                .map_or(0.0, |d| 0.45 * rims * (-(d[[y, x]].sqrt() - 0.5).max(0.0)).exp());
+            let halo = outside.as_ref().map_or(0.0, |d| {
+                0.45 * rims * (-(d[[y, x]].sqrt() - 0.5).max(0.0)).exp()
+            });
             MATRIX + CONTRAST * halo + 0.16 * t
         }
     });
@@ -493,5 +492,96 @@ mod tests {
         }
         let bright = grey.iter().filter(|&&g| g > 150).count();
         assert_eq!(bright as f64 / 4800.0, truth.area_fraction);
+    }
+
+    #[test]
+    fn artefacts_are_what_they_say() {
+        let plain = CarbideSpec {
+            rows: 60,
+            cols: 80,
+            fraction: 0.1,
+            blur_px: 0.0,
+            noise: 0.0,
+            ..Default::default()
+        };
+        let (g0, t0) = carbide_grey(&plain, true).unwrap();
+        // The gradient adds a ramp of 40 % of the contrast (0.5 of full scale) peak to peak.
+        let (g1, t1) = carbide_grey(
+            &CarbideSpec {
+                gradient: 0.4,
+                ..plain.clone()
+            },
+            true,
+        )
+        .unwrap();
+        assert_eq!(t0, t1, "artefacts do not move the particles");
+        let diff: Vec<f64> = g1
+            .iter()
+            .zip(g0.iter())
+            .map(|(&a, &b)| a as f64 - b as f64)
+            .collect();
+        let (lo, hi) = diff
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &d| (a.min(d), b.max(d)));
+        let want = 0.4 * 0.5 * 65535.0;
+        assert!(
+            (hi - lo - want).abs() < 0.02 * want,
+            "{} vs {want}",
+            hi - lo
+        );
+        // Vignetting: the corners keep 1 - V of the signal, the centre all of it.
+        let (g2, _) = carbide_grey(
+            &CarbideSpec {
+                vignette: 0.3,
+                ..plain.clone()
+            },
+            true,
+        )
+        .unwrap();
+        let corner = g2[[0, 0]] as f64 / g0[[0, 0]] as f64;
+        assert!((corner - 0.7).abs() < 1e-3, "{corner}");
+        // Rims: matrix pixels next to a particle glow (the halo), far ones do not.
+        let (g3, _) = carbide_grey(
+            &CarbideSpec {
+                edge_rims: 1.0,
+                ..plain.clone()
+            },
+            true,
+        )
+        .unwrap();
+        let (mask, _) = carbide_mask(&plain).unwrap();
+        let d_out = crate::morphology::squared_distance_transform(&mask.mapv(|m| !m));
+        for ((y, x), &m) in mask.indexed_iter() {
+            let rise = g3[[y, x]] as f64 - g0[[y, x]] as f64;
+            if !m && d_out[[y, x]] == 1.0 {
+                assert!(rise > 0.1 * 0.5 * 65535.0, "halo {rise} at {y},{x}");
+            }
+            if !m && d_out[[y, x]] > 100.0 {
+                assert!(rise.abs() < 0.01 * 65535.0, "far {rise}");
+            }
+        }
+    }
+
+    #[test]
+    fn touching_clusters_are_one_particle_of_several_members() {
+        let spec = CarbideSpec {
+            rows: 200,
+            cols: 260,
+            fraction: 0.1,
+            touching: 1.0,
+            ..Default::default()
+        };
+        let (mask, truth) = carbide_mask(&spec).unwrap();
+        assert_eq!(mask.iter().filter(|&&m| m).count(), 5200);
+        assert_eq!(truth.particles, components(&mask));
+        // Clusters of 3-8: on average well above two members each.
+        assert!(truth.members > 2 * truth.particles, "{truth:?}");
+        // Without clusters the members are the particles.
+        let (_, single) = carbide_mask(&CarbideSpec {
+            touching: 0.0,
+            ..spec
+        })
+        .unwrap();
+        assert_eq!(single.members, single.particles);
     }
 }

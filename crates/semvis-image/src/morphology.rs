@@ -25,7 +25,11 @@ fn running_extreme(line: &[f32], r: usize, max: bool, out: &mut [f32], scratch: 
         return;
     }
     let k = 2 * r + 1;
-    let identity = if max { f32::NEG_INFINITY } else { f32::INFINITY };
+    let identity = if max {
+        f32::NEG_INFINITY
+    } else {
+        f32::INFINITY
+    };
     let pick = |a: f32, b: f32| if max { a.max(b) } else { a.min(b) };
     // Padded line: r identities, the line, identities up to a whole number of blocks.
     let len = (n + 2 * r).div_ceil(k) * k;
@@ -152,11 +156,13 @@ fn flat(z: &Array2<f32>, r: usize, max: bool) -> Array2<f32> {
     if r == 0 || h == 0 || w == 0 {
         return z.clone();
     }
-    let identity = if max { f32::NEG_INFINITY } else { f32::INFINITY };
+    let identity = if max {
+        f32::NEG_INFINITY
+    } else {
+        f32::INFINITY
+    };
     let mut padded = Array2::from_elem((h + 2 * r, w + 2 * r), identity);
-    padded
-        .slice_mut(ndarray::s![r..r + h, r..r + w])
-        .assign(z);
+    padded.slice_mut(ndarray::s![r..r + h, r..r + w]).assign(z);
     let (a, m) = octagon(r);
     line_pass(&mut padded, Direction::Row, a, max);
     line_pass(&mut padded, Direction::Column, a, max);
@@ -278,9 +284,11 @@ pub fn dilate_paraboloid(z: &Array2<f32>, c: f64) -> Array2<f32> {
 /// measures its ball in grey levels of an 8-bit image: a ball of radius 50 is 50 levels deep),
 /// in the field's own grey levels.
 pub fn ball_curvature(z: &Array2<f32>, r: f64) -> f64 {
-    let (lo, hi) = z.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
-        (a.min(v), b.max(v))
-    });
+    let (lo, hi) = z
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let range = if hi > lo { (hi - lo) as f64 } else { 1.0 };
     range / 255.0 / (2.0 * r.max(f64::MIN_POSITIVE))
 }
@@ -350,7 +358,11 @@ mod tests {
     fn brute_flat(z: &Array2<f32>, offsets: &[(isize, isize)], max: bool) -> Array2<f32> {
         let (h, w) = z.dim();
         Array2::from_shape_fn((h, w), |(y, x)| {
-            let mut best = if max { f32::NEG_INFINITY } else { f32::INFINITY };
+            let mut best = if max {
+                f32::NEG_INFINITY
+            } else {
+                f32::INFINITY
+            };
             for &(dy, dx) in offsets {
                 let (yy, xx) = (y as isize + dy, x as isize + dx);
                 if yy >= 0 && xx >= 0 && (yy as usize) < h && (xx as usize) < w {
@@ -439,14 +451,19 @@ mod tests {
 
     #[test]
     fn paraboloid_morphology_equals_the_brute_force_scan() {
-        for (h, w, c, seed) in [(8, 9, 0.5, 7), (15, 12, 3.0, 8), (1, 10, 1.0, 9), (10, 1, 0.1, 10)] {
+        for (h, w, c, seed) in [
+            (8, 9, 0.5, 7),
+            (15, 12, 3.0, 8),
+            (1, 10, 1.0, 9),
+            (10, 1, 0.1, 10),
+        ] {
             let z = random(h, w, seed);
             let brute = |f: &Array2<f32>, sign: f64| {
                 Array2::from_shape_fn((h, w), |(y, x)| {
                     let mut best = f64::INFINITY;
                     for ((yy, xx), &v) in f.indexed_iter() {
-                        let d2 = ((y as f64 - yy as f64).powi(2) + (x as f64 - xx as f64).powi(2))
-                            * c;
+                        let d2 =
+                            ((y as f64 - yy as f64).powi(2) + (x as f64 - xx as f64).powi(2)) * c;
                         best = best.min(sign * v as f64 + d2);
                     }
                     (sign * best) as f32

@@ -506,7 +506,10 @@ fn analyse(
         Denoise::GaussianAuto => {
             let base = prepared.as_ref().unwrap_or(z);
             let (sigma, smooth) = least_robust_smoothing(base, options)?;
-            let i = steps.iter().position(|s| s == "gaussian:auto").expect("listed");
+            let i = steps
+                .iter()
+                .position(|s| s == "gaussian:auto")
+                .expect("listed");
             steps[i] = format!("gaussian:{sigma} (gaussian:auto)");
             prepared = Some(smooth);
         }

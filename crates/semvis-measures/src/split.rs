@@ -69,7 +69,11 @@ pub fn distance_transform(mask: &Array2<bool>) -> Array2<f64> {
 /// Morphological reconstruction by dilation of `marker` under `mask_values` (`marker <=
 /// mask_values`), 8-connected, within `domain`: the greatest `r <= mask_values` whose every
 /// value is reached from a marker value along a path that never dips below it.
-fn reconstruct(marker: &Array2<f64>, mask_values: &Array2<f64>, domain: &Array2<bool>) -> Array2<f64> {
+fn reconstruct(
+    marker: &Array2<f64>,
+    mask_values: &Array2<f64>,
+    domain: &Array2<bool>,
+) -> Array2<f64> {
     let dim = marker.dim();
     let mut r = marker.clone();
     let mut heap = BinaryHeap::new();

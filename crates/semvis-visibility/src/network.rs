@@ -62,7 +62,10 @@ use ndarray::{Array2, ArrayView2};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
+mod lanes;
 mod sweep;
+
+pub use lanes::Simd;
 
 /// How the network's pairs are decided. Every algorithm gives the same, exact, network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -73,6 +76,10 @@ pub enum Algorithm {
     /// One sweep per source over certified per-direction bounds, walking only the pairs the
     /// bounds leave undecided (see the [module docs](self#algorithm)).
     Sweep,
+    /// The pairwise walk's pairs and tests in a lean form: integer heights, walks alternating
+    /// from both ends, eight pairs per AVX2 vector where the CPU has it ([`Simd`]); fields whose
+    /// heights are not integers in `0..=65535` are walked pairwise (module `lanes`).
+    Lanes,
     /// [`Algorithm::Sweep`] when the nodes cover at least [`SWEEP_MIN_DENSITY`] of the field's
     /// pixels, else [`Algorithm::Pairwise`].
     #[default]
@@ -88,11 +95,12 @@ pub enum Algorithm {
 pub const SWEEP_MIN_DENSITY: f64 = 0.25;
 
 impl Algorithm {
-    /// `"pairwise"`, `"sweep"` or `"auto"`, as in the CLI.
+    /// `"pairwise"`, `"sweep"`, `"lanes"` or `"auto"`, as in the CLI.
     pub fn name(self) -> &'static str {
         match self {
             Algorithm::Pairwise => "pairwise",
             Algorithm::Sweep => "sweep",
+            Algorithm::Lanes => "lanes",
             Algorithm::Auto => "auto",
         }
     }
@@ -122,14 +130,15 @@ impl std::fmt::Display for Algorithm {
 impl std::str::FromStr for Algorithm {
     type Err = String;
 
-    /// Parses `pairwise`, `sweep` or `auto`.
+    /// Parses `pairwise`, `sweep`, `lanes` or `auto`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim() {
             "pairwise" => Ok(Algorithm::Pairwise),
             "sweep" => Ok(Algorithm::Sweep),
+            "lanes" => Ok(Algorithm::Lanes),
             "auto" => Ok(Algorithm::Auto),
             other => Err(format!(
-                "unknown algorithm {other:?} (expected pairwise, sweep or auto)"
+                "unknown algorithm {other:?} (expected pairwise, sweep, lanes or auto)"
             )),
         }
     }
@@ -147,6 +156,9 @@ pub struct PairStats {
     pub pairs_certified: u64,
     /// Pairs decided by the exact line walk.
     pub pairs_walked: u64,
+    /// The vector level of [`Algorithm::Lanes`]; `None` for the other algorithms (and for a
+    /// field the lanes leave to the pairwise walk).
+    pub simd: Option<Simd>,
 }
 
 /// Levels of the max-pyramid: blocks up to `2^MAX_LEVEL` pixels wide.
@@ -677,6 +689,33 @@ impl Terrain {
         walked.into_inner()
     }
 
+    /// [`Terrain::all_pairs`] by the lean walk at `simd` over `lean`.
+    fn all_pairs_lanes(
+        &self,
+        lean: &lanes::Lean,
+        nodes: &[Node],
+        criterion: Criterion,
+        simd: Simd,
+        found: &(impl Fn(usize, &[u32]) + Sync),
+    ) -> u64 {
+        let n = nodes.len();
+        let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
+        let walked = AtomicU64::new(0);
+        (0..n.div_ceil(2)).into_par_iter().for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(segs, buf), p| {
+                let w = n - 1 - p;
+                let mut walks = 0u64;
+                for u in if w == p { vec![p] } else { vec![p, w] } {
+                    walks += lanes::source(lean, nodes, &ends, u, criterion, simd, segs, buf);
+                    found(u, buf);
+                }
+                walked.fetch_add(walks, Ordering::Relaxed);
+            },
+        );
+        walked.into_inner()
+    }
+
     /// Sweeps every node as a source in parallel; calls `found(a, list)` once for each node `a`
     /// with the neighbours it decided (those above it by `(height, id)`), in no particular order.
     /// Returns the number of pairs walked.
@@ -741,22 +780,40 @@ impl Terrain {
         nodes: &[Node],
         criterion: Criterion,
         algorithm: Algorithm,
+        simd: Option<Simd>,
         found: &(impl Fn(usize, &[u32]) + Sync),
     ) -> PairStats {
         let n = nodes.len() as u64;
         let algorithm = algorithm.resolve(nodes.len(), self.rows, self.cols);
+        let pairs = n * n.saturating_sub(1) / 2;
+        if algorithm == Algorithm::Lanes {
+            if let Some(lean) = lanes::Lean::new(self) {
+                let simd = match simd.unwrap_or_else(Simd::detect) {
+                    Simd::Avx2 if lean.lanes_exact() => Simd::Avx2,
+                    _ => Simd::Scalar,
+                };
+                let walked = self.all_pairs_lanes(&lean, nodes, criterion, simd, found);
+                return PairStats {
+                    algorithm,
+                    pairs,
+                    pairs_certified: pairs - walked,
+                    pairs_walked: walked,
+                    simd: Some(simd),
+                };
+            }
+        }
         let walked = match (algorithm, self.plain) {
             (Algorithm::Sweep, true) => self.all_sources::<Plain>(nodes, criterion, found),
             (Algorithm::Sweep, false) => self.all_sources::<Robust>(nodes, criterion, found),
             (_, true) => self.all_pairs::<Plain>(nodes, criterion, found),
             (_, false) => self.all_pairs::<Robust>(nodes, criterion, found),
         };
-        let pairs = n * n.saturating_sub(1) / 2;
         PairStats {
             algorithm,
             pairs,
             pairs_certified: pairs - walked,
             pairs_walked: walked,
+            simd: None,
         }
     }
 
@@ -774,11 +831,24 @@ impl Terrain {
         criterion: Criterion,
         algorithm: Algorithm,
     ) -> Result<(Csr, PairStats), VisibilityError> {
+        self.network_with_simd(nodes, criterion, algorithm, None)
+    }
+
+    /// [`Terrain::network_with`] with the vector level of [`Algorithm::Lanes`] given (`None`:
+    /// detected, [`Simd::detect`]); a level the CPU lacks, or AVX2 on a field whose heights and
+    /// spans `i32` cannot hold exactly, runs the portable path.
+    pub fn network_with_simd(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        algorithm: Algorithm,
+        simd: Option<Simd>,
+    ) -> Result<(Csr, PairStats), VisibilityError> {
         validate(nodes, self.rows, self.cols)?;
         let lists: Vec<std::sync::Mutex<Vec<u32>>> = (0..nodes.len())
             .map(|_| std::sync::Mutex::new(Vec::new()))
             .collect();
-        let stats = self.dispatch(nodes, criterion, algorithm, &|u, list| {
+        let stats = self.dispatch(nodes, criterion, algorithm, simd, &|u, list| {
             *lists[u].lock().expect("no panics while holding the lock") = list.to_vec();
         });
         let lists: Vec<Vec<u32>> = lists
@@ -801,10 +871,22 @@ impl Terrain {
         criterion: Criterion,
         algorithm: Algorithm,
     ) -> Result<(Counts, PairStats), VisibilityError> {
+        self.counts_with_simd(nodes, criterion, algorithm, None)
+    }
+
+    /// [`Terrain::counts_with`] with the vector level of [`Algorithm::Lanes`] given (see
+    /// [`Terrain::network_with_simd`]).
+    pub fn counts_with_simd(
+        &self,
+        nodes: &[Node],
+        criterion: Criterion,
+        algorithm: Algorithm,
+        simd: Option<Simd>,
+    ) -> Result<(Counts, PairStats), VisibilityError> {
         validate(nodes, self.rows, self.cols)?;
         let degrees: Vec<AtomicU32> = (0..nodes.len()).map(|_| AtomicU32::new(0)).collect();
         let edges = AtomicU64::new(0);
-        let stats = self.dispatch(nodes, criterion, algorithm, &|u, list| {
+        let stats = self.dispatch(nodes, criterion, algorithm, simd, &|u, list| {
             degrees[u].fetch_add(list.len() as u32, Ordering::Relaxed);
             for &v in list {
                 degrees[v as usize].fetch_add(1, Ordering::Relaxed);

@@ -1,0 +1,516 @@
+//! The lean, lane-parallel exact walk ([`Algorithm::Lanes`](super::Algorithm::Lanes)).
+//!
+//! Same pairs, same prefilter, same strip tests as the pairwise walk, in a leaner form:
+//!
+//! - the field and its transpose as `i32` heights, one array (the transpose after the field), when
+//!   every height is an integer in `0..=65535` (8- and 16-bit micrographs); other fields are
+//!   walked by the pairwise walk;
+//! - every strip test `Z0 w0 + Z1 w1 >= Za wa + Zb wb` in integers: `i64` in the portable path
+//!   (exact for any such field: products below `2^16 * 2^24`), `i32` in the AVX2 lanes when
+//!   `2 max(Z) max(rows, cols) < 2^31` (so every 8-bit field, and 16-bit fields up to 16,383
+//!   pixels a side), else the portable path;
+//! - each walk alternates ends: a cursor from the lower end and one from the higher end, one strip
+//!   each in turn, until every strip of the segment is tested (blocking is found near either end
+//!   early, and a visible pair costs its length once);
+//! - AVX2: eight pairs at a time, one per 32-bit lane, each lane's two cursors swapped every
+//!   step; a decided lane is refilled from the queue of the source's surviving pairs. The pixel
+//!   loads are gathers (on Zen 3 no slower than eight scalar loads).
+//!
+//! Only the order of the tests differs from the pairwise walk; each test and its tie rule (a
+//! crossing at exactly the segment's height blocks) are the same, so the edge set is identical
+//! (property tests in `tests/lanes.rs`). No pyramid and no probes: long visible walks on smooth
+//! fields cost more strips than the pairwise walk's skips (see `PROFILE.md`).
+
+use super::{End, Terrain};
+use crate::exact::Plain;
+use crate::nodes::Node;
+use crate::series::Criterion;
+
+/// The vector level the lanes run at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Simd {
+    /// AVX2, eight `i32` lanes.
+    Avx2,
+    /// The portable scalar walk (`i64`).
+    Scalar,
+}
+
+impl Simd {
+    /// `"avx2"` or `"scalar"`, as in `SEMVIS_SIMD` and `network --json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Avx2 => "avx2",
+            Simd::Scalar => "scalar",
+        }
+    }
+
+    /// The best level this CPU has, or the one `SEMVIS_SIMD` (`avx2` or `scalar`) forces; a
+    /// forced level the CPU lacks falls back to `scalar`.
+    pub fn detect() -> Simd {
+        let forced = std::env::var("SEMVIS_SIMD").ok();
+        let avx2 = avx2_available();
+        match forced.as_deref().map(str::trim) {
+            Some("scalar") => Simd::Scalar,
+            _ if avx2 => Simd::Avx2,
+            _ => Simd::Scalar,
+        }
+    }
+}
+
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The integer copy of a terrain's two views.
+pub(super) struct Lean {
+    /// The field (row-major), then its transpose.
+    z: Vec<i32>,
+    /// Where the transpose starts in `z`.
+    transpose_at: usize,
+    rows: usize,
+    cols: usize,
+    /// Whether `i32` arithmetic is exact for every pair (`2 max(Z) max(rows, cols) < 2^31`).
+    i32_exact: bool,
+}
+
+impl Lean {
+    /// The integer copy of `t`'s views, or `None` when a height is not an integer in
+    /// `0..=65535`.
+    pub(super) fn new(t: &Terrain) -> Option<Lean> {
+        let fits = |v: f32| v.fract() == 0.0 && (0.0..=65535.0).contains(&v);
+        let field = &t.views[0].z;
+        if !field.iter().all(|&v| fits(v)) {
+            return None;
+        }
+        let mut z: Vec<i32> = Vec::with_capacity(2 * field.len());
+        z.extend(field.iter().map(|&v| v as i32));
+        z.extend(t.views[1].z.iter().map(|&v| v as i32));
+        let max_z = z.iter().copied().max().unwrap_or(0) as i64;
+        let span = t.rows.max(t.cols) as i64;
+        Some(Lean {
+            transpose_at: field.len(),
+            z,
+            rows: t.rows,
+            cols: t.cols,
+            i32_exact: 2 * max_z * span < (1i64 << 31),
+        })
+    }
+
+    /// Whether the AVX2 lanes may run on this field.
+    pub(super) fn lanes_exact(&self) -> bool {
+        self.i32_exact
+    }
+}
+
+/// A pair as the lanes walk it: the segment from its lower end in view coordinates, the flat
+/// index of each cursor's grid node in [`Lean::z`], and the cursors' start states.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LaneSeg {
+    /// Column steps (the dominant axis), `>= 2`.
+    d: i32,
+    /// Row steps, `<= d`.
+    e: i32,
+    /// Column direction: +-1.
+    sx: i32,
+    /// Row direction times the view's row length.
+    rs: i32,
+    /// Heights of the lower and the higher end (both the lower for the horizontal criterion).
+    za: i32,
+    zb: i32,
+    /// The forward cursor at step 0: flat index of the lower end.
+    p0: i32,
+    /// The backward cursor at step `d - 1`: row offset `q + f / d` and flat index.
+    qb: i32,
+    fb: i32,
+    pb: i32,
+}
+
+impl LaneSeg {
+    /// The segment of nodes `a` and `b` (distinct, more than one step apart), walked from the
+    /// lower end as the pairwise walk does; `None` for neighbours (always joined).
+    pub(super) fn new(lean: &Lean, a: Node, b: Node, criterion: Criterion) -> Option<LaneSeg> {
+        let height = |(r, c): Node| lean.z[r as usize * lean.cols + c as usize];
+        let (za, zb) = (height(a), height(b));
+        let (a, b, za, zb) = if za <= zb {
+            (a, b, za, zb)
+        } else {
+            (b, a, zb, za)
+        };
+        let (za, zb) = if criterion == Criterion::Horizontal {
+            (za, za)
+        } else {
+            (za, zb)
+        };
+        let (ra, ca, rb, cb) = (a.0 as i64, a.1 as i64, b.0 as i64, b.1 as i64);
+        let (dx, dy) = (cb - ca, rb - ra);
+        let sgn = |v: i64| if v < 0 { -1 } else { 1 };
+        // View coordinates: the field for shallow segments, the transpose for steep ones.
+        let (offset, width, ra, ca, d, e, sx, sy) = if dx.abs() >= dy.abs() {
+            (
+                0,
+                lean.cols as i64,
+                ra,
+                ca,
+                dx.abs(),
+                dy.abs(),
+                sgn(dx),
+                sgn(dy),
+            )
+        } else {
+            (
+                lean.transpose_at as i64,
+                lean.rows as i64,
+                ca,
+                ra,
+                dy.abs(),
+                dx.abs(),
+                sgn(dy),
+                sgn(dx),
+            )
+        };
+        if d <= 1 {
+            return None;
+        }
+        // Step d - 1: (d - 1) e = (e - 1) d + (d - e) for e > 0.
+        let (qb, fb) = if e > 0 { (e - 1, d - e) } else { (0, 0) };
+        Some(LaneSeg {
+            d: d as i32,
+            e: e as i32,
+            sx: sx as i32,
+            rs: (sy * width) as i32,
+            za,
+            zb,
+            p0: (offset + ra * width + ca) as i32,
+            qb: qb as i32,
+            fb: fb as i32,
+            pb: (offset + (ra + sy * qb) * width + ca + sx * (d - 1)) as i32,
+        })
+    }
+}
+
+/// Whether strip `i` (between column steps `i` and `i + 1`) of `s` blocks, from the cursor state
+/// at step `i` (row offset `q + f / d`, flat index `p`); the same tests as the pairwise walk's
+/// `strip_blocks`, in `i64`. Returns also the state at step `i + 1`.
+#[inline(always)]
+fn strip(z: &[i32], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bool, i64, i64, i64) {
+    let (d, e, sx, rs) = (s.d as i64, s.e as i64, s.sx as i64, s.rs as i64);
+    let (za, zb) = (s.za as i64, s.zb as i64);
+    let at = |p: i64| z[p as usize] as i64;
+    let mut f1 = f + e;
+    let mut q1 = q;
+    let mut pc = p + sx;
+    if f1 >= d {
+        f1 -= d;
+        q1 += 1;
+        pc += rs;
+        if f1 != 0 {
+            let pr = p + rs;
+            if at(pr) * f1 + at(pr + sx) * (d - f) >= za * (e - q1) + zb * q1 {
+                return (true, q1, f1, pc);
+            }
+        }
+    }
+    let i1 = i + 1;
+    if i1 < d {
+        let h1 = if f1 == 0 { 0 } else { at(pc + rs) * f1 };
+        if at(pc) * (d - f1) + h1 >= za * (d - i1) + zb * i1 {
+            return (true, q1, f1, pc);
+        }
+    }
+    (false, q1, f1, pc)
+}
+
+/// The portable lean walk of one pair: alternating ends until every strip is tested.
+pub(super) fn sees_scalar(z: &[i32], s: &LaneSeg) -> bool {
+    let (d, e, sx, rs) = (s.d as i64, s.e as i64, s.sx as i64, s.rs as i64);
+    let (mut lo, mut q, mut f, mut p) = (0i64, 0i64, 0i64, s.p0 as i64);
+    let (mut hi, mut qb, mut fb, mut pb) = (d - 1, s.qb as i64, s.fb as i64, s.pb as i64);
+    loop {
+        let (blocks, q1, f1, p1) = strip(z, s, lo, q, f, p);
+        if blocks {
+            return false;
+        }
+        (q, f, p) = (q1, f1, p1);
+        lo += 1;
+        if lo > hi {
+            return true;
+        }
+        if strip(z, s, hi, qb, fb, pb).0 {
+            return false;
+        }
+        // Back one column step: undo `f + e` (and the row step when it wrapped).
+        fb -= e;
+        pb -= sx;
+        if fb < 0 {
+            fb += d;
+            qb -= 1;
+            pb -= rs;
+        }
+        hi -= 1;
+        if lo > hi {
+            return true;
+        }
+    }
+}
+
+/// Decides the pairs of node `u` with every `v > u` (prefilter, then the lean walk at `simd`);
+/// pushes the visible `v`, ascending, to `out`. `segs` is scratch. Returns the pairs walked.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn source(
+    lean: &Lean,
+    nodes: &[Node],
+    ends: &[End],
+    u: usize,
+    criterion: Criterion,
+    simd: Simd,
+    segs: &mut Vec<(u32, LaneSeg)>,
+    out: &mut Vec<u32>,
+) -> u64 {
+    let horizontal = criterion == Criterion::Horizontal;
+    let a = &ends[u];
+    segs.clear();
+    out.clear();
+    for (v, b) in ends.iter().enumerate().skip(u + 1) {
+        if End::first_crossings_block::<Plain>(a, b, horizontal) {
+            continue;
+        }
+        match LaneSeg::new(lean, nodes[u], nodes[v], criterion) {
+            Some(s) => segs.push((v as u32, s)),
+            None => out.push(v as u32), // neighbours
+        }
+    }
+    let walked = (segs.len() + out.len()) as u64;
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 if lean.i32_exact => {
+            // SAFETY: AVX2 was detected at run time (`Simd::detect`), and every index the
+            // lanes load is inside `lean.z` (see `avx2::walk`).
+            unsafe { avx2::walk(&lean.z, segs, out) }
+        }
+        _ => {
+            for (v, s) in segs.iter() {
+                if sees_scalar(&lean.z, s) {
+                    out.push(*v);
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    walked
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::LaneSeg;
+    use std::arch::x86_64::*;
+
+    const LANES: usize = 8;
+
+    /// Lane state in memory between runs of vector steps: two cursors (current `c*`, other `o*`)
+    /// and their directions, the segment's constants, the strips left to test.
+    #[derive(Default)]
+    #[repr(C, align(32))]
+    struct State {
+        ci: [i32; LANES],
+        cq: [i32; LANES],
+        cf: [i32; LANES],
+        cp: [i32; LANES],
+        cdir: [i32; LANES],
+        oi: [i32; LANES],
+        oq: [i32; LANES],
+        of: [i32; LANES],
+        op: [i32; LANES],
+        odir: [i32; LANES],
+        d: [i32; LANES],
+        e: [i32; LANES],
+        sx: [i32; LANES],
+        rs: [i32; LANES],
+        za: [i32; LANES],
+        zb: [i32; LANES],
+        left: [i32; LANES],
+        active: [i32; LANES],
+    }
+
+    impl State {
+        /// Lane `k` takes pair `s`: forward cursor at step 0, backward at `d - 1`.
+        fn fill(&mut self, k: usize, s: &LaneSeg) {
+            (self.ci[k], self.cq[k], self.cf[k], self.cp[k], self.cdir[k]) = (0, 0, 0, s.p0, 1);
+            (self.oi[k], self.oq[k], self.of[k], self.op[k], self.odir[k]) =
+                (s.d - 1, s.qb, s.fb, s.pb, -1);
+            (self.d[k], self.e[k], self.sx[k], self.rs[k]) = (s.d, s.e, s.sx, s.rs);
+            (self.za[k], self.zb[k]) = (s.za, s.zb);
+            self.left[k] = s.d;
+            self.active[k] = -1;
+        }
+
+        /// Lane `k` idles: a one-step segment at pixel 0 whose tests never run, never done.
+        fn idle(&mut self, k: usize) {
+            (self.ci[k], self.cq[k], self.cf[k], self.cp[k], self.cdir[k]) = (0, 0, 0, 0, 1);
+            (self.oi[k], self.oq[k], self.of[k], self.op[k], self.odir[k]) = (0, 0, 0, 0, 1);
+            (self.d[k], self.e[k], self.sx[k], self.rs[k]) = (1, 0, 0, 0);
+            (self.za[k], self.zb[k]) = (0, 0);
+            self.left[k] = i32::MAX;
+            self.active[k] = 0;
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn ld(a: &[i32; LANES]) -> __m256i {
+        _mm256_load_si256(a.as_ptr() as *const __m256i)
+    }
+
+    #[inline(always)]
+    unsafe fn st(a: &mut [i32; LANES], v: __m256i) {
+        _mm256_store_si256(a.as_mut_ptr() as *mut __m256i, v)
+    }
+
+    /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out`.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, and `lean` heights and spans must satisfy `Lean::i32_exact`.
+    /// Every gathered index is a grid node of its segment's bounding box in its view (the
+    /// cursors stay within steps `0..d`), or pixel 0 for idle lanes.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn walk(z: &[i32], segs: &[(u32, LaneSeg)], out: &mut Vec<u32>) {
+        let base = z.as_ptr();
+        let mut st_ = State::default();
+        let mut owner = [u32::MAX; LANES];
+        let mut next = 0usize;
+        for k in 0..LANES {
+            if next < segs.len() {
+                st_.fill(k, &segs[next].1);
+                owner[k] = segs[next].0;
+                next += 1;
+            } else {
+                st_.idle(k);
+            }
+        }
+        let one = _mm256_set1_epi32(1);
+        let zero = _mm256_setzero_si256();
+        loop {
+            if st_.active.iter().all(|&a| a == 0) {
+                return;
+            }
+            let (mut ci, mut cq, mut cf, mut cp, mut cdir) = (
+                ld(&st_.ci),
+                ld(&st_.cq),
+                ld(&st_.cf),
+                ld(&st_.cp),
+                ld(&st_.cdir),
+            );
+            let (mut oi, mut oq, mut of, mut op, mut odir) = (
+                ld(&st_.oi),
+                ld(&st_.oq),
+                ld(&st_.of),
+                ld(&st_.op),
+                ld(&st_.odir),
+            );
+            let (d, e, sx, rs) = (ld(&st_.d), ld(&st_.e), ld(&st_.sx), ld(&st_.rs));
+            let (za, zb) = (ld(&st_.za), ld(&st_.zb));
+            let active = ld(&st_.active);
+            let mut left = ld(&st_.left);
+            let d1 = _mm256_sub_epi32(d, one);
+            let (blocked, done) = loop {
+                // Strip ci of the current cursor.
+                let f1 = _mm256_add_epi32(cf, e);
+                let wrap = _mm256_cmpgt_epi32(f1, d1); // f1 >= d
+                let f1 = _mm256_sub_epi32(f1, _mm256_and_si256(wrap, d));
+                let q1 = _mm256_sub_epi32(cq, wrap); // +1 where wrapped
+                let pc = _mm256_add_epi32(_mm256_add_epi32(cp, sx), _mm256_and_si256(wrap, rs));
+                let f1_zero = _mm256_cmpeq_epi32(f1, zero);
+                let row = _mm256_andnot_si256(f1_zero, wrap);
+                // Row crossing: Z[pr] f1 + Z[pr + sx] (d - f) >= za (e - q1) + zb q1.
+                let pr = _mm256_add_epi32(cp, _mm256_and_si256(row, rs));
+                let pr1 = _mm256_add_epi32(pr, _mm256_and_si256(row, sx));
+                let zr0 = _mm256_i32gather_epi32::<4>(base, pr);
+                let zr1 = _mm256_i32gather_epi32::<4>(base, pr1);
+                let lhs = _mm256_add_epi32(
+                    _mm256_mullo_epi32(zr0, f1),
+                    _mm256_mullo_epi32(zr1, _mm256_sub_epi32(d, cf)),
+                );
+                let rhs = _mm256_add_epi32(
+                    _mm256_mullo_epi32(za, _mm256_sub_epi32(e, q1)),
+                    _mm256_mullo_epi32(zb, q1),
+                );
+                // lhs >= rhs  <=>  !(rhs > lhs)
+                let block_r = _mm256_andnot_si256(_mm256_cmpgt_epi32(rhs, lhs), row);
+                // Column crossing at step i + 1 < d: Z[pc] (d - f1) + Z[pc + rs] f1 >= ...
+                let i1 = _mm256_add_epi32(ci, one);
+                let col = _mm256_cmpgt_epi32(d, i1);
+                let pc1 = _mm256_add_epi32(pc, _mm256_andnot_si256(f1_zero, rs));
+                let zc0 = _mm256_i32gather_epi32::<4>(base, pc);
+                let zc1 = _mm256_i32gather_epi32::<4>(base, pc1);
+                let lhs = _mm256_add_epi32(
+                    _mm256_mullo_epi32(zc0, _mm256_sub_epi32(d, f1)),
+                    _mm256_mullo_epi32(zc1, f1),
+                );
+                let rhs = _mm256_add_epi32(
+                    _mm256_mullo_epi32(za, _mm256_sub_epi32(d, i1)),
+                    _mm256_mullo_epi32(zb, i1),
+                );
+                let block_c = _mm256_andnot_si256(_mm256_cmpgt_epi32(rhs, lhs), col);
+                let blocked = _mm256_or_si256(block_r, block_c);
+                left = _mm256_sub_epi32(left, one);
+                let done = _mm256_and_si256(
+                    _mm256_or_si256(blocked, _mm256_cmpeq_epi32(left, zero)),
+                    active,
+                );
+                // Advance the current cursor in its direction.
+                let fwd = _mm256_cmpgt_epi32(cdir, zero);
+                let fb = _mm256_sub_epi32(cf, e);
+                let neg = _mm256_cmpgt_epi32(zero, fb);
+                let fb = _mm256_add_epi32(fb, _mm256_and_si256(neg, d));
+                let qb = _mm256_add_epi32(cq, neg); // -1 where it wrapped back
+                let pb = _mm256_sub_epi32(_mm256_sub_epi32(cp, sx), _mm256_and_si256(neg, rs));
+                let ib = _mm256_sub_epi32(ci, one);
+                let ni = _mm256_blendv_epi8(ib, i1, fwd);
+                let nq = _mm256_blendv_epi8(qb, q1, fwd);
+                let nf = _mm256_blendv_epi8(fb, f1, fwd);
+                let np = _mm256_blendv_epi8(pb, pc, fwd);
+                // The other cursor goes next.
+                (ci, cq, cf, cp, cdir, oi, oq, of, op, odir) =
+                    (oi, oq, of, op, odir, ni, nq, nf, np, cdir);
+                if _mm256_movemask_epi8(done) != 0 {
+                    break (blocked, done);
+                }
+            };
+            st(&mut st_.ci, ci);
+            st(&mut st_.cq, cq);
+            st(&mut st_.cf, cf);
+            st(&mut st_.cp, cp);
+            st(&mut st_.cdir, cdir);
+            st(&mut st_.oi, oi);
+            st(&mut st_.oq, oq);
+            st(&mut st_.of, of);
+            st(&mut st_.op, op);
+            st(&mut st_.odir, odir);
+            st(&mut st_.left, left);
+            let mut b = [0i32; LANES];
+            let mut dn = [0i32; LANES];
+            _mm256_storeu_si256(b.as_mut_ptr() as *mut __m256i, blocked);
+            _mm256_storeu_si256(dn.as_mut_ptr() as *mut __m256i, done);
+            for k in 0..LANES {
+                if dn[k] == 0 {
+                    continue;
+                }
+                if b[k] == 0 {
+                    out.push(owner[k]);
+                }
+                if next < segs.len() {
+                    st_.fill(k, &segs[next].1);
+                    owner[k] = segs[next].0;
+                    next += 1;
+                } else {
+                    st_.idle(k);
+                }
+            }
+        }
+    }
+}
