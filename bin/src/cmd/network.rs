@@ -44,8 +44,10 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub graphml: Option<PathBuf>,
     /// How the 3D network decides its pairs: pairwise (one exact line walk per pair), sweep (one
-    /// sweep per source over certified bounds, walking only undecided pairs) or auto (sweep when
-    /// the nodes cover at least 25 % of the pixels). All give the same network.
+    /// sweep per source over certified bounds, walking only undecided pairs), lanes (the pairwise
+    /// walk lean: integer heights, both ends, 8 pairs per AVX2 vector; SEMVIS_SIMD=scalar forces
+    /// the portable path) or auto (sweep when the nodes cover at least 25 % of the pixels). All
+    /// give the same network.
     #[arg(long, default_value = "auto")]
     pub algorithm: Algorithm,
     /// Count degrees and edges only (O(n) memory): no adjacency is kept, so no triadic census.
@@ -168,6 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "pairs": pair_stats.map(|p| p.pairs),
             "pairs_certified": pair_stats.map(|p| p.pairs_certified),
             "pairs_walked": pair_stats.map(|p| p.pairs_walked),
+            "simd": pair_stats.and_then(|p| p.simd).map(|s| s.name()),
             "seconds": seconds,
             "edges_file": args.edges.as_ref().map(|p| p.display().to_string()),
             "graphml_file": args.graphml.as_ref().map(|p| p.display().to_string()),
@@ -200,9 +203,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         );
         if let Some(p) = pair_stats {
             println!(
-                "pairs: {} ({}): {} certified, {} walked ({:.2} %)",
+                "pairs: {} ({}{}): {} certified, {} walked ({:.2} %)",
                 p.pairs,
                 p.algorithm.name(),
+                p.simd.map_or(String::new(), |s| format!(", {}", s.name())),
                 p.pairs_certified,
                 p.pairs_walked,
                 100.0 * p.pairs_walked as f64 / p.pairs.max(1) as f64

@@ -153,75 +153,135 @@ pub fn fit_polynomial(
     use_pixel: impl Fn(usize, usize) -> bool,
 ) -> Option<Array2<f64>> {
     let (h, w) = z.dim();
-    let terms = exponents(degree);
-    let n = terms.len();
-    let xp = power_table(w, 2 * degree);
-    let yp = power_table(h, 2 * degree);
-    let (mut ata, mut atb) = (vec![0.0; n * n], vec![0.0; n]);
-    let (mut sx, mut sv) = (vec![0.0; 2 * degree + 1], vec![0.0; degree + 1]);
-    for y in 0..h {
-        sx.fill(0.0);
-        sv.fill(0.0);
-        for x in 0..w {
-            if !use_pixel(y, x) {
-                continue;
-            }
-            let v = z[[y, x]] as f64;
-            let px = &xp[x];
-            for (s, p) in sx.iter_mut().zip(px) {
-                *s += p;
-            }
-            for (s, p) in sv.iter_mut().zip(px) {
-                *s += p * v;
-            }
-        }
-        let py = &yp[y];
-        for (a, &(ia, ja)) in terms.iter().enumerate() {
-            atb[a] += sv[ia] * py[ja];
-            for (b, &(ib, jb)) in terms.iter().enumerate() {
-                ata[a * n + b] += sx[ia + ib] * py[ja + jb];
-            }
+    let poly = Poly::new(h, w, degree);
+    let rows: Vec<usize> = (0..h).collect();
+    let cols: Vec<usize> = (0..w).collect();
+    let c = poly.fit(z, &rows, &cols, use_pixel)?;
+    Some(poly.surface(&c))
+}
+
+/// A polynomial surface over an `h x w` grid: its monomials and the grid's power tables.
+struct Poly {
+    degree: usize,
+    terms: Vec<(usize, usize)>,
+    xp: Vec<Vec<f64>>,
+    yp: Vec<Vec<f64>>,
+}
+
+impl Poly {
+    fn new(h: usize, w: usize, degree: usize) -> Poly {
+        Poly {
+            degree,
+            terms: exponents(degree),
+            xp: power_table(w, 2 * degree),
+            yp: power_table(h, 2 * degree),
         }
     }
-    let c = solve(ata, atb, n)?;
-    // Per row, the polynomial in x: q_i = sum_j c_ij y^j.
-    let mut q = vec![0.0; degree + 1];
-    let mut out = Array2::zeros((h, w));
-    for y in 0..h {
-        q.fill(0.0);
-        for (&(i, j), cij) in terms.iter().zip(&c) {
-            q[i] += cij * yp[y][j];
+
+    /// Least-squares coefficients over the grid points `rows x cols` where `use_pixel` holds.
+    fn fit(
+        &self,
+        z: &Array2<f32>,
+        rows: &[usize],
+        cols: &[usize],
+        use_pixel: impl Fn(usize, usize) -> bool,
+    ) -> Option<Vec<f64>> {
+        let (degree, n) = (self.degree, self.terms.len());
+        let (mut ata, mut atb) = (vec![0.0; n * n], vec![0.0; n]);
+        let (mut sx, mut sv) = (vec![0.0; 2 * degree + 1], vec![0.0; degree + 1]);
+        for &y in rows {
+            sx.fill(0.0);
+            sv.fill(0.0);
+            for &x in cols {
+                if !use_pixel(y, x) {
+                    continue;
+                }
+                let v = z[[y, x]] as f64;
+                let px = &self.xp[x];
+                for (s, p) in sx.iter_mut().zip(px) {
+                    *s += p;
+                }
+                for (s, p) in sv.iter_mut().zip(px) {
+                    *s += p * v;
+                }
+            }
+            let py = &self.yp[y];
+            for (a, &(ia, ja)) in self.terms.iter().enumerate() {
+                atb[a] += sv[ia] * py[ja];
+                for (b, &(ib, jb)) in self.terms.iter().enumerate() {
+                    ata[a * n + b] += sx[ia + ib] * py[ja + jb];
+                }
+            }
         }
-        for x in 0..w {
-            out[[y, x]] = q.iter().zip(&xp[x]).map(|(a, b)| a * b).sum();
-        }
+        solve(ata, atb, n)
     }
-    Some(out)
+
+    /// The surface's value at grid point `(y, x)`.
+    fn at(&self, c: &[f64], y: usize, x: usize) -> f64 {
+        self.terms
+            .iter()
+            .zip(c)
+            .map(|(&(i, j), cij)| cij * self.xp[x][i] * self.yp[y][j])
+            .sum()
+    }
+
+    /// The surface over the whole grid (per row, the polynomial in x: `q_i = sum_j c_ij y^j`).
+    fn surface(&self, c: &[f64]) -> Array2<f64> {
+        let (h, w) = (self.yp.len(), self.xp.len());
+        let mut q = vec![0.0; self.degree + 1];
+        let mut out = Array2::zeros((h, w));
+        for y in 0..h {
+            q.fill(0.0);
+            for (&(i, j), cij) in self.terms.iter().zip(c) {
+                q[i] += cij * self.yp[y][j];
+            }
+            for x in 0..w {
+                out[[y, x]] = q.iter().zip(&self.xp[x]).map(|(a, b)| a * b).sum();
+            }
+        }
+        out
+    }
 }
 
 /// Refits of [`flatten_background`]: the matrix is re-chosen from the residual this many times.
 pub const BACKGROUND_REFITS: usize = 3;
 
+/// Grid points [`flatten_background`] fits to, at most (about): a smooth background is
+/// determined by far fewer, so large fields are fitted on every `k`-th row and column.
+pub const BACKGROUND_SAMPLES: usize = 1 << 16;
+
 /// Flat-field correction of a smooth background: a polynomial of `degree` is fitted to the
 /// matrix pixels (all pixels first, then, [`BACKGROUND_REFITS`] times, those on the matrix side
 /// of Otsu's threshold of the residual: below it, or above it with `invert`, the phase being
-/// dark), subtracted, and its mean added back. Particles of any size survive, unlike a top-hat
-/// of a fixed radius. Returns the corrected field, or `None` when the fit is undetermined.
+/// dark), subtracted, and its mean added back. Fields of more than [`BACKGROUND_SAMPLES`] pixels
+/// are fitted on every `k`-th row and column (`k = floor(sqrt(pixels / BACKGROUND_SAMPLES))`),
+/// the correction applied to every pixel. Particles of any size survive, unlike a top-hat of a
+/// fixed radius. Returns the corrected field, or `None` when the fit is undetermined.
 pub fn flatten_background(z: &Array2<f32>, degree: usize, invert: bool) -> Option<Array2<f32>> {
-    let mut fit = fit_polynomial(z, degree, |_, _| true)?;
+    let (h, w) = z.dim();
+    let stride = (((h * w) as f64 / BACKGROUND_SAMPLES as f64).sqrt() as usize).max(1);
+    let rows: Vec<usize> = (0..h).step_by(stride).collect();
+    let cols: Vec<usize> = (0..w).step_by(stride).collect();
+    let poly = Poly::new(h, w, degree);
+    let mut c = poly.fit(z, &rows, &cols, |_, _| true)?;
     for _ in 0..BACKGROUND_REFITS {
-        let residual = Array2::from_shape_fn(z.dim(), |p| (z[p] as f64 - fit[p]) as f32);
+        let residual = Array2::from_shape_fn((rows.len(), cols.len()), |(i, j)| {
+            let (y, x) = (rows[i], cols[j]);
+            (z[[y, x]] as f64 - poly.at(&c, y, x)) as f32
+        });
         let Ok(t) = otsu(&residual) else { break };
+        // Sample (y, x) sits at (y / stride, x / stride) of the residual.
         let matrix = |y: usize, x: usize| {
-            let r = residual[[y, x]] as f64;
+            let r = residual[[y / stride, x / stride]] as f64;
             if invert {
                 r > t
             } else {
                 r <= t
             }
         };
-        fit = fit_polynomial(z, degree, matrix)?;
+        c = poly.fit(z, &rows, &cols, matrix)?;
     }
+    let fit = poly.surface(&c);
     let mean = fit.mean()?;
     Some(Array2::from_shape_fn(z.dim(), |p| {
         (z[p] as f64 - fit[p] + mean) as f32

@@ -333,8 +333,42 @@ pub fn subtract_background(z: &Array2<f32>, element: Element, invert: bool) -> A
 /// nearest pixel outside it (0 outside; the field's border is not background; no pixel outside:
 /// `+inf`).
 pub fn squared_distance_transform(mask: &Array2<bool>) -> Array2<f64> {
-    let mut f = mask.mapv(|m| if m { f64::INFINITY } else { 0.0 });
-    parabolic_envelope(&mut f, 1.0);
+    let (h, w) = mask.dim();
+    // Along the rows the distance is to the nearest matrix pixel of the row: two scans.
+    let mut f = Array2::from_elem((h, w), f64::INFINITY);
+    for y in 0..h {
+        let mut last: Option<usize> = None;
+        for x in 0..w {
+            if !mask[[y, x]] {
+                last = Some(x);
+            }
+            if let Some(l) = last {
+                f[[y, x]] = ((x - l) * (x - l)) as f64;
+            }
+        }
+        let mut next: Option<usize> = None;
+        for x in (0..w).rev() {
+            if !mask[[y, x]] {
+                next = Some(x);
+            }
+            if let Some(n) = next {
+                f[[y, x]] = f[[y, x]].min(((n - x) * (n - x)) as f64);
+            }
+        }
+    }
+    // Down the columns, the lower envelope of those squared row distances.
+    let (mut v, mut zs) = (Vec::new(), Vec::new());
+    let (mut line, mut out) = (vec![0.0; h], vec![0.0; h]);
+    for x in 0..w {
+        for (l, a) in line.iter_mut().zip(f.column(x).iter()) {
+            *l = *a;
+        }
+        lower_envelope(&line, 1.0, &mut out, &mut v, &mut zs);
+        f.column_mut(x)
+            .iter_mut()
+            .zip(&out)
+            .for_each(|(a, &b)| *a = b);
+    }
     f
 }
 

@@ -45,14 +45,14 @@ struct Histogram {
 }
 
 fn histogram(z: &Array2<f32>) -> Result<Histogram, ThresholdError> {
-    if z.iter().any(|v| !v.is_finite()) {
-        return Err(ThresholdError::NonFinite);
-    }
+    // One pass for the range; a NaN or an infinity shows in it (NaN as an empty range).
     let (lo, hi) = z
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v as f64), b.max(v as f64))
-        });
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = (lo as f64, hi as f64);
+    if !lo.is_finite() || !hi.is_finite() || z.iter().any(|v| v.is_nan()) {
+        return Err(ThresholdError::NonFinite);
+    }
     // Non-finite values were refused above, so lo >= hi means every value is the same.
     if lo >= hi {
         return Err(ThresholdError::Constant {

@@ -7,8 +7,7 @@
 
 use ndarray::Array2;
 use semvis_image::morphology::squared_distance_transform;
-use std::cmp::Ordering;
-use std::collections::{BinaryHeap, VecDeque};
+use std::collections::VecDeque;
 
 /// Default dynamic of the markers, pixels: a neck must be this much narrower (in distance to the
 /// background) than both cores it joins to be cut (ImageJ's watershed uses 0.5).
@@ -36,30 +35,6 @@ fn neighbours(
     })
 }
 
-/// A heap entry: highest value first, then first pushed (deterministic ties).
-#[derive(PartialEq)]
-struct Entry {
-    value: f64,
-    order: u64,
-    at: (usize, usize),
-}
-
-impl Eq for Entry {}
-
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.value
-            .total_cmp(&other.value)
-            .then(other.order.cmp(&self.order))
-    }
-}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
 /// The Euclidean distance, pixels, from each phase pixel to the nearest pixel outside the phase
 /// (0 outside; the border of the field is not background).
 pub fn distance_transform(mask: &Array2<bool>) -> Array2<f64> {
@@ -68,43 +43,68 @@ pub fn distance_transform(mask: &Array2<bool>) -> Array2<f64> {
 
 /// Morphological reconstruction by dilation of `marker` under `mask_values` (`marker <=
 /// mask_values`), 8-connected, within `domain`: the greatest `r <= mask_values` whose every
-/// value is reached from a marker value along a path that never dips below it.
-fn reconstruct(
-    marker: &Array2<f64>,
-    mask_values: &Array2<f64>,
-    domain: &Array2<bool>,
-) -> Array2<f64> {
-    let dim = marker.dim();
+/// value is reached from a marker value along a path that never dips below it. Vincent's hybrid
+/// algorithm: a forward and a backward raster scan, then a FIFO for what the scans left, so
+/// `O(1)` per pixel on distance maps.
+fn reconstruct(marker: &Array2<f64>, mask_values: &Array2<f64>, domain: &Array2<bool>) -> Array2<f64> {
+    let (h, w) = marker.dim();
     let mut r = marker.clone();
-    let mut heap = BinaryHeap::new();
-    let mut order = 0u64;
-    for ((y, x), &m) in domain.indexed_iter() {
-        if m {
-            heap.push(Entry {
-                value: r[[y, x]],
-                order,
-                at: (y, x),
-            });
-            order += 1;
-        }
-    }
-    while let Some(Entry { value, at, .. }) = heap.pop() {
-        if value < r[at] {
-            continue; // stale
-        }
-        for q in neighbours(at, dim) {
-            if !domain[q] {
+    let idx = |y: usize, x: usize| (y, x);
+    // Raster-order predecessors (up-left, up, up-right, left) and successors.
+    const BEFORE: [(isize, isize); 4] = [(-1, -1), (-1, 0), (-1, 1), (0, -1)];
+    const AFTER: [(isize, isize); 4] = [(1, 1), (1, 0), (1, -1), (0, 1)];
+    let at = |y: usize, x: usize, (dy, dx): (isize, isize)| {
+        let (yy, xx) = (y as isize + dy, x as isize + dx);
+        (yy >= 0 && xx >= 0 && (yy as usize) < h && (xx as usize) < w)
+            .then_some((yy as usize, xx as usize))
+    };
+    for y in 0..h {
+        for x in 0..w {
+            if !domain[idx(y, x)] {
                 continue;
             }
-            let reach = value.min(mask_values[q]);
-            if reach > r[q] {
-                r[q] = reach;
-                heap.push(Entry {
-                    value: reach,
-                    order,
-                    at: q,
-                });
-                order += 1;
+            let mut m = r[[y, x]];
+            for o in BEFORE {
+                if let Some(q) = at(y, x, o) {
+                    if domain[q] {
+                        m = m.max(r[q]);
+                    }
+                }
+            }
+            r[[y, x]] = m.min(mask_values[[y, x]]);
+        }
+    }
+    let mut queue = VecDeque::new();
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            if !domain[idx(y, x)] {
+                continue;
+            }
+            let mut m = r[[y, x]];
+            for o in AFTER {
+                if let Some(q) = at(y, x, o) {
+                    if domain[q] {
+                        m = m.max(r[q]);
+                    }
+                }
+            }
+            let v = m.min(mask_values[[y, x]]);
+            r[[y, x]] = v;
+            // A successor this value can still raise: continue from here.
+            let raises = AFTER.iter().any(|&o| {
+                at(y, x, o).is_some_and(|q| domain[q] && r[q] < v && r[q] < mask_values[q])
+            });
+            if raises {
+                queue.push_back((y, x));
+            }
+        }
+    }
+    while let Some(p) = queue.pop_front() {
+        let v = r[p];
+        for q in neighbours(p, (h, w)) {
+            if domain[q] && r[q] < v && r[q] != mask_values[q] {
+                r[q] = v.min(mask_values[q]);
+                queue.push_back(q);
             }
         }
     }
@@ -157,50 +157,64 @@ pub fn h_maxima_markers(d: &Array2<f64>, domain: &Array2<bool>, h: f64) -> (Arra
     (labels, count)
 }
 
-/// Marker-controlled watershed of the distance `d` within `domain`: every pixel joins the basin
-/// of the marker that floods it first, pixels flooded highest distance first (a priority flood
-/// from the markers, ties by arrival); pixels no marker reaches stay 0.
-pub fn watershed(d: &Array2<f64>, markers: &Array2<u32>, domain: &Array2<bool>) -> Array2<u32> {
-    let dim = d.dim();
+/// Marker-controlled watershed within `domain` of a priority `level` (an integer that orders
+/// the pixels as the distance does, e.g. the squared distance): every pixel joins the basin of
+/// the marker that floods it first, highest level first (a hierarchical queue: one FIFO per
+/// level, a neighbour queued at the lower of its level and the current one); pixels no marker
+/// reaches stay 0. `O(1)` per pixel plus the levels.
+pub fn watershed(level: &Array2<u32>, markers: &Array2<u32>, domain: &Array2<bool>) -> Array2<u32> {
+    let dim = level.dim();
     let mut labels = markers.clone();
-    let mut heap = BinaryHeap::new();
-    let mut order = 0u64;
-    for ((y, x), &l) in markers.indexed_iter() {
+    let top = level.iter().copied().max().unwrap_or(0) as usize;
+    let mut buckets: Vec<Vec<(usize, usize)>> = vec![Vec::new(); top + 1];
+    for (p, &l) in markers.indexed_iter() {
         if l > 0 {
-            heap.push(Entry {
-                value: d[[y, x]],
-                order,
-                at: (y, x),
-            });
-            order += 1;
+            buckets[level[p] as usize].push(p);
         }
     }
-    while let Some(Entry { at, .. }) = heap.pop() {
-        let l = labels[at];
-        for q in neighbours(at, dim) {
-            if domain[q] && labels[q] == 0 {
-                labels[q] = l;
-                heap.push(Entry {
-                    value: d[q],
-                    order,
-                    at: q,
-                });
-                order += 1;
+    for current in (0..=top).rev() {
+        let mut i = 0;
+        while i < buckets[current].len() {
+            let at = buckets[current][i];
+            i += 1;
+            let l = labels[at];
+            for q in neighbours(at, dim) {
+                if domain[q] && labels[q] == 0 {
+                    labels[q] = l;
+                    let lq = (level[q] as usize).min(current);
+                    buckets[lq].push(q);
+                }
             }
         }
+        buckets[current] = Vec::new();
     }
     labels
 }
 
 /// The phase `mask` with touching particles separated: distance transform, markers of dynamic
-/// `h_px` ([`h_maxima_markers`]), [`watershed`], and every pixel that has an 8-neighbour of a
+/// `h_px` ([`h_maxima_markers`]), [`watershed`] by the squared distance, and every pixel that has an 8-neighbour of a
 /// lower basin label removed, so no two basins stay 8-connected. A particle with one core is
 /// left whole.
 pub fn split_touching(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
     let dim = mask.dim();
-    let d = distance_transform(mask);
+    let d2 = squared_distance_transform(mask);
+    if d2.iter().any(|v| v.is_infinite()) {
+        return mask.clone(); // no matrix pixel: one particle, nothing to cut
+    }
+    // Squared distances are integers: their ranks order the flooding as the distance does,
+    // exactly, with one queue per distinct value.
+    let mut values: Vec<u64> = d2
+        .iter()
+        .zip(mask.iter())
+        .filter(|(_, &m)| m)
+        .map(|(&v, _)| v as u64)
+        .collect();
+    values.sort_unstable();
+    values.dedup();
+    let level = d2.mapv(|v| values.binary_search(&(v as u64)).unwrap_or(0) as u32);
+    let d = d2.mapv(f64::sqrt);
     let (markers, _) = h_maxima_markers(&d, mask, h_px);
-    let basins = watershed(&d, &markers, mask);
+    let basins = watershed(&level, &markers, mask);
     Array2::from_shape_fn(dim, |p| {
         mask[p] && !neighbours(p, dim).any(|q| basins[q] != 0 && basins[q] < basins[p])
     })
@@ -276,7 +290,8 @@ mod tests {
         let (m, n) = h_maxima_markers(&d, &domain, 0.5);
         assert_eq!(n, 2);
         assert_eq!(m.as_slice().unwrap(), &[0, 1, 0, 0, 2, 0, 0]);
-        let b = watershed(&d, &m, &domain);
+        let level = d.mapv(|v| (v * v) as u32);
+        let b = watershed(&level, &m, &domain);
         assert_eq!(b[[0, 0]], 1);
         assert_eq!(&b.as_slice().unwrap()[3..], &[2, 2, 2, 2]);
         // With h = 1.5 the dip (1 below the lower top) is too shallow: one marker, at the top.
