@@ -160,7 +160,7 @@ pub fn write_artefact_set(dir: &Path) -> Result<Vec<PathBuf>, String> {
         );
         paths.push(tif);
     }
-    crate::output::write_atomic(&dir.join("truth.csv"), truth.as_bytes())
+    crate::output::write_atomic(dir.join("truth.csv"), truth.as_bytes())
         .map_err(|e| format!("{}: {e}", dir.join("truth.csv").display()))?;
     Ok(paths)
 }

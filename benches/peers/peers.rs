@@ -152,6 +152,7 @@ fn network(a: &[String]) -> Res<Value> {
     Ok(
         json!({"rows": z.nrows(), "cols": z.ncols(), "nodes": nodes.len(), "edges": counts.edges,
         "algorithm": stats.algorithm.name(), "pairs": stats.pairs,
+        "simd": stats.simd.map(|s| s.name()),
         "pairs_certified": stats.pairs_certified, "pairs_walked": stats.pairs_walked,
         "compute_s": t.elapsed().as_secs_f64(), "read_s": read_s}),
     )

@@ -736,6 +736,28 @@ def bench_network(cfg):
         same_answer = bs["answer"] == nodes_edges if bs["answer"] is not None else None
         record("network", f"{spec} over {label}: auto ({ran}) vs {other}", s, bs, None,
                (same_answer, f"{other}: nodes, edges = {bs['answer']}"), note=bs["error"] or "")
+        # The lean lane-parallel walk at each dispatch level against the pairwise walk, all in the
+        # library in this run (compute time: the same read and nodes on every side).
+        if other == "pairwise":
+            pw = bs
+        else:
+            pw = alternate([Side("semvis lib, pairwise",
+                                 lib("network", path, spec, 1, resample or "-", "pairwise"),
+                                 lambda o: (o["nodes"], o["edges"]), max_runs=1, timeout=tmo)], 1)[0]
+        lanes_goal = ("ratio", 3, ">= 3x the pairwise walk") if spec == "extrema" \
+            else ("ratio", 2, ">= 2x the pairwise walk")
+        for simd in ("avx2", "scalar"):
+            ln = alternate([Side(f"semvis lib, lanes ({simd})",
+                                 ["env", f"SEMVIS_SIMD={simd}",
+                                  *lib("network", path, spec, 1, resample or "-", "lanes")],
+                                 lambda o: (o["nodes"], o["edges"], o.get("simd")), max_runs=1,
+                                 timeout=tmo)], 1)[0]
+            ok = (list(ln["answer"][:2]) == list(pw["answer"])) if ln["answer"] and pw["answer"] else None
+            # semvis = the lanes, peer = the pairwise walk, same run: ratio = pairwise / lanes
+            record("network", f"{spec} over {label}: lanes ({simd}) vs pairwise", ln, pw,
+                   lanes_goal, (ok, f"lanes ran at {ln['answer'][2] if ln['answer'] else '-'}; "
+                                f"nodes, edges = {ln['answer'][:2] if ln['answer'] else '-'}"),
+                   note="library, one run each", basis="compute")
 
 
 # ---------------------------------------------------------------- the Python package

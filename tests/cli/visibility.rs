@@ -77,7 +77,7 @@ fn network_algorithms_agree_and_report_their_pairs() {
     let dir = tempdir();
     // The hand-worked 3x3 field again (24 edges of 36 pairs), with each algorithm, both outputs.
     let z = hand_worked_3x3(dir.path());
-    for algorithm in ["pairwise", "sweep", "auto"] {
+    for algorithm in ["pairwise", "sweep", "lanes", "auto"] {
         for counts_only in [false, true] {
             let mut args = vec![
                 "network",
@@ -97,13 +97,14 @@ fn network_algorithms_agree_and_report_their_pairs() {
                 j["pairs_walked"].as_u64().unwrap(),
             );
             assert_eq!(certified + walked, 36, "{algorithm}");
-            // Every node of a 3x3 field is a node: auto sweeps.
-            let ran = if algorithm == "pairwise" {
-                "pairwise"
-            } else {
-                "sweep"
+            // Every node of a 3x3 field is a node: auto sweeps. The lanes run on its integer
+            // heights and name their vector level.
+            let ran = match algorithm {
+                "pairwise" | "lanes" => algorithm,
+                _ => "sweep",
             };
             assert_eq!(j["algorithm"], ran);
+            assert_eq!(j["simd"].is_string(), algorithm == "lanes", "{j}");
         }
     }
     // The text output names the split too.

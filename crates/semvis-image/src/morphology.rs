@@ -205,8 +205,8 @@ fn lower_envelope(f: &[f64], c: f64, out: &mut [f64], v: &mut Vec<usize>, zs: &m
     let cross = |p: usize, q: usize| {
         ((f[q] + c * (q * q) as f64) - (f[p] + c * (p * p) as f64)) / (2.0 * c * (q - p) as f64)
     };
-    for q in 0..f.len() {
-        if f[q] == f64::INFINITY {
+    for (q, &fq) in f.iter().enumerate() {
+        if fq == f64::INFINITY {
             continue;
         }
         while let Some(&p) = v.last() {
@@ -418,7 +418,7 @@ mod tests {
                 for max in [false, true] {
                     let mut out = vec![0.0; n];
                     running_extreme(&line, r, max, &mut out, &mut scratch);
-                    for i in 0..n {
+                    for (i, &got) in out.iter().enumerate() {
                         let lo = i.saturating_sub(r);
                         let hi = (i + r).min(n - 1);
                         let w = line[lo..=hi].iter().copied();
@@ -427,7 +427,7 @@ mod tests {
                         } else {
                             w.fold(f32::INFINITY, f32::min)
                         };
-                        assert_eq!(out[i], want, "n {n} r {r} max {max} i {i}");
+                        assert_eq!(got, want, "n {n} r {r} max {max} i {i}");
                     }
                 }
             }

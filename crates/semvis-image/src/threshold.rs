@@ -48,7 +48,9 @@ fn histogram(z: &Array2<f32>) -> Result<Histogram, ThresholdError> {
     // One pass for the range; a NaN or an infinity shows in it (NaN as an empty range).
     let (lo, hi) = z
         .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let (lo, hi) = (lo as f64, hi as f64);
     if !lo.is_finite() || !hi.is_finite() || z.iter().any(|v| v.is_nan()) {
         return Err(ThresholdError::NonFinite);

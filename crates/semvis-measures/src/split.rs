@@ -46,7 +46,11 @@ pub fn distance_transform(mask: &Array2<bool>) -> Array2<f64> {
 /// value is reached from a marker value along a path that never dips below it. Vincent's hybrid
 /// algorithm: a forward and a backward raster scan, then a FIFO for what the scans left, so
 /// `O(1)` per pixel on distance maps.
-fn reconstruct(marker: &Array2<f64>, mask_values: &Array2<f64>, domain: &Array2<bool>) -> Array2<f64> {
+fn reconstruct(
+    marker: &Array2<f64>,
+    mask_values: &Array2<f64>,
+    domain: &Array2<bool>,
+) -> Array2<f64> {
     let (h, w) = marker.dim();
     let mut r = marker.clone();
     let idx = |y: usize, x: usize| (y, x);

@@ -123,5 +123,60 @@ fn network_3d(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, series_1d, network_3d);
+/// The lean lane-parallel walk at each dispatch level beside the pairwise walk and the sweep, in
+/// the same run: i.i.d. random nodes, and the strict extrema of a micrograph's corner.
+fn network_algorithms(c: &mut Criterion) {
+    use semvis_visibility::network::{Algorithm, Simd};
+    let mut g = c.benchmark_group("visibility 3d algorithms");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(20));
+    let mut cases = vec![(
+        "6000 random over 1280x960 iid".to_string(),
+        iid_field(960, 1280, 2),
+        None,
+    )];
+    let zeiss = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/sem/test_tiff_Zeiss_SEM_512pix.tif");
+    match semvis_image::read_height_field(&zeiss, &semvis_image::ReadOptions::default()) {
+        Ok(f) => {
+            let corner = f.heights.slice(ndarray::s![..256, ..256]).to_owned();
+            cases.push((
+                "strict extrema of the Zeiss 512 micrograph's 256x256 corner".into(),
+                corner,
+                Some(()),
+            ));
+        }
+        Err(e) => eprintln!("skipping the micrograph case: {e}"),
+    }
+    let mut levels = vec![(Algorithm::Pairwise, None), (Algorithm::Sweep, None)];
+    if Simd::detect() == Simd::Avx2 {
+        levels.push((Algorithm::Lanes, Some(Simd::Avx2)));
+    }
+    levels.push((Algorithm::Lanes, Some(Simd::Scalar)));
+    for (name, z, extrema) in &cases {
+        let (rows, cols) = z.dim();
+        let n = match extrema {
+            Some(()) => nodes::extrema(z),
+            None => nodes::random(rows, cols, 6000, 1).unwrap(),
+        };
+        let t = Terrain::new(z).unwrap();
+        for (algorithm, simd) in &levels {
+            let label = match simd {
+                Some(s) => format!("{name}, {algorithm} ({})", s.name()),
+                None => format!("{name}, {algorithm}"),
+            };
+            g.bench_function(label, |b| {
+                b.iter(|| {
+                    t.counts_with_simd(&n, Vis::Natural, *algorithm, *simd)
+                        .unwrap()
+                        .0
+                        .edges
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, series_1d, network_3d, network_algorithms);
 criterion_main!(benches);

@@ -81,7 +81,10 @@ pub enum Algorithm {
     /// heights are not integers in `0..=65535` are walked pairwise (module `lanes`).
     Lanes,
     /// [`Algorithm::Sweep`] when the nodes cover at least [`SWEEP_MIN_DENSITY`] of the field's
-    /// pixels, else [`Algorithm::Pairwise`].
+    /// pixels, else [`Algorithm::Lanes`] (which walks pairwise on fields that are not 8/16-bit).
+    /// Measured (2 cores, same run): the strict extrema of the Zeiss 512 micrograph 5.4-6.0 s by
+    /// the lanes against 9.3-10.7 s pairwise, of the Zeiss 1k 115 s against 158 s; 6000 random
+    /// nodes over the 1280x960 page about even (1.0-1.3 s each, run to run).
     #[default]
     Auto,
 }
@@ -105,7 +108,9 @@ impl Algorithm {
         }
     }
 
-    /// The algorithm `Auto` stands for with `nodes` nodes over a `rows` x `cols` field.
+    /// The algorithm `Auto` stands for with `nodes` nodes over a `rows` x `cols` field (before
+    /// the field is seen: the lanes walk pairwise on a field that is not 8/16-bit, and say so in
+    /// [`PairStats::algorithm`]).
     pub fn resolve(self, nodes: usize, rows: usize, cols: usize) -> Algorithm {
         match self {
             Algorithm::Auto => {
@@ -113,7 +118,7 @@ impl Algorithm {
                 if nodes as f64 >= SWEEP_MIN_DENSITY * cells {
                     Algorithm::Sweep
                 } else {
-                    Algorithm::Pairwise
+                    Algorithm::Lanes
                 }
             }
             other => other,
@@ -702,12 +707,14 @@ impl Terrain {
         let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
         let walked = AtomicU64::new(0);
         (0..n.div_ceil(2)).into_par_iter().for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(segs, buf), p| {
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(segs, buf, open), p| {
                 let w = n - 1 - p;
                 let mut walks = 0u64;
                 for u in if w == p { vec![p] } else { vec![p, w] } {
-                    walks += lanes::source(lean, nodes, &ends, u, criterion, simd, segs, buf);
+                    walks += lanes::source(
+                        self, lean, nodes, &ends, u, criterion, simd, segs, buf, open,
+                    );
                     found(u, buf);
                 }
                 walked.fetch_add(walks, Ordering::Relaxed);
@@ -802,6 +809,12 @@ impl Terrain {
                 };
             }
         }
+        // Lanes on a field of other heights: the pairwise walk, reported as such.
+        let algorithm = if algorithm == Algorithm::Lanes {
+            Algorithm::Pairwise
+        } else {
+            algorithm
+        };
         let walked = match (algorithm, self.plain) {
             (Algorithm::Sweep, true) => self.all_sources::<Plain>(nodes, criterion, found),
             (Algorithm::Sweep, false) => self.all_sources::<Robust>(nodes, criterion, found),

@@ -33,7 +33,13 @@ fn assert_same(z: &Array2<f32>, n: &[Node], c: Criterion) -> Vec<Option<Simd>> {
         let (g, s) = t
             .network_with_simd(n, c, Algorithm::Lanes, Some(simd))
             .unwrap();
-        assert_eq!(s.algorithm, Algorithm::Lanes);
+        // The lanes, or on other heights the pairwise walk, said so.
+        let expected = if s.simd.is_some() {
+            Algorithm::Lanes
+        } else {
+            Algorithm::Pairwise
+        };
+        assert_eq!(s.algorithm, expected);
         assert_eq!(s.pairs, pstats.pairs);
         // The same prefilter: the same pairs walked.
         assert_eq!(s.pairs_walked, pstats.pairs_walked, "{simd:?}");

@@ -120,7 +120,7 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
-fn auto_sweeps_dense_node_sets_and_walks_sparse_ones() {
+fn auto_sweeps_dense_node_sets_and_runs_the_lanes_on_sparse_ones() {
     let z = field(FieldKind::Iid8, 100, 100, 1);
     let t = Terrain::new(&z).unwrap();
     let dense = nodes::all(100, 100).unwrap();
@@ -137,8 +137,13 @@ fn auto_sweeps_dense_node_sets_and_walks_sparse_ones() {
             .unwrap()
             .1
             .algorithm,
-        Algorithm::Pairwise
+        Algorithm::Lanes
     );
+    // A field of non-integer heights: the lanes' pairs walked pairwise, and reported so.
+    let float = field(FieldKind::Float, 100, 100, 1);
+    let t = Terrain::new(&float).unwrap();
+    let (_, s) = t.counts_with(&sparse, Natural, Algorithm::Auto).unwrap();
+    assert_eq!((s.algorithm, s.simd), (Algorithm::Pairwise, None));
     assert_eq!("sweep".parse::<Algorithm>().unwrap(), Algorithm::Sweep);
     assert!("fast".parse::<Algorithm>().is_err());
 }

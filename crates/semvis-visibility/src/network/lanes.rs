@@ -68,10 +68,39 @@ fn avx2_available() -> bool {
     }
 }
 
+/// Heights as the lanes read them: bytes when every height fits one (a quarter of the cache
+/// footprint of `i32`), else 16-bit words; four bytes of padding after the last, so a 32-bit
+/// load at any height stays inside.
+pub(super) enum Heights {
+    /// 8-bit heights.
+    U8(Vec<u8>),
+    /// 16-bit heights.
+    U16(Vec<u16>),
+}
+
+/// A height read as an integer.
+pub(super) trait Height: Copy {
+    fn get(self) -> i64;
+}
+
+impl Height for u8 {
+    #[inline(always)]
+    fn get(self) -> i64 {
+        self as i64
+    }
+}
+
+impl Height for u16 {
+    #[inline(always)]
+    fn get(self) -> i64 {
+        self as i64
+    }
+}
+
 /// The integer copy of a terrain's two views.
 pub(super) struct Lean {
     /// The field (row-major), then its transpose.
-    z: Vec<i32>,
+    z: Heights,
     /// Where the transpose starts in `z`.
     transpose_at: usize,
     rows: usize,
@@ -89,10 +118,13 @@ impl Lean {
         if !field.iter().all(|&v| fits(v)) {
             return None;
         }
-        let mut z: Vec<i32> = Vec::with_capacity(2 * field.len());
-        z.extend(field.iter().map(|&v| v as i32));
-        z.extend(t.views[1].z.iter().map(|&v| v as i32));
-        let max_z = z.iter().copied().max().unwrap_or(0) as i64;
+        let both = field.iter().chain(t.views[1].z.iter());
+        let max_z = field.iter().fold(0.0f32, |a, &b| a.max(b)) as i64;
+        let z = if max_z <= 255 {
+            Heights::U8(both.map(|&v| v as u8).chain([0; 4]).collect())
+        } else {
+            Heights::U16(both.map(|&v| v as u16).chain([0; 4]).collect())
+        };
         let span = t.rows.max(t.cols) as i64;
         Some(Lean {
             transpose_at: field.len(),
@@ -130,13 +162,32 @@ pub(super) struct LaneSeg {
     qb: i32,
     fb: i32,
     pb: i32,
+    /// Strips the lean walk tests before it hands the pair to the pairwise walk (its pyramid
+    /// skips long clear stretches): `d` when the segment is short enough to walk whole.
+    budget: i32,
+}
+
+/// Strips the lean walk tests from each end before a pair still open is handed to the pairwise
+/// walk: blocked pairs mostly block near an end (on the Zeiss 1k extrema 78 % within 15 steps of
+/// the nearer end), and long visible pairs walk faster with the pyramid's skips.
+pub const LEAN_STRIPS_PER_END: i32 = 128;
+
+impl LaneSeg {
+    /// Whether the lean walk tests every strip (else it may hand the pair on).
+    fn whole(&self) -> bool {
+        self.budget == self.d
+    }
 }
 
 impl LaneSeg {
     /// The segment of nodes `a` and `b` (distinct, more than one step apart), walked from the
     /// lower end as the pairwise walk does; `None` for neighbours (always joined).
     pub(super) fn new(lean: &Lean, a: Node, b: Node, criterion: Criterion) -> Option<LaneSeg> {
-        let height = |(r, c): Node| lean.z[r as usize * lean.cols + c as usize];
+        let at = r_c_index(lean.cols);
+        let height = |n: Node| match &lean.z {
+            Heights::U8(z) => z[at(n)] as i32,
+            Heights::U16(z) => z[at(n)] as i32,
+        };
         let (za, zb) = (height(a), height(b));
         let (a, b, za, zb) = if za <= zb {
             (a, b, za, zb)
@@ -191,6 +242,7 @@ impl LaneSeg {
             qb: qb as i32,
             fb: fb as i32,
             pb: (offset + (ra + sy * qb) * width + ca + sx * (d - 1)) as i32,
+            budget: (d as i32).min(2 * LEAN_STRIPS_PER_END),
         })
     }
 }
@@ -199,10 +251,10 @@ impl LaneSeg {
 /// at step `i` (row offset `q + f / d`, flat index `p`); the same tests as the pairwise walk's
 /// `strip_blocks`, in `i64`. Returns also the state at step `i + 1`.
 #[inline(always)]
-fn strip(z: &[i32], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bool, i64, i64, i64) {
+fn strip<T: Height>(z: &[T], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bool, i64, i64, i64) {
     let (d, e, sx, rs) = (s.d as i64, s.e as i64, s.sx as i64, s.rs as i64);
     let (za, zb) = (s.za as i64, s.zb as i64);
-    let at = |p: i64| z[p as usize] as i64;
+    let at = |p: i64| z[p as usize].get();
     let mut f1 = f + e;
     let mut q1 = q;
     let mut pc = p + sx;
@@ -227,23 +279,27 @@ fn strip(z: &[i32], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bool, i64, 
     (false, q1, f1, pc)
 }
 
-/// The portable lean walk of one pair: alternating ends until every strip is tested.
-pub(super) fn sees_scalar(z: &[i32], s: &LaneSeg) -> bool {
+/// The portable lean walk of one pair: alternating ends until every strip is tested, or the
+/// budget of strips is spent (`None`: still open).
+pub(super) fn sees_scalar<T: Height>(z: &[T], s: &LaneSeg) -> Option<bool> {
     let (d, e, sx, rs) = (s.d as i64, s.e as i64, s.sx as i64, s.rs as i64);
     let (mut lo, mut q, mut f, mut p) = (0i64, 0i64, 0i64, s.p0 as i64);
     let (mut hi, mut qb, mut fb, mut pb) = (d - 1, s.qb as i64, s.fb as i64, s.pb as i64);
+    let mut left = s.budget;
+    let open = |lo: i64, hi: i64| if lo > hi { Some(true) } else { None };
     loop {
         let (blocks, q1, f1, p1) = strip(z, s, lo, q, f, p);
         if blocks {
-            return false;
+            return Some(false);
         }
         (q, f, p) = (q1, f1, p1);
         lo += 1;
-        if lo > hi {
-            return true;
+        left -= 1;
+        if lo > hi || left == 0 {
+            return open(lo, hi);
         }
         if strip(z, s, hi, qb, fb, pb).0 {
-            return false;
+            return Some(false);
         }
         // Back one column step: undo `f + e` (and the row step when it wrapped).
         fb -= e;
@@ -254,8 +310,30 @@ pub(super) fn sees_scalar(z: &[i32], s: &LaneSeg) -> bool {
             pb -= rs;
         }
         hi -= 1;
-        if lo > hi {
-            return true;
+        left -= 1;
+        if lo > hi || left == 0 {
+            return open(lo, hi);
+        }
+    }
+}
+
+/// The flat index of `(row, col)` in a field of `cols` columns.
+fn r_c_index(cols: usize) -> impl Fn(Node) -> usize {
+    move |(r, c)| r as usize * cols + c as usize
+}
+
+/// The portable lean walk of every pair of `segs`: visible `v` to `out`, open ones to `open`.
+fn walk_scalar<T: Height>(
+    z: &[T],
+    segs: &[(u32, LaneSeg)],
+    out: &mut Vec<u32>,
+    open: &mut Vec<u32>,
+) {
+    for (v, s) in segs {
+        match sees_scalar(z, s) {
+            Some(true) => out.push(*v),
+            Some(false) => {}
+            None => open.push(*v),
         }
     }
 }
@@ -264,6 +342,7 @@ pub(super) fn sees_scalar(z: &[i32], s: &LaneSeg) -> bool {
 /// pushes the visible `v`, ascending, to `out`. `segs` is scratch. Returns the pairs walked.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn source(
+    terrain: &Terrain,
     lean: &Lean,
     nodes: &[Node],
     ends: &[End],
@@ -272,11 +351,13 @@ pub(super) fn source(
     simd: Simd,
     segs: &mut Vec<(u32, LaneSeg)>,
     out: &mut Vec<u32>,
+    open: &mut Vec<u32>,
 ) -> u64 {
     let horizontal = criterion == Criterion::Horizontal;
     let a = &ends[u];
     segs.clear();
     out.clear();
+    open.clear();
     for (v, b) in ends.iter().enumerate().skip(u + 1) {
         if End::first_crossings_block::<Plain>(a, b, horizontal) {
             continue;
@@ -292,14 +373,22 @@ pub(super) fn source(
         Simd::Avx2 if lean.i32_exact => {
             // SAFETY: AVX2 was detected at run time (`Simd::detect`), and every index the
             // lanes load is inside `lean.z` (see `avx2::walk`).
-            unsafe { avx2::walk(&lean.z, segs, out) }
-        }
-        _ => {
-            for (v, s) in segs.iter() {
-                if sees_scalar(&lean.z, s) {
-                    out.push(*v);
-                }
+            match &lean.z {
+                Heights::U8(z) => unsafe { avx2::walk::<1, 0xff>(z.as_ptr(), segs, out, open) },
+                Heights::U16(z) => unsafe {
+                    avx2::walk::<2, 0xffff>(z.as_ptr() as *const u8, segs, out, open)
+                },
             }
+        }
+        _ => match &lean.z {
+            Heights::U8(z) => walk_scalar(z, segs, out, open),
+            Heights::U16(z) => walk_scalar(z, segs, out, open),
+        },
+    }
+    // Pairs the budget left open: the pairwise walk (the same tests, with its pyramid).
+    for &v in open.iter() {
+        if terrain.los::<Plain>(nodes[u], nodes[v as usize], criterion) {
+            out.push(v);
         }
     }
     out.sort_unstable();
@@ -346,7 +435,7 @@ mod avx2 {
                 (s.d - 1, s.qb, s.fb, s.pb, -1);
             (self.d[k], self.e[k], self.sx[k], self.rs[k]) = (s.d, s.e, s.sx, s.rs);
             (self.za[k], self.zb[k]) = (s.za, s.zb);
-            self.left[k] = s.d;
+            self.left[k] = s.budget;
             self.active[k] = -1;
         }
 
@@ -371,22 +460,31 @@ mod avx2 {
         _mm256_store_si256(a.as_mut_ptr() as *mut __m256i, v)
     }
 
-    /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out`.
+    /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out` and
+    /// those the budget leaves open to `open`. Heights are `SCALE` bytes wide at `base`, read
+    /// as 32-bit words masked by `MASK`.
     ///
     /// # Safety
-    /// The CPU must have AVX2, and `lean` heights and spans must satisfy `Lean::i32_exact`.
-    /// Every gathered index is a grid node of its segment's bounding box in its view (the
-    /// cursors stay within steps `0..d`), or pixel 0 for idle lanes.
+    /// The CPU must have AVX2, and the heights and spans must satisfy `Lean::i32_exact`. Every
+    /// gathered index is a grid node of its segment's bounding box in its view (the cursors stay
+    /// within steps `0..d`), or pixel 0 for idle lanes, and `base` has four bytes of padding
+    /// after the last height.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn walk(z: &[i32], segs: &[(u32, LaneSeg)], out: &mut Vec<u32>) {
-        let base = z.as_ptr();
+    pub(super) unsafe fn walk<const SCALE: i32, const MASK: i32>(
+        base: *const u8,
+        segs: &[(u32, LaneSeg)],
+        out: &mut Vec<u32>,
+        open: &mut Vec<u32>,
+    ) {
+        let base = base as *const i32;
+        let mask = _mm256_set1_epi32(MASK);
         let mut st_ = State::default();
-        let mut owner = [u32::MAX; LANES];
+        let mut owner = [(u32::MAX, false); LANES];
         let mut next = 0usize;
-        for k in 0..LANES {
+        for (k, who) in owner.iter_mut().enumerate() {
             if next < segs.len() {
                 st_.fill(k, &segs[next].1);
-                owner[k] = segs[next].0;
+                *who = (segs[next].0, segs[next].1.whole());
                 next += 1;
             } else {
                 st_.idle(k);
@@ -429,8 +527,8 @@ mod avx2 {
                 // Row crossing: Z[pr] f1 + Z[pr + sx] (d - f) >= za (e - q1) + zb q1.
                 let pr = _mm256_add_epi32(cp, _mm256_and_si256(row, rs));
                 let pr1 = _mm256_add_epi32(pr, _mm256_and_si256(row, sx));
-                let zr0 = _mm256_i32gather_epi32::<4>(base, pr);
-                let zr1 = _mm256_i32gather_epi32::<4>(base, pr1);
+                let zr0 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pr), mask);
+                let zr1 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pr1), mask);
                 let lhs = _mm256_add_epi32(
                     _mm256_mullo_epi32(zr0, f1),
                     _mm256_mullo_epi32(zr1, _mm256_sub_epi32(d, cf)),
@@ -445,8 +543,8 @@ mod avx2 {
                 let i1 = _mm256_add_epi32(ci, one);
                 let col = _mm256_cmpgt_epi32(d, i1);
                 let pc1 = _mm256_add_epi32(pc, _mm256_andnot_si256(f1_zero, rs));
-                let zc0 = _mm256_i32gather_epi32::<4>(base, pc);
-                let zc1 = _mm256_i32gather_epi32::<4>(base, pc1);
+                let zc0 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pc), mask);
+                let zc1 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pc1), mask);
                 let lhs = _mm256_add_epi32(
                     _mm256_mullo_epi32(zc0, _mm256_sub_epi32(d, f1)),
                     _mm256_mullo_epi32(zc1, f1),
@@ -501,11 +599,17 @@ mod avx2 {
                     continue;
                 }
                 if b[k] == 0 {
-                    out.push(owner[k]);
+                    // Every strip passed, or only the budget's: visible, or still open.
+                    let (v, whole) = owner[k];
+                    if whole {
+                        out.push(v);
+                    } else {
+                        open.push(v);
+                    }
                 }
                 if next < segs.len() {
                     st_.fill(k, &segs[next].1);
-                    owner[k] = segs[next].0;
+                    owner[k] = (segs[next].0, segs[next].1.whole());
                     next += 1;
                 } else {
                     st_.idle(k);
