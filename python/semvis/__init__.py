@@ -261,7 +261,7 @@ def phase(
     calibration. The filters as ``semvis phase``'s flags: ``preset`` (``default`` or
     ``carbide``), then ``background`` (``none``, ``poly:K``, ``rolling-ball:R``, ``tophat:R``; R
     in pixels, ``2um`` or ``auto``), ``denoise`` (``none``, ``gaussian:SIGMA``, ``median:R``),
-    ``fill_holes``, ``min_area`` (pixels) and ``split`` (``none``, ``watershed``); those given
+    ``fill_holes``, ``min_area`` (pixels, or ``"0.05um2"``) and ``split`` (``none``, ``watershed``); those given
     beat the preset's."""
     import io
 
@@ -288,7 +288,7 @@ def phase(
     report, csv_text = _native.phase(
         _heights_of(image), name, pixel_size_m, str(threshold), invert, grid,
         filters.get("background", "none"), filters.get("denoise", "none"),
-        filters.get("fill_holes", False), filters.get("min_area", 0),
+        filters.get("fill_holes", False), str(filters.get("min_area", 0)),
         filters.get("split", "none"),
     )
     result = json.loads(report)

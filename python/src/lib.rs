@@ -329,7 +329,7 @@ fn box_counting(
 /// (the CSV of `semvis phase --particles`, file column `name`).
 #[pyfunction]
 #[pyo3(signature = (image, name, pixel_size_m=None, threshold="otsu", invert=false, grid=None,
-    background="none", denoise="none", fill_holes=false, min_area=0, split="none"))]
+    background="none", denoise="none", fill_holes=false, min_area="0", split="none"))]
 #[allow(clippy::too_many_arguments)]
 fn phase(
     py: Python<'_>,
@@ -342,7 +342,7 @@ fn phase(
     background: &str,
     denoise: &str,
     fill_holes: bool,
-    min_area: usize,
+    min_area: &str,
     split: &str,
 ) -> PyResult<(String, String)> {
     use semvis::measures::phase::{
@@ -360,7 +360,7 @@ fn phase(
             background: background.parse().map_err(bad("background"))?,
             denoise: denoise.parse().map_err(bad("denoise"))?,
             fill_holes,
-            min_area_px: min_area,
+            min_area: min_area.parse().map_err(bad("min_area"))?,
             split: split.parse().map_err(bad("split"))?,
         },
     };

@@ -2,7 +2,7 @@
 
 use semvis_fractal::SeriesKind;
 use semvis_image::CropSpec;
-use semvis_measures::phase::{Background, Denoise, Preprocess, Split};
+use semvis_measures::phase::{Background, Denoise, MinArea, Preprocess, Split};
 use semvis_visibility::nodes::NodeSpec;
 use semvis_visibility::Criterion;
 use serde::{Deserialize, Serialize};
@@ -72,9 +72,10 @@ pub struct AnalyzeOptions {
     /// Fill holes in the phase's particles. Default false.
     #[serde(default, skip_serializing_if = "is_default")]
     pub fill_holes: bool,
-    /// Remove phase particles smaller than this many pixels (0: keep all). Default 0.
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub min_area: usize,
+    /// Remove phase particles smaller than this: pixels (a JSON number, 0: keep all) or square
+    /// micrometres (`"0.05um2"`). Default 0.
+    #[serde(default, with = "min_area_json", skip_serializing_if = "is_default")]
+    pub min_area: MinArea,
     /// Separate touching phase particles (`none`, `watershed`). Default none.
     #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
     pub split: Split,
@@ -163,7 +164,7 @@ impl Default for AnalyzeOptions {
             background: Background::None,
             denoise: Denoise::None,
             fill_holes: false,
-            min_area: 0,
+            min_area: MinArea::Px(0),
             split: Split::None,
         }
     }
@@ -202,7 +203,7 @@ impl AnalyzeOptions {
             background: Background::Poly(2),
             denoise: Denoise::GaussianAuto,
             fill_holes: true,
-            min_area: 3,
+            min_area: MinArea::Px(3),
             split: Split::Watershed,
             ..AnalyzeOptions::default()
         }
@@ -224,7 +225,7 @@ impl AnalyzeOptions {
             background: self.background,
             denoise: self.denoise,
             fill_holes: self.fill_holes,
-            min_area_px: self.min_area,
+            min_area: self.min_area,
             split: self.split,
         }
     }
@@ -294,7 +295,7 @@ impl AnalyzeOptions {
             ("background", self.background.to_string().into()),
             ("denoise", self.denoise.to_string().into()),
             ("fill_holes", self.fill_holes.into()),
-            ("min_area", self.min_area.into()),
+            ("min_area", min_area_json::value(&self.min_area)),
             ("split", self.split.to_string().into()),
         ];
         for (k, v) in fill {
@@ -452,6 +453,44 @@ mod as_text {
     {
         let text = String::deserialize(d)?;
         text.parse().map_err(D::Error::custom)
+    }
+}
+
+/// The JSON value of a minimum area as the result JSON holds it (pixels a number, square
+/// micrometres text), for option layering.
+pub fn min_area_value(a: &MinArea) -> serde_json::Value {
+    min_area_json::value(a)
+}
+
+/// Serde of the minimum area: pixels as a number (as before areas in micrometres, so earlier
+/// results keep their hash), square micrometres as text (`"0.05um2"`); text of pixels is read too.
+pub(crate) mod min_area_json {
+    use semvis_measures::phase::MinArea;
+    use serde::{de::Error, Deserialize, Deserializer, Serialize, Serializer};
+
+    /// The JSON value of `a`.
+    pub fn value(a: &MinArea) -> serde_json::Value {
+        match a {
+            MinArea::Px(n) => (*n).into(),
+            MinArea::Um2(_) => a.to_string().into(),
+        }
+    }
+
+    pub fn serialize<S: Serializer>(a: &MinArea, s: S) -> Result<S::Ok, S::Error> {
+        value(a).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<MinArea, D::Error> {
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::Number(n) => n
+                .as_u64()
+                .map(|n| MinArea::Px(n as usize))
+                .ok_or_else(|| D::Error::custom(format!("{n}: expected whole pixels"))),
+            serde_json::Value::String(s) => s.parse().map_err(D::Error::custom),
+            other => Err(D::Error::custom(format!(
+                "{other}: expected whole pixels or an area such as \"0.05um2\""
+            ))),
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
-use semvis::measures::phase::{Background, Denoise, Split};
+use semvis::measures::phase::{Background, Denoise, MinArea, Split};
 use semvis::pipeline::{
     analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
     OptionError, Outcome, Progress, ShardSpec, PRESETS,
@@ -141,9 +141,9 @@ pub struct Args {
     /// The phase: fill holes in its particles.
     #[arg(long)]
     pub fill_holes: bool,
-    /// The phase: drop particles smaller than this many pixels.
-    #[arg(long, default_value_t = AnalyzeOptions::default().min_area, value_name = "PX")]
-    pub min_area: usize,
+    /// The phase: drop particles smaller than this, pixels (3) or square micrometres (0.05um2).
+    #[arg(long, default_value_t = AnalyzeOptions::default().min_area, value_name = "AREA")]
+    pub min_area: MinArea,
     /// The phase: separate touching particles, none or watershed (distance transform,
     /// marker-controlled watershed; the area fraction is measured before the cut).
     #[arg(long, default_value_t = AnalyzeOptions::default().split, value_name = "SPEC")]

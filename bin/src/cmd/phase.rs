@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use semvis::image::{read_height_field, CropSpec, ReadOptions};
 use semvis::measures::phase::{
-    phase_analysis, phase_analysis_with_particles, Background, Denoise, PhaseOptions,
+    phase_analysis, phase_analysis_with_particles, Background, Denoise, MinArea, PhaseOptions,
     PhaseThreshold, Preprocess, Split,
 };
 use semvis::pipeline::{particle_rows, particles_csv, AnalyzeOptions};
@@ -64,9 +64,10 @@ pub struct Args {
     /// Fill holes in the particles (background the border cannot reach).
     #[arg(long)]
     pub fill_holes: bool,
-    /// Remove particles smaller than this many pixels.
-    #[arg(long, default_value_t = 0, value_name = "PX")]
-    pub min_area: usize,
+    /// Remove particles smaller than this, pixels (3) or square micrometres (0.05um2; needs the
+    /// pixel size).
+    #[arg(long, default_value_t = MinArea::Px(0), value_name = "AREA")]
+    pub min_area: MinArea,
     /// Separate touching particles: none, or watershed (distance transform, h-maxima markers of
     /// 0.5 px, marker-controlled watershed, a one-pixel cut; the area fraction is measured before
     /// the cut).
@@ -100,7 +101,7 @@ fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Result<Preprocess> {
         ("background", json!(args.background.to_string())),
         ("denoise", json!(args.denoise.to_string())),
         ("fill_holes", json!(args.fill_holes)),
-        ("min_area", json!(args.min_area)),
+        ("min_area", semvis::pipeline::min_area_value(&args.min_area)),
         ("split", json!(args.split.to_string())),
     ];
     let typed: serde_json::Map<String, serde_json::Value> = values

@@ -258,6 +258,74 @@ impl std::fmt::Display for Split {
     }
 }
 
+/// The smallest particle kept, as given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MinArea {
+    /// Pixels (0 or 1: keep all).
+    Px(usize),
+    /// Square micrometres (the image must be calibrated): particles of fewer pixels than this
+    /// area covers, rounded up, are dropped.
+    Um2(f64),
+}
+
+impl Default for MinArea {
+    fn default() -> Self {
+        MinArea::Px(0)
+    }
+}
+
+impl MinArea {
+    /// The area in whole pixels for `pixel_size_m` metres per pixel; `None` for micrometres
+    /// without a pixel size.
+    pub fn pixels(self, pixel_size_m: Option<f64>) -> Option<usize> {
+        match self {
+            MinArea::Px(n) => Some(n),
+            MinArea::Um2(a) => {
+                let p = pixel_size_m.filter(|p| *p > 0.0)? * 1e6;
+                // Relative slack: 0.0016 um2 at 20 nm is 4 pixels, not 4.000000000000001 -> 5.
+                let px = a / (p * p);
+                Some((px * (1.0 - 1e-12)).ceil().min(usize::MAX as f64) as usize)
+            }
+        }
+    }
+}
+
+impl FromStr for MinArea {
+    type Err = String;
+
+    /// Parses pixels (`3`, `3px`) or square micrometres (`0.05um2`, `0.05µm2`, `0.05µm²`).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        for unit in ["um2", "µm2", "µm²", "um^2"] {
+            if let Some(v) = t.strip_suffix(unit) {
+                return match v.trim().parse::<f64>() {
+                    Ok(a) if a >= 0.0 && a.is_finite() => Ok(MinArea::Um2(a)),
+                    _ => Err(format!(
+                        "{s:?}: expected an area of at least 0 in square micrometres, e.g. 0.05um2"
+                    )),
+                };
+            }
+        }
+        t.strip_suffix("px")
+            .unwrap_or(t)
+            .trim()
+            .parse::<usize>()
+            .map(MinArea::Px)
+            .map_err(|_| {
+                format!("{s:?}: expected whole pixels (3) or square micrometres (0.05um2)")
+            })
+    }
+}
+
+impl std::fmt::Display for MinArea {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MinArea::Px(n) => write!(f, "{n}"),
+            MinArea::Um2(a) => write!(f, "{a}um2"),
+        }
+    }
+}
+
 /// What is done to the micrograph before and after the threshold, in this order: background
 /// correction, denoising, threshold, filling holes, removing small particles, splitting touching
 /// ones (the split only separates particles: the area fraction is measured before it).
@@ -269,8 +337,8 @@ pub struct Preprocess {
     pub denoise: Denoise,
     /// Fill holes in particles (background the border cannot reach, 4-connected).
     pub fill_holes: bool,
-    /// Remove particles smaller than this, pixels (0 or 1: keep all).
-    pub min_area_px: usize,
+    /// Remove particles smaller than this (0 or 1 pixel: keep all).
+    pub min_area: MinArea,
     /// Separate touching particles.
     pub split: Split,
 }
@@ -289,8 +357,12 @@ impl Preprocess {
         if self.fill_holes {
             v.push("fill-holes".into());
         }
-        if self.min_area_px > 1 {
-            v.push(format!("min-area:{}", self.min_area_px));
+        let drops = match self.min_area {
+            MinArea::Px(n) => n > 1,
+            MinArea::Um2(a) => a > 0.0,
+        };
+        if drops {
+            v.push(format!("min-area:{}", self.min_area));
         }
         if self.split != Split::None {
             v.push(format!("split:{}", self.split));
@@ -331,10 +403,12 @@ pub enum PhaseError {
         /// Image columns.
         width: usize,
     },
-    /// A background radius in micrometres for an image without a pixel size.
-    #[error("--background {background}: the radius is in micrometres but the image has no pixel size; give it in pixels")]
+    /// A length or area in micrometres for an image without a pixel size.
+    #[error(
+        "{background}: given in micrometres but the image has no pixel size; give it in pixels"
+    )]
     Uncalibrated {
-        /// The background option.
+        /// The option, as typed (`--background tophat:2um`).
         background: String,
     },
     /// The grid has no point, or more points than the image has pixels.
@@ -471,7 +545,7 @@ fn analyse(
                     Some(p) if p > 0.0 => um * 1e-6 / p,
                     _ => {
                         return Err(PhaseError::Uncalibrated {
-                            background: pre.background.to_string(),
+                            background: format!("--background {}", pre.background),
                         })
                     }
                 },
@@ -505,7 +579,7 @@ fn analyse(
         }
         Denoise::GaussianAuto => {
             let base = prepared.as_ref().unwrap_or(z);
-            let (sigma, smooth) = least_robust_smoothing(base, options)?;
+            let (sigma, smooth) = least_robust_smoothing(base, pixel_size_m, options)?;
             let i = steps
                 .iter()
                 .position(|s| s == "gaussian:auto")
@@ -526,8 +600,14 @@ fn analyse(
     if pre.fill_holes {
         mask = crate::particles::fill_holes(&mask);
     }
-    if pre.min_area_px > 1 {
-        mask = crate::particles::remove_small(&mask, pre.min_area_px);
+    let min_area_px = pre
+        .min_area
+        .pixels(pixel_size_m)
+        .ok_or(PhaseError::Uncalibrated {
+            background: format!("--min-area {}", pre.min_area),
+        })?;
+    if min_area_px > 1 {
+        mask = crate::particles::remove_small(&mask, min_area_px);
     }
     let area_fraction = mask.iter().filter(|&&m| m).count() as f64 / n;
     let (h, w) = z.dim();
@@ -573,6 +653,7 @@ fn analyse(
 /// smoothed field; the largest when none does.
 fn least_robust_smoothing(
     z: &Array2<f32>,
+    pixel_size_m: Option<f64>,
     options: &PhaseOptions,
 ) -> Result<(f64, Array2<f32>), PhaseError> {
     let pre = &options.preprocess;
@@ -584,8 +665,8 @@ fn least_robust_smoothing(
         if pre.fill_holes {
             mask = crate::particles::fill_holes(&mask);
         }
-        if pre.min_area_px > 1 {
-            mask = crate::particles::remove_small(&mask, pre.min_area_px);
+        if let Some(n) = pre.min_area.pixels(pixel_size_m).filter(|&n| n > 1) {
+            mask = crate::particles::remove_small(&mask, n);
         }
         let fraction = mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64;
         let (blobs, _) = label_runs(&mask);
@@ -1017,7 +1098,7 @@ mod tests {
                 background: Background::Poly(1),
                 denoise: Denoise::Gaussian(1.5),
                 fill_holes: true,
-                min_area_px: 5,
+                min_area: MinArea::Px(5),
                 split: Split::None,
             },
             ..Default::default()
@@ -1038,6 +1119,37 @@ mod tests {
             mask.iter().filter(|&&m| m).count() as f64 / (h * w) as f64,
             r.area_fraction
         );
+    }
+
+    #[test]
+    fn minimum_areas_in_pixels_and_square_micrometres() {
+        assert_eq!("3".parse::<MinArea>().unwrap(), MinArea::Px(3));
+        assert_eq!("3px".parse::<MinArea>().unwrap(), MinArea::Px(3));
+        assert_eq!("0.05um2".parse::<MinArea>().unwrap(), MinArea::Um2(0.05));
+        assert_eq!("0.05µm²".parse::<MinArea>().unwrap(), MinArea::Um2(0.05));
+        assert!("-1um2".parse::<MinArea>().is_err());
+        assert!("2.5".parse::<MinArea>().is_err());
+        for t in ["3", "0.05um2"] {
+            assert_eq!(t.parse::<MinArea>().unwrap().to_string(), t);
+        }
+        // 20 nm pixels are 0.0004 um2: 0.0016 um2 is 4 pixels, 0.0017 rounds up to 5.
+        assert_eq!(MinArea::Um2(0.0016).pixels(Some(20e-9)), Some(4));
+        assert_eq!(MinArea::Um2(0.0017).pixels(Some(20e-9)), Some(5));
+        assert_eq!(MinArea::Um2(0.0016).pixels(None), None);
+        assert_eq!(MinArea::Px(7).pixels(None), Some(7));
+        // An area in um2 on an uncalibrated image is an error naming the option.
+        let z = Array2::from_shape_fn((20, 20), |(y, x)| ((x + y) % 7) as f32);
+        let options = PhaseOptions {
+            preprocess: Preprocess {
+                min_area: MinArea::Um2(0.01),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let e = phase_analysis(&z, None, &options).unwrap_err();
+        assert!(e.to_string().contains("--min-area 0.01um2"), "{e}");
+        let r = phase_analysis(&z, Some(20e-9), &options).unwrap();
+        assert_eq!(r.preprocess, ["min-area:0.01um2"]);
     }
 
     #[test]

@@ -52,6 +52,11 @@
 //! sweeping and walks the rest. [`Algorithm::Auto`] sweeps when the nodes cover at least
 //! [`SWEEP_MIN_DENSITY`] of the pixels; both algorithms give identical networks (property tests
 //! in `tests/sweep.rs`), and the walk stays the oracle.
+//!
+//! The lanes ([`Algorithm::Lanes`], what `Auto` runs below that density) decide the same pairs
+//! with the same prefilter and strip tests in a lean form: 8/16-bit copies of the two views,
+//! integer arithmetic, walks alternating from both ends, eight pairs per AVX2 vector (module
+//! `lanes`; identical networks by `tests/lanes.rs`).
 
 use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
 use crate::graph::{Counts, Csr};
