@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build test test-python demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
+.PHONY: all bootstrap build install test test-python demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
 
 all: build
 
@@ -21,6 +21,19 @@ $(LIBTORCH_STAMP): scripts/bootstrap-libtorch.sh
 build: bootstrap
 	$(CARGO) build --release --bin semvis
 	$(CARGO) build --release --features torch --bin semvis-models
+
+# The two executables, the manual pages and the shell completions under PREFIX (default
+# /usr/local; e.g. `make install PREFIX=$HOME/.local`). semvis-models finds libtorch where the
+# build put it (.libtorch/ of this checkout).
+PREFIX ?= /usr/local
+install: build
+	install -d $(PREFIX)/bin $(PREFIX)/share/man/man1 $(PREFIX)/share/bash-completion/completions \
+		$(PREFIX)/share/zsh/site-functions $(PREFIX)/share/fish/vendor_completions.d
+	install -m 755 target/release/semvis target/release/semvis-models $(PREFIX)/bin/
+	$(SEMVIS) man --out $(PREFIX)/share/man/man1 > /dev/null
+	$(SEMVIS) completions bash > $(PREFIX)/share/bash-completion/completions/semvis
+	$(SEMVIS) completions zsh > $(PREFIX)/share/zsh/site-functions/_semvis
+	$(SEMVIS) completions fish > $(PREFIX)/share/fish/vendor_completions.d/semvis.fish
 
 test: build
 	$(CARGO) test --workspace --release

@@ -61,7 +61,16 @@ enum Command {
     /// Ground-truth study: synthetic specimens of known carbide content through analyze, join and
     /// train, scored against the truth (`make validate`, docs/validation.md).
     Validate(cmd::validate::Args),
+    /// Shell completions (bash, zsh, fish, powershell, elvish) on standard output.
+    Completions(cmd::completions::Args),
+    /// Manual pages (roff): `semvis.1` and one per command into a folder, or `semvis.1` on stdout.
+    Man(cmd::completions::ManArgs),
     // New commands: one variant here, one arm in `main`, one module in cmd/.
+}
+
+/// The whole command line as clap describes it (for completions and manual pages).
+pub fn command() -> clap::Command {
+    Cli::command()
 }
 
 /// A command that needs the models crate (and so libtorch).
@@ -133,6 +142,8 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Train(args) => run_models(ModelsCommand::Train(args)),
         Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
         Command::Validate(args) => run_models(ModelsCommand::Validate(args)),
+        Command::Completions(args) => cmd::completions::run(args),
+        Command::Man(args) => cmd::completions::man(args),
         // New command arms above this line.
     };
     match result {

@@ -1,7 +1,7 @@
 //! The program as a whole: a first command on a shipped table, and the error for a
 //! missing input.
 
-use crate::common::{data, semvis};
+use crate::common::{data, run, s, semvis, stderr, tempdir};
 
 #[test]
 fn summary_of_table3_gives_the_hand_computed_means() {
@@ -39,4 +39,63 @@ fn missing_file_is_a_clear_error() {
         err.contains("no-such-table.csv") && err.contains("cannot read"),
         "{err}"
     );
+}
+
+#[test]
+fn completions_and_manual_pages_describe_every_command() {
+    // The subcommands clap knows, from the help text.
+    let help = String::from_utf8(run(&["--help"]).stdout).unwrap();
+    let commands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(
+        commands.contains(&"analyze") && commands.contains(&"man"),
+        "{commands:?}"
+    );
+    let bash = run(&["completions", "bash"]);
+    assert!(bash.status.success());
+    let bash = String::from_utf8(bash.stdout).unwrap();
+    assert!(
+        bash.contains("complete -F _semvis"),
+        "bash completion registers itself"
+    );
+    for c in &commands {
+        assert!(bash.contains(&format!("semvis,{c})")), "{c} in bash");
+    }
+    // The flags of a command are completed (analyze --preset, phase --split).
+    assert!(bash.contains("--preset") && bash.contains("--split"));
+    let zsh = String::from_utf8(run(&["completions", "zsh"]).stdout).unwrap();
+    assert!(
+        zsh.starts_with("#compdef semvis"),
+        "{}",
+        &zsh[..40.min(zsh.len())]
+    );
+    let fish = String::from_utf8(run(&["completions", "fish"]).stdout).unwrap();
+    assert!(fish.contains("complete -c semvis"));
+    assert!(!run(&["completions", "tcsh"]).status.success());
+    // Manual pages: one per command plus semvis.1, roff with the command's name and flags.
+    let dir = tempdir();
+    let out = run(&["man", "--out", s(dir.path())]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let top = std::fs::read_to_string(dir.path().join("semvis.1")).unwrap();
+    assert!(
+        top.starts_with(".ie") || top.contains(".TH semvis"),
+        "{}",
+        &top[..80]
+    );
+    for c in &commands {
+        let page = std::fs::read_to_string(dir.path().join(format!("semvis-{c}.1")))
+            .unwrap_or_else(|e| panic!("semvis-{c}.1: {e}"));
+        assert!(page.contains(&format!(".TH semvis-{c}")), "{c}");
+    }
+    let analyze = std::fs::read_to_string(dir.path().join("semvis-analyze.1")).unwrap();
+    assert!(analyze.contains("preset"), "the flags are in the page");
+    // Without --out: semvis.1 on stdout.
+    let stdout = run(&["man"]).stdout;
+    assert_eq!(String::from_utf8(stdout).unwrap(), top);
 }

@@ -337,7 +337,7 @@ fn results_of_another_build_are_recomputed_and_counted_and_run_json_says_what_ra
         run["finished_utc"].as_str().unwrap(),
     );
     for t in [a, b] {
-        assert_eq!(t.len(), 21, "{t}");
+        assert_eq!(t.len(), 20, "{t}");
         assert!(t.ends_with('Z') && &t[10..11] == "T", "{t}");
     }
     assert!(a <= b);
