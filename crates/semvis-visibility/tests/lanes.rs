@@ -5,7 +5,10 @@
 
 mod common;
 
-use common::{field, kind_strategy, node_set, sem, FieldKind};
+use common::{
+    assert_pairs_by_line_of_sight, assert_same_edges, field, kind_strategy, node_set, sem,
+    FieldKind,
+};
 use ndarray::Array2;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -43,17 +46,12 @@ fn assert_same(z: &Array2<f32>, n: &[Node], c: Criterion) -> Vec<Option<Simd>> {
         assert_eq!(s.pairs, pstats.pairs);
         // The same prefilter: the same pairs walked.
         assert_eq!(s.pairs_walked, pstats.pairs_walked, "{simd:?}");
-        if g != pair {
-            let p: Vec<_> = pair.edges().collect();
-            let l: Vec<_> = g.edges().collect();
-            let missing: Vec<_> = p.iter().filter(|e| !l.contains(e)).take(5).collect();
-            let extra: Vec<_> = l.iter().filter(|e| !p.contains(e)).take(5).collect();
-            panic!(
-                "{:?} field, {} nodes, {c:?}, {simd:?}: lanes miss {missing:?} and add {extra:?}",
-                z.dim(),
-                n.len()
-            );
-        }
+        let what = format!(
+            "{:?} field, {} nodes, {c:?}, {simd:?}: lanes",
+            z.dim(),
+            n.len()
+        );
+        assert_same_edges(&pair, &g, &what);
         let (counts, _) = t
             .counts_with_simd(n, c, Algorithm::Lanes, Some(simd))
             .unwrap();
@@ -202,17 +200,7 @@ fn real_micrographs_agree_pair_by_pair() {
                     .network_with_simd(&pick, c, Algorithm::Lanes, Some(simd))
                     .unwrap();
                 assert_eq!(stats.simd, Some(simd), "an 8-bit micrograph runs the lanes");
-                for u in 0..pick.len() as u32 {
-                    for v in u + 1..pick.len() as u32 {
-                        assert_eq!(
-                            g.has_edge(u, v),
-                            t.line_of_sight(pick[u as usize], pick[v as usize], c),
-                            "{name} {c:?} {simd:?}: nodes {:?} and {:?}",
-                            pick[u as usize],
-                            pick[v as usize]
-                        );
-                    }
-                }
+                assert_pairs_by_line_of_sight(&g, &t, &pick, c, &format!("{name} {simd:?}"));
             }
         }
     }

@@ -4,7 +4,10 @@
 
 mod common;
 
-use common::{field, kind_strategy, node_set, sem, FieldKind};
+use common::{
+    assert_pairs_by_line_of_sight, assert_same_edges, field, kind_strategy, node_set, sem,
+    FieldKind,
+};
 use ndarray::Array2;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -22,17 +25,8 @@ fn assert_same(z: &Array2<f32>, n: &[Node], c: Criterion) {
     assert_eq!(sstats.algorithm, Algorithm::Sweep);
     assert_eq!(pstats.pairs, sstats.pairs);
     assert_eq!(sstats.pairs_certified + sstats.pairs_walked, sstats.pairs);
-    if pair != sweep {
-        let p: Vec<_> = pair.edges().collect();
-        let s: Vec<_> = sweep.edges().collect();
-        let missing: Vec<_> = p.iter().filter(|e| !s.contains(e)).take(5).collect();
-        let extra: Vec<_> = s.iter().filter(|e| !p.contains(e)).take(5).collect();
-        panic!(
-            "{:?} field, {} nodes, {c:?}: sweep misses {missing:?} and adds {extra:?}",
-            z.dim(),
-            n.len()
-        );
-    }
+    let what = format!("{:?} field, {} nodes, {c:?}: sweep", z.dim(), n.len());
+    assert_same_edges(&pair, &sweep, &what);
     let (counts, _) = t.counts_with(n, c, Algorithm::Sweep).unwrap();
     assert_eq!(counts, pair.counts());
 }
@@ -170,17 +164,7 @@ fn real_micrographs_agree_pair_by_pair() {
         for c in [Natural, Horizontal] {
             let (g, stats) = t.network_with(&pick, c, Algorithm::Sweep).unwrap();
             assert!(stats.pairs_certified > stats.pairs_walked);
-            for u in 0..pick.len() as u32 {
-                for v in u + 1..pick.len() as u32 {
-                    assert_eq!(
-                        g.has_edge(u, v),
-                        t.line_of_sight(pick[u as usize], pick[v as usize], c),
-                        "{name} {c:?}: nodes {:?} and {:?}",
-                        pick[u as usize],
-                        pick[v as usize]
-                    );
-                }
-            }
+            assert_pairs_by_line_of_sight(&g, &t, &pick, c, name);
         }
     }
 }

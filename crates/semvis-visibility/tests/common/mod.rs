@@ -7,7 +7,10 @@ use ndarray::Array2;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use semvis_visibility::graph::Csr;
+use semvis_visibility::network::Terrain;
 use semvis_visibility::nodes::{self, Node};
+use semvis_visibility::Criterion;
 use std::path::PathBuf;
 
 /// The kinds of height field the algorithms must agree on.
@@ -104,5 +107,38 @@ pub fn sem(name: &str) -> Option<PathBuf> {
             p.display()
         );
         None
+    }
+}
+
+/// Panics naming a few missing and extra edges when `got` differs from `expected` (the pairwise
+/// walk's network); `what` says which case.
+pub fn assert_same_edges(expected: &Csr, got: &Csr, what: &str) {
+    if expected != got {
+        let p: Vec<_> = expected.edges().collect();
+        let l: Vec<_> = got.edges().collect();
+        let missing: Vec<_> = p.iter().filter(|e| !l.contains(e)).take(5).collect();
+        let extra: Vec<_> = l.iter().filter(|e| !p.contains(e)).take(5).collect();
+        panic!("{what}: misses {missing:?} and adds {extra:?}");
+    }
+}
+
+/// Every pair of `pick` joined in `g` exactly when `t.line_of_sight` says so.
+pub fn assert_pairs_by_line_of_sight(
+    g: &Csr,
+    t: &Terrain,
+    pick: &[Node],
+    c: Criterion,
+    what: &str,
+) {
+    for u in 0..pick.len() as u32 {
+        for v in u + 1..pick.len() as u32 {
+            assert_eq!(
+                g.has_edge(u, v),
+                t.line_of_sight(pick[u as usize], pick[v as usize], c),
+                "{what} {c:?}: nodes {:?} and {:?}",
+                pick[u as usize],
+                pick[v as usize]
+            );
+        }
     }
 }
