@@ -143,6 +143,7 @@ pub fn join_features(
             source: specimens.source.clone(),
             headers,
             rows,
+            dialect: Default::default(),
         },
         images_per_specimen: per,
         unmatched_specimens,

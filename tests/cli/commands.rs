@@ -99,3 +99,43 @@ fn completions_and_manual_pages_describe_every_command() {
     let stdout = run(&["man"]).stdout;
     assert_eq!(String::from_utf8(stdout).unwrap(), top);
 }
+
+#[test]
+fn a_european_spreadsheet_export_is_read_and_the_reading_said() {
+    let dir = tempdir();
+    let eu = crate::common::write_file(
+        dir.path(),
+        "eu.csv",
+        "specimen;x1;y\nS1;1,5;10,25\nS2;2,5;20,75\n",
+    );
+    let out = run(&["summary", s(&eu), "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("read as ';'-separated, decimal commas"),
+        "{}",
+        stderr(&out)
+    );
+    let j = crate::common::json_of(&out);
+    assert_eq!(
+        (j["x1"]["mean"].as_f64(), j["y"]["mean"].as_f64()),
+        (Some(2.0), Some(15.5))
+    );
+    // A file mixing decimal points into a decimal-comma table is refused naming the cell.
+    let mixed = crate::common::write_file(dir.path(), "m.csv", "a;b\n1,5;2\n2.5;3\n");
+    let out = run(&["summary", s(&mixed)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("row 2, column \"a\""),
+        "{}",
+        stderr(&out)
+    );
+    // Told explicitly: a ';' file read with --delimiter ';' and decimal points.
+    let p = crate::common::write_file(dir.path(), "p.csv", "a;b\n1.5;2\n2.5;4\n");
+    let out = run(&["summary", s(&p), "--delimiter", ";", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let j = crate::common::json_of(&out);
+    assert_eq!(
+        (j["a"]["mean"].as_f64(), j["b"]["mean"].as_f64()),
+        (Some(2.0), Some(3.0))
+    );
+}

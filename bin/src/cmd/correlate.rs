@@ -1,7 +1,7 @@
 //! `semvis correlate`: Kendall's tau-b (and p-value), Pearson's r and Spearman's rho of two columns.
 
 use anyhow::{Context, Result};
-use semvis::stats::{correlate, Table};
+use semvis::stats::correlate;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,6 +10,8 @@ pub struct Args {
     /// CSV file with a header row.
     #[arg(long)]
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// First column.
     #[arg(long)]
     pub x: String,
@@ -22,7 +24,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let table = Table::read(&args.csv)?;
+    let table = super::read_table(&args.csv, &args.table_format)?;
     let x = table.numeric_column(&args.x)?;
     let y = table.numeric_column(&args.y)?;
     let c = correlate(&x, &y).with_context(|| {

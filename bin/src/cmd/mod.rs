@@ -29,3 +29,49 @@ pub mod triads;
 #[allow(dead_code)]
 pub mod validate;
 pub mod vg1d;
+
+/// How an input table was written, when the detection should not decide (flattened into every
+/// command that reads a CSV table).
+#[derive(clap::Args, Clone, Copy, Default)]
+pub struct TableFormat {
+    /// The tables' separator: `,`, `;` or `tab` (default: detected from the header row).
+    #[arg(long, value_name = "SEP", value_parser = parse_delimiter, global = false)]
+    pub delimiter: Option<u8>,
+    /// The tables' numbers have decimal commas (`1,5`); default: detected (with `;` or tabs).
+    #[arg(long)]
+    pub decimal_comma: bool,
+}
+
+fn parse_delimiter(s: &str) -> Result<u8, String> {
+    match s {
+        "," => Ok(b','),
+        ";" => Ok(b';'),
+        "tab" | "\\t" => Ok(b'\t'),
+        _ => Err(format!("{s:?}: expected ',', ';' or tab")),
+    }
+}
+
+/// Reads a CSV table as `format` says (detected where it says nothing) and notes on stderr
+/// when it is not plain `,`-separated with decimal points.
+pub fn read_table(
+    path: &std::path::Path,
+    format: &TableFormat,
+) -> anyhow::Result<semvis::stats::Table> {
+    use semvis::stats::{Dialect, Table};
+    let table = if format.delimiter.is_none() && !format.decimal_comma {
+        Table::read(path)?
+    } else {
+        let bytes = std::fs::read(path)
+            .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
+        let detected = Dialect::detect(&bytes);
+        let dialect = Dialect {
+            delimiter: format.delimiter.unwrap_or(detected.delimiter),
+            decimal_comma: format.decimal_comma || detected.decimal_comma,
+        };
+        Table::from_bytes_as(path, &bytes, dialect)?
+    };
+    if let Some(note) = table.dialect_note() {
+        eprintln!("semvis: note: {note}");
+    }
+    Ok(table)
+}

@@ -1,7 +1,7 @@
 //! `semvis precision`: the article's precision of predicted columns against a measured one.
 
 use anyhow::{Context, Result};
-use semvis::stats::{article_precision, Table};
+use semvis::stats::article_precision;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,6 +10,8 @@ pub struct Args {
     /// CSV file with a header row (e.g. data/table4.csv).
     #[arg(long)]
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// Column of measured values (none may be 0).
     #[arg(long)]
     pub measured: String,
@@ -22,7 +24,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let table = Table::read(&args.csv)?;
+    let table = super::read_table(&args.csv, &args.table_format)?;
     let measured = table.numeric_column(&args.measured)?;
     let mut out = serde_json::Map::new();
     for col in &args.predicted {

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use semvis::models::eval::{RowPrediction, Trained};
-use semvis::stats::{Protocol, Table};
+use semvis::stats::Protocol;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,6 +23,8 @@ pub struct Args {
     /// CSV with the feature columns the models were trained on (extra columns are ignored).
     #[arg(long)]
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// Write the predictions CSV here instead of standard output.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -75,10 +77,10 @@ fn check_protocol(trained: &Trained, features: &std::path::Path, allow: bool) ->
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let trained = Trained::load(&args.model)?;
-    let mut table = Table::read(&args.csv)?;
+    let mut table = super::read_table(&args.csv, &args.table_format)?;
     if let Some(f) = &args.features {
         check_protocol(&trained, f, args.allow_protocol_mismatch)?;
-        let features = Table::read(f)?;
+        let features = super::read_table(f, &args.table_format)?;
         let map = semvis::pipeline::join_map_for(&features);
         let joined = semvis::pipeline::join_features(&table, &features, "specimen", &map)?;
         if !joined.unmatched_specimens.is_empty() {

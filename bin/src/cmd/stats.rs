@@ -10,6 +10,8 @@ pub struct Args {
     /// CSV file with a header row (e.g. data/table5.csv).
     #[arg(long)]
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// Comma-separated column names (default: every column); non-numeric ones are skipped.
     #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
@@ -19,7 +21,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let table = Table::read(&args.csv)?;
+    let table = super::read_table(&args.csv, &args.table_format)?;
     let names = match &args.columns {
         Some(cols) => {
             for c in cols {

@@ -1,7 +1,7 @@
 //! `semvis summary`: descriptive statistics of a table's numeric columns.
 
 use anyhow::Result;
-use semvis::stats::{describe, Table};
+use semvis::stats::describe;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -9,13 +9,15 @@ use std::process::ExitCode;
 pub struct Args {
     /// CSV file with a header row (e.g. data/table3.csv).
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// Print one JSON object (column name -> statistics) instead of a text table.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
-    let table = Table::read(&args.csv)?;
+    let table = super::read_table(&args.csv, &args.table_format)?;
     let mut summaries = Vec::new();
     for (c, name) in table.headers.iter().enumerate() {
         if !table.is_numeric(c) {

@@ -6,7 +6,6 @@ use semvis::models::hybrid::Settings;
 use semvis::models::report::train_json;
 use semvis::models::Dataset;
 use semvis::stats::Protocol;
-use semvis::stats::Table;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -15,6 +14,8 @@ pub struct Args {
     /// CSV file with a header row, one specimen per row (e.g. data/table3.csv).
     #[arg(long)]
     pub csv: PathBuf,
+    #[command(flatten)]
+    pub table_format: super::TableFormat,
     /// Target column (e.g. y_carbide_content, carbide content in %).
     #[arg(long)]
     pub target: String,
@@ -69,7 +70,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if !(args.level > 0.0 && args.level < 100.0) {
         bail!("--level {} is not a percentage in (0, 100)", args.level);
     }
-    let table = Table::read(&args.csv)?;
+    let table = super::read_table(&args.csv, &args.table_format)?;
     // The dataset errors name the file already (a context would print it twice); the few that
     // cannot (row-shape checks) get it here.
     let data = Dataset::from_table(&table, &args.features, &args.target).map_err(|e| {

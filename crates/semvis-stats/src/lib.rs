@@ -38,4 +38,4 @@ pub use describe::{describe, descriptive, Descriptive, Summary};
 pub use error::StatsError;
 pub use precision::article_precision;
 pub use protocol::Protocol;
-pub use table::{Table, TableError};
+pub use table::{Dialect, Table, TableError};
