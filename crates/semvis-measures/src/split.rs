@@ -196,10 +196,78 @@ pub fn watershed(level: &Array2<u32>, markers: &Array2<u32>, domain: &Array2<boo
 }
 
 /// The phase `mask` with touching particles separated: distance transform, markers of dynamic
-/// `h_px` ([`h_maxima_markers`]), [`watershed`] by the squared distance, and every pixel that has an 8-neighbour of a
-/// lower basin label removed, so no two basins stay 8-connected. A particle with one core is
-/// left whole.
+/// `h_px` ([`h_maxima_markers`]), [`watershed`] by the squared distance, and every pixel that has
+/// an 8-neighbour of a lower basin label removed, so no two basins stay 8-connected. A particle
+/// with one core is left whole.
+///
+/// Each particle is split on its own bounding box (one pixel of margin), in parallel: the same
+/// result as over the whole field (a pixel's nearest matrix pixel lies within its particle's
+/// box plus one, and particles share no 8-neighbour), at the cost of the particles' pixels rather
+/// than the field's. Particles of fewer than [`SPLIT_MIN_AREA_PX`] pixels have no two cores of
+/// dynamic 0.5 px or more and are skipped when `h_px >= 0.5`.
 pub fn split_touching(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
+    use rayon::prelude::*;
+    let (blobs, runs) = crate::phase::label_runs(mask);
+    let mut per: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); blobs.len()];
+    for &(y, start, end, b) in &runs {
+        per[b as usize].push((y, start, end));
+    }
+    let (h, w) = mask.dim();
+    let cuts: Vec<Vec<(usize, usize)>> = per
+        .par_iter()
+        .zip(blobs.par_iter())
+        .filter(|(_, blob)| h_px < 0.5 || blob.area >= SPLIT_MIN_AREA_PX)
+        .map(|(runs, _)| {
+            let y0 = runs
+                .iter()
+                .map(|r| r.0)
+                .min()
+                .expect("a particle has a run");
+            let y1 = runs
+                .iter()
+                .map(|r| r.0)
+                .max()
+                .expect("a particle has a run");
+            let x0 = runs
+                .iter()
+                .map(|r| r.1)
+                .min()
+                .expect("a particle has a run");
+            let x1 = runs
+                .iter()
+                .map(|r| r.2)
+                .max()
+                .expect("a particle has a run");
+            // One pixel of matrix around the particle (outside the field too: the field's
+            // border is not matrix, so no margin where the box meets it).
+            let (oy, ox) = (y0.saturating_sub(1), x0.saturating_sub(1));
+            let (ey, ex) = ((y1 + 2).min(h), (x1 + 1).min(w));
+            let mut sub = Array2::from_elem((ey - oy, ex - ox), false);
+            for &(y, start, end) in runs {
+                sub.slice_mut(ndarray::s![y - oy, start - ox..end - ox])
+                    .fill(true);
+            }
+            let kept = split_particle(&sub, h_px);
+            sub.indexed_iter()
+                .filter(|&(p, &m)| m && !kept[p])
+                .map(|((y, x), _)| (y + oy, x + ox))
+                .collect()
+        })
+        .collect();
+    let mut out = mask.clone();
+    for p in cuts.into_iter().flatten() {
+        out[p] = false;
+    }
+    out
+}
+
+/// Particles smaller than this have no two cores of dynamic 0.5 px or more: a core of distance 2
+/// or more (a dynamic of 0.5 over a saddle of at least 1) needs a 3x3 block of the phase, and the
+/// distances below 2 are 1 and sqrt 2.
+pub const SPLIT_MIN_AREA_PX: usize = 9;
+
+/// [`split_touching`] over one field (used per particle box).
+fn split_particle(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
     let dim = mask.dim();
     let d2 = squared_distance_transform(mask);
     if d2.iter().any(|v| v.is_infinite()) {
@@ -271,6 +339,34 @@ mod tests {
         assert!((b - lens - cut..=b).contains(&areas[0]), "{areas:?}");
         // Only split pixels leave; nothing is added.
         assert!(split.iter().zip(mask.iter()).all(|(s, m)| !s | m));
+    }
+
+    #[test]
+    fn particle_by_particle_equals_the_whole_field() {
+        // Random blobs of discs, some touching, some at the border: the per-particle boxes give
+        // the whole-field split exactly, at every dynamic.
+        let mut st = 5u64;
+        let mut next = || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (st >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for trial in 0..6 {
+            let (h, w) = (50 + 7 * trial, 70);
+            let mut mask = Array2::from_elem((h, w), false);
+            for _ in 0..14 {
+                let (cy, cx, r) = (next() * h as f64, next() * w as f64, 1.0 + 6.0 * next());
+                disc(&mut mask, cy, cx, r);
+            }
+            for hd in [0.25, 0.5, 1.0] {
+                assert_eq!(
+                    split_touching(&mask, hd),
+                    split_particle(&mask, hd),
+                    "trial {trial}, h {hd}"
+                );
+            }
+        }
     }
 
     #[test]
