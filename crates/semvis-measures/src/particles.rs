@@ -473,4 +473,39 @@ mod tests {
             assert_eq!(t.labels, seen, "labels in raster order of first pixels");
         }
     }
+
+    /// Fill holes against its definition pixel by pixel: a matrix pixel is a hole when no
+    /// 4-connected path of matrix pixels leads from it to the border (a flood from each pixel).
+    #[test]
+    fn fill_holes_agrees_with_a_flood_from_every_pixel() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..40 {
+            let (h, w) = (rng.gen_range(1..14), rng.gen_range(1..14));
+            let m = Array2::from_shape_fn((h, w), |_| rng.gen_bool(0.6));
+            let filled = fill_holes(&m);
+            for ((y, x), &on) in m.indexed_iter() {
+                let reaches_border = !on && {
+                    let mut seen = Array2::from_elem((h, w), false);
+                    let mut stack = vec![(y, x)];
+                    seen[[y, x]] = true;
+                    let mut found = false;
+                    while let Some((cy, cx)) = stack.pop() {
+                        if cy == 0 || cx == 0 || cy + 1 == h || cx + 1 == w {
+                            found = true;
+                            break;
+                        }
+                        for (ny, nx) in [(cy - 1, cx), (cy + 1, cx), (cy, cx - 1), (cy, cx + 1)] {
+                            if !m[[ny, nx]] && !seen[[ny, nx]] {
+                                seen[[ny, nx]] = true;
+                                stack.push((ny, nx));
+                            }
+                        }
+                    }
+                    found
+                };
+                assert_eq!(filled[[y, x]], on || !reaches_border, "{h}x{w} at {y},{x}");
+            }
+        }
+    }
 }
