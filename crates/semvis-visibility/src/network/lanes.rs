@@ -374,9 +374,9 @@ pub(super) fn source(
             // SAFETY: AVX2 was detected at run time (`Simd::detect`), and every index the
             // lanes load is inside `lean.z` (see `avx2::walk`).
             match &lean.z {
-                Heights::U8(z) => unsafe { avx2::walk::<1, 0xff>(z.as_ptr(), segs, out, open) },
+                Heights::U8(z) => unsafe { avx2::walk::<1, 0xff, 8>(z.as_ptr(), segs, out, open) },
                 Heights::U16(z) => unsafe {
-                    avx2::walk::<2, 0xffff>(z.as_ptr() as *const u8, segs, out, open)
+                    avx2::walk::<2, 0xffff, 16>(z.as_ptr() as *const u8, segs, out, open)
                 },
             }
         }
@@ -461,8 +461,8 @@ mod avx2 {
     }
 
     /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out` and
-    /// those the budget leaves open to `open`. Heights are `SCALE` bytes wide at `base`, read
-    /// as 32-bit words masked by `MASK`.
+    /// those the budget leaves open to `open`. Heights are `SCALE` bytes (`BITS` bits) wide at
+    /// `base`, read as 32-bit words masked by `MASK`.
     ///
     /// # Safety
     /// The CPU must have AVX2, and the heights and spans must satisfy `Lean::i32_exact`. Every
@@ -470,7 +470,7 @@ mod avx2 {
     /// within steps `0..d`), or pixel 0 for idle lanes, and `base` has four bytes of padding
     /// after the last height.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn walk<const SCALE: i32, const MASK: i32>(
+    pub(super) unsafe fn walk<const SCALE: i32, const MASK: i32, const BITS: i32>(
         base: *const u8,
         segs: &[(u32, LaneSeg)],
         out: &mut Vec<u32>,
@@ -525,10 +525,16 @@ mod avx2 {
                 let f1_zero = _mm256_cmpeq_epi32(f1, zero);
                 let row = _mm256_andnot_si256(f1_zero, wrap);
                 // Row crossing: Z[pr] f1 + Z[pr + sx] (d - f) >= za (e - q1) + zb q1.
+                // Z[pr] and Z[pr + sx] are neighbours in memory: one 32-bit load at the lower
+                // of the two gives both (where the row is not crossed, a valid load at pr whose
+                // values go unused).
                 let pr = _mm256_add_epi32(cp, _mm256_and_si256(row, rs));
-                let pr1 = _mm256_add_epi32(pr, _mm256_and_si256(row, sx));
-                let zr0 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pr), mask);
-                let zr1 = _mm256_and_si256(_mm256_i32gather_epi32::<SCALE>(base, pr1), mask);
+                let leftward = _mm256_and_si256(row, _mm256_cmpgt_epi32(zero, sx));
+                let word = _mm256_i32gather_epi32::<SCALE>(base, _mm256_add_epi32(pr, leftward));
+                let first = _mm256_and_si256(word, mask);
+                let second = _mm256_and_si256(_mm256_srli_epi32::<BITS>(word), mask);
+                let zr0 = _mm256_blendv_epi8(first, second, leftward);
+                let zr1 = _mm256_blendv_epi8(second, first, leftward);
                 let lhs = _mm256_add_epi32(
                     _mm256_mullo_epi32(zr0, f1),
                     _mm256_mullo_epi32(zr1, _mm256_sub_epi32(d, cf)),
