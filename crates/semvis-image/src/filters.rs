@@ -288,16 +288,19 @@ pub fn flatten_background(z: &Array2<f32>, degree: usize, invert: bool) -> Optio
     }))
 }
 
+/// A small deterministic generator of uniforms in [0, 1) for the filters' tests (Knuth's MMIX
+/// constants), shared with the morphology tests.
+#[cfg(test)]
+pub(crate) fn lcg(state: &mut u64) -> f64 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64
-    }
 
     #[test]
     fn reflection_repeats_the_edge_sample() {

@@ -375,13 +375,7 @@ pub fn squared_distance_transform(mask: &Array2<bool>) -> Array2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::filters::lcg;
 
     fn random(h: usize, w: usize, seed: u64) -> Array2<f32> {
         let mut st = seed;
