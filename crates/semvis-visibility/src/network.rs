@@ -716,7 +716,8 @@ impl Terrain {
             |(segs, buf, open), p| {
                 let w = n - 1 - p;
                 let mut walks = 0u64;
-                for u in if w == p { vec![p] } else { vec![p, w] } {
+                // One node when the pair meets in the middle (no allocation per task).
+                for &u in &[p, w][..if w == p { 1 } else { 2 }] {
                     walks += lanes::source(
                         self, lean, nodes, &ends, u, criterion, simd, segs, buf, open,
                     );
