@@ -21,7 +21,7 @@
 //! - `aspect_ratio`: `feret_max / feret_min`; `circularity`: `4 pi A / P^2` (none when `P` is 0).
 //! - `touching_border`: a pixel in the first or last row or column (its true size is unknown).
 
-use crate::phase::{label_runs, Blob, LabelledRun};
+use crate::phase::{label_runs, label_runs_of, Blob, Connectivity, LabelledRun};
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
@@ -91,32 +91,17 @@ pub fn boundary(labels: &Array2<u32>) -> Array2<bool> {
 /// `mask` with its holes filled: background pixels (4-connected, as SciPy's
 /// `binary_fill_holes`) that the image border cannot reach become phase.
 pub fn fill_holes(mask: &Array2<bool>) -> Array2<bool> {
-    let (h, w) = mask.dim();
-    let mut outside = Array2::from_elem((h, w), false);
-    let mut stack: Vec<(usize, usize)> = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            if (y == 0 || x == 0 || y + 1 == h || x + 1 == w) && !mask[[y, x]] {
-                outside[[y, x]] = true;
-                stack.push((y, x));
-            }
+    // Holes are the 4-connected background components that do not reach the border: label the
+    // background's row runs and fill those of enclosed components (a pass over runs, not a
+    // flood over every background pixel).
+    let (blobs, runs) = label_runs_of(mask, false, Connectivity::Four);
+    let mut filled = mask.clone();
+    for &(y, start, end, k) in &runs {
+        if !blobs[k as usize].border {
+            filled.slice_mut(ndarray::s![y, start..end]).fill(true);
         }
     }
-    while let Some((y, x)) = stack.pop() {
-        let near = [
-            (y.wrapping_sub(1), x),
-            (y + 1, x),
-            (y, x.wrapping_sub(1)),
-            (y, x + 1),
-        ];
-        for (ny, nx) in near {
-            if ny < h && nx < w && !mask[[ny, nx]] && !outside[[ny, nx]] {
-                outside[[ny, nx]] = true;
-                stack.push((ny, nx));
-            }
-        }
-    }
-    outside.mapv(|o| !o)
+    filled
 }
 
 /// `mask` without its 8-connected particles of fewer than `min_area` pixels.

@@ -524,6 +524,7 @@ fn analyse(
     let pre = &options.preprocess;
     let mut steps = pre.steps();
     let mut prepared: Option<Array2<f32>> = None;
+    let mut ready: Option<(Vec<f64>, Array2<bool>)> = None;
     let (height, width) = z.dim();
     match pre.background {
         Background::None => {}
@@ -579,36 +580,38 @@ fn analyse(
         }
         Denoise::GaussianAuto => {
             let base = prepared.as_ref().unwrap_or(z);
-            let (sigma, smooth) = least_robust_smoothing(base, pixel_size_m, options)?;
+            let chosen = least_robust_smoothing(base, pixel_size_m, options)?;
             let i = steps
                 .iter()
                 .position(|s| s == "gaussian:auto")
                 .expect("listed");
-            steps[i] = format!("gaussian:{sigma} (gaussian:auto)");
-            prepared = Some(smooth);
+            steps[i] = format!("gaussian:{} (gaussian:auto)", chosen.sigma);
+            prepared = Some(chosen.smooth);
+            // The ladder thresholded the chosen smoothing already: keep its phase.
+            ready = Some((chosen.thresholds, chosen.mask));
         }
     }
     let z = prepared.as_ref().unwrap_or(z);
-    let thresholds = thresholds_of(z, options.threshold)?;
+    let (thresholds, ready_mask) = match ready {
+        Some((thresholds, mask)) => (thresholds, Some(mask)),
+        None => (thresholds_of(z, options.threshold)?, None),
+    };
     let n = z.len() as f64;
     let mut class_counts = vec![0usize; thresholds.len() + 1];
     for &v in z.iter() {
         class_counts[thresholds.iter().filter(|&&t| v as f64 > t).count()] += 1;
     }
     let class_fractions: Vec<f64> = class_counts.iter().map(|&c| c as f64 / n).collect();
-    let mut mask = phase_mask(z, &thresholds, options.invert);
-    if pre.fill_holes {
-        mask = crate::particles::fill_holes(&mask);
-    }
     let min_area_px = pre
         .min_area
         .pixels(pixel_size_m)
         .ok_or(PhaseError::Uncalibrated {
             background: format!("--min-area {}", pre.min_area),
         })?;
-    if min_area_px > 1 {
-        mask = crate::particles::remove_small(&mask, min_area_px);
-    }
+    let mut mask = match ready_mask {
+        Some(mask) => mask,
+        None => cleaned_phase(z, &thresholds, options.invert, pre.fill_holes, min_area_px),
+    };
     let area_fraction = mask.iter().filter(|&&m| m).count() as f64 / n;
     let (h, w) = z.dim();
     let (gr, gc) = options.grid.unwrap_or_else(|| e562_grid(area_fraction));
@@ -655,28 +658,64 @@ fn least_robust_smoothing(
     z: &Array2<f32>,
     pixel_size_m: Option<f64>,
     options: &PhaseOptions,
-) -> Result<(f64, Array2<f32>), PhaseError> {
+) -> Result<Smoothing, PhaseError> {
     let pre = &options.preprocess;
+    let min_area_px = pre.min_area.pixels(pixel_size_m).unwrap_or(0);
     let mut last = None;
     for sigma in AUTO_SIGMAS {
         let smooth = semvis_image::filters::gaussian(z, sigma);
         let thresholds = thresholds_of(&smooth, options.threshold)?;
-        let mut mask = phase_mask(&smooth, &thresholds, options.invert);
-        if pre.fill_holes {
-            mask = crate::particles::fill_holes(&mask);
-        }
-        if let Some(n) = pre.min_area.pixels(pixel_size_m).filter(|&n| n > 1) {
-            mask = crate::particles::remove_small(&mask, n);
-        }
+        let mask = cleaned_phase(
+            &smooth,
+            &thresholds,
+            options.invert,
+            pre.fill_holes,
+            min_area_px,
+        );
         let fraction = mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64;
         let (blobs, _) = label_runs(&mask);
         let areas: Vec<usize> = blobs.iter().map(|b| b.area).collect();
-        if fragility_warnings(&smooth, &thresholds, options.invert, fraction, &areas).is_empty() {
-            return Ok((sigma, smooth));
+        let robust =
+            fragility_warnings(&smooth, &thresholds, options.invert, fraction, &areas).is_empty();
+        let chosen = Smoothing {
+            sigma,
+            smooth,
+            thresholds,
+            mask,
+        };
+        if robust {
+            return Ok(chosen);
         }
-        last = Some((sigma, smooth));
+        last = Some(chosen);
     }
     Ok(last.expect("a ladder of sigmas"))
+}
+
+/// One rung of `gaussian:auto`'s ladder: the smoothing, its thresholds and its cleaned phase.
+struct Smoothing {
+    sigma: f64,
+    smooth: Array2<f32>,
+    thresholds: Vec<f64>,
+    mask: Array2<bool>,
+}
+
+/// The phase of `z` at `thresholds`, holes filled if asked, particles below `min_area_px` pixels
+/// dropped.
+fn cleaned_phase(
+    z: &Array2<f32>,
+    thresholds: &[f64],
+    invert: bool,
+    fill_holes: bool,
+    min_area_px: usize,
+) -> Array2<bool> {
+    let mut mask = phase_mask(z, thresholds, invert);
+    if fill_holes {
+        mask = crate::particles::fill_holes(&mask);
+    }
+    if min_area_px > 1 {
+        mask = crate::particles::remove_small(&mask, min_area_px);
+    }
+    mask
 }
 
 fn thresholds_of(z: &Array2<f32>, threshold: PhaseThreshold) -> Result<Vec<f64>, PhaseError> {
@@ -870,6 +909,27 @@ pub(crate) type LabelledRun = (usize, usize, usize, u32);
 /// that overlaps it or touches it diagonally (columns `start - 1 ..= end`), by union-find.
 /// Returns the particles and every run (the chords along the rows) with its particle's index.
 pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
+    label_runs_of(mask, true, Connectivity::Eight)
+}
+
+/// Which neighbours join two pixels into one component.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum Connectivity {
+    /// Edge neighbours only (the background around 8-connected particles).
+    Four,
+    /// Edge and corner neighbours (the particles).
+    Eight,
+}
+
+/// The components of the pixels of `mask` equal to `value`, as [`label_runs`] for `value` true
+/// and 8-connectivity.
+pub(crate) fn label_runs_of(
+    mask: &Array2<bool>,
+    value: bool,
+    connectivity: Connectivity,
+) -> (Vec<Blob>, Vec<LabelledRun>) {
+    // A run above [a, b) touches [start, end) when a < end + reach and b + reach > start.
+    let reach = usize::from(connectivity == Connectivity::Eight);
     let (h, w) = mask.dim();
     let mut parent: Vec<u32> = Vec::new();
     let mut runs: Vec<(usize, Run)> = Vec::new();
@@ -884,7 +944,7 @@ pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
                 Some(c) => c[x],
                 None => row[x],
             };
-            if !on {
+            if on != value {
                 x += 1;
                 continue;
             }
@@ -893,17 +953,17 @@ pub(crate) fn label_runs(mask: &Array2<bool>) -> (Vec<Blob>, Vec<LabelledRun>) {
                 && match cells {
                     Some(c) => c[x],
                     None => row[x],
-                }
+                } == value
             {
                 x += 1;
             }
             let end = x;
             let mut mine = u32::MAX;
-            while k < above.len() && above[k].end < start {
+            while k < above.len() && above[k].end + reach <= start {
                 k += 1;
             }
             let mut j = k;
-            while j < above.len() && above[j].start <= end {
+            while j < above.len() && above[j].start < end + reach {
                 let root = find(&mut parent, above[j].label);
                 if mine == u32::MAX {
                     mine = root;

@@ -247,7 +247,9 @@ pub fn split_touching(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
                 sub.slice_mut(ndarray::s![y - oy, start - ox..end - ox])
                     .fill(true);
             }
-            let kept = split_particle(&sub, h_px);
+            let Some(kept) = split_particle(&sub, h_px) else {
+                return Vec::new();
+            };
             sub.indexed_iter()
                 .filter(|&(p, &m)| m && !kept[p])
                 .map(|((y, x), _)| (y + oy, x + ox))
@@ -266,12 +268,19 @@ pub fn split_touching(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
 /// distances below 2 are 1 and sqrt 2.
 pub const SPLIT_MIN_AREA_PX: usize = 9;
 
-/// [`split_touching`] over one field (used per particle box).
-fn split_particle(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
+/// [`split_touching`] over one field (used per particle box): the mask with its cuts removed, or
+/// `None` when nothing is cut.
+fn split_particle(mask: &Array2<bool>, h_px: f64) -> Option<Array2<bool>> {
     let dim = mask.dim();
     let d2 = squared_distance_transform(mask);
     if d2.iter().any(|v| v.is_infinite()) {
-        return mask.clone(); // no matrix pixel: one particle, nothing to cut
+        return None; // no matrix pixel: one particle, nothing to cut
+    }
+    // Every h-maximum holds a regional maximum of the distance: with one of those (most
+    // particles) there is one marker and nothing to cut, so skip the reconstruction and the
+    // flooding.
+    if regional_maxima(&d2, mask) <= 1 {
+        return None;
     }
     // Squared distances are integers: their ranks order the flooding as the distance does,
     // exactly, with one queue per distinct value.
@@ -287,9 +296,52 @@ fn split_particle(mask: &Array2<bool>, h_px: f64) -> Array2<bool> {
     let d = d2.mapv(f64::sqrt);
     let (markers, _) = h_maxima_markers(&d, mask, h_px);
     let basins = watershed(&level, &markers, mask);
-    Array2::from_shape_fn(dim, |p| {
+    Some(Array2::from_shape_fn(dim, |p| {
         mask[p] && !neighbours(p, dim).any(|q| basins[q] != 0 && basins[q] < basins[p])
-    })
+    }))
+}
+
+/// The number of regional maxima (8-connected plateaus with no higher neighbour) of `v` within
+/// `domain`, counting stops at two.
+fn regional_maxima(v: &Array2<f64>, domain: &Array2<bool>) -> usize {
+    let dim = v.dim();
+    let mut seen = Array2::from_elem(dim, false);
+    let mut queue = VecDeque::new();
+    let mut count = 0;
+    for (p, &m) in domain.indexed_iter() {
+        if !m || seen[p] {
+            continue;
+        }
+        // Only a pixel with no higher neighbour can start a maximal plateau.
+        let value = v[p];
+        if neighbours(p, dim).any(|q| domain[q] && v[q] > value) {
+            continue;
+        }
+        queue.clear();
+        queue.push_back(p);
+        seen[p] = true;
+        let mut maximal = true;
+        while let Some(a) = queue.pop_front() {
+            for q in neighbours(a, dim) {
+                if !domain[q] {
+                    continue;
+                }
+                if v[q] > value {
+                    maximal = false;
+                } else if v[q] == value && !seen[q] {
+                    seen[q] = true;
+                    queue.push_back(q);
+                }
+            }
+        }
+        if maximal {
+            count += 1;
+            if count == 2 {
+                break;
+            }
+        }
+    }
+    count
 }
 
 #[cfg(test)]
@@ -362,7 +414,7 @@ mod tests {
             for hd in [0.25, 0.5, 1.0] {
                 assert_eq!(
                     split_touching(&mask, hd),
-                    split_particle(&mask, hd),
+                    split_particle(&mask, hd).unwrap_or_else(|| mask.clone()),
                     "trial {trial}, h {hd}"
                 );
             }
