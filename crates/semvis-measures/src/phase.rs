@@ -799,9 +799,20 @@ pub fn fragility_warnings(
     if let (Some(&t), true) = (t, hi > lo) {
         let step = (hi - lo) / FRAGILITY_BINS as f64;
         let bin = |v: f64| (((v - lo) / step) as usize).min(FRAGILITY_BINS - 1);
+        // One pass: the histogram and the phase at one bin either side of the threshold.
         let mut hist = vec![0usize; FRAGILITY_BINS];
+        let (below, above) = (t - step, t + step);
+        let (mut at_below, mut at_above) = (0usize, 0usize);
         for &v in z.iter() {
-            hist[bin(v as f64)] += 1;
+            let v = v as f64;
+            hist[bin(v)] += 1;
+            if invert {
+                at_below += usize::from(v <= below);
+                at_above += usize::from(v <= above);
+            } else {
+                at_below += usize::from(v > below);
+                at_above += usize::from(v > above);
+            }
         }
         let peak = *hist.iter().max().unwrap_or(&1) as f64;
         // Populated on both sides: a threshold at the edge of an empty gap (where Otsu puts it
@@ -822,15 +833,9 @@ pub fn fragility_warnings(
             ));
         }
         let n = z.len() as f64;
-        let fraction_at = |t: f64| {
-            z.iter()
-                .filter(|&&v| if invert { v as f64 <= t } else { v as f64 > t })
-                .count() as f64
-                / n
-        };
         // Both ways: at the edge of a gap one way moves nothing, the other a whole class.
-        let moved = [t - step, t + step]
-            .map(|u| (fraction_at(u) - area_fraction).abs())
+        let moved = [at_below, at_above]
+            .map(|c| (c as f64 / n - area_fraction).abs())
             .into_iter()
             .fold(f64::INFINITY, f64::min);
         if moved > FRAGILE_FRACTION_STEP {
