@@ -313,6 +313,15 @@ impl AnalyzeOptions {
         preset: &str,
         given: &serde_json::Map<String, serde_json::Value>,
     ) -> Result<Self, OptionError> {
+        Self::layered_over(preset, &[given])
+    }
+
+    /// [`AnalyzeOptions::layered`] with several layers of given options, each beating the ones
+    /// before it and the preset: a protocol file's options, then the command line's.
+    pub fn layered_over(
+        preset: &str,
+        layers: &[&serde_json::Map<String, serde_json::Value>],
+    ) -> Result<Self, OptionError> {
         use serde_json::Value;
         let base = AnalyzeOptions::preset(preset).ok_or_else(|| OptionError {
             option: "preset",
@@ -323,7 +332,7 @@ impl AnalyzeOptions {
         else {
             unreachable!("options serialise to an object")
         };
-        for (key, value) in given {
+        for (key, value) in layers.iter().flat_map(|given| given.iter()) {
             let Some(&option) = OPTION_NAMES.iter().find(|n| *n == key) else {
                 return Err(OptionError {
                     option: "option",
@@ -717,5 +726,168 @@ mod tests {
             "half-row"
         );
         assert_ne!(parameter_hash(&o), DEFAULT_HASH);
+    }
+}
+
+/// The formats of a protocol file (`analyze --options FILE`, `--print-options`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OptionsFormat {
+    /// A TOML table: `preset = "carbide"`, `nodes = "random:1000"`, `resample = 0` (full
+    /// resolution), ...
+    Toml,
+    /// A JSON object with the same keys and values (`"resample": null` for full resolution).
+    Json,
+}
+
+impl std::str::FromStr for OptionsFormat {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "toml" => Ok(OptionsFormat::Toml),
+            "json" => Ok(OptionsFormat::Json),
+            other => Err(format!("{other:?}: expected toml or json")),
+        }
+    }
+}
+
+impl OptionsFormat {
+    /// The format a file name says (`.json`: JSON, else TOML), the file's extension.
+    pub fn of_path(path: &std::path::Path) -> (Self, &'static str) {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("json") => (OptionsFormat::Json, "json"),
+            _ => (OptionsFormat::Toml, "toml"),
+        }
+    }
+}
+
+/// A lab's protocol as a file: a preset to start from (optional) and options by their names in
+/// [`OPTION_NAMES`], values as in the result JSON (`"random:1000"`, `"poly:2"`, `true`, ...).
+/// Loaded by `semvis analyze --options FILE`, written by `--print-options`; the command line's
+/// options beat the file's, the file's beat its preset's, the preset's beat the defaults
+/// ([`AnalyzeOptions::layered_over`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ProtocolFile {
+    /// The preset named by the file (`preset = "carbide"`), if any.
+    pub preset: Option<String>,
+    /// The options the file sets.
+    pub options: serde_json::Map<String, serde_json::Value>,
+}
+
+/// A protocol file that cannot be used: `file` and what is wrong (the parser's message with its
+/// line, an unknown option, a value of the wrong form).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{file}: {problem}")]
+pub struct ProtocolError {
+    /// The file, as given.
+    pub file: String,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl ProtocolFile {
+    /// Parses a protocol's text. `file` names it in errors. Every key must be `preset` or an
+    /// option of [`OPTION_NAMES`], and every value of the option's form.
+    pub fn parse(text: &str, format: OptionsFormat, file: &str) -> Result<Self, ProtocolError> {
+        use serde_json::Value;
+        let problem = |p: String| ProtocolError {
+            file: file.to_string(),
+            problem: p,
+        };
+        let value: Value = match format {
+            OptionsFormat::Json => serde_json::from_str(text)
+                .map_err(|e| problem(format!("not a JSON protocol: {e}")))?,
+            OptionsFormat::Toml => toml::from_str::<Value>(text)
+                .map_err(|e| problem(format!("not a TOML protocol: {}", e.to_string().trim())))?,
+        };
+        let Value::Object(mut options) = value else {
+            return Err(problem(
+                "expected a table (TOML) or an object (JSON) of options".into(),
+            ));
+        };
+        let preset = match options.remove("preset") {
+            None => None,
+            Some(Value::String(p)) if AnalyzeOptions::preset(&p).is_some() => Some(p),
+            Some(other) => {
+                return Err(problem(format!(
+                    "preset {other}: expected one of {}",
+                    PRESETS.join(", ")
+                )))
+            }
+        };
+        let protocol = ProtocolFile { preset, options };
+        // Checked now, so that an error names the file rather than surfacing mid-batch.
+        protocol
+            .layered(None, &serde_json::Map::new())
+            .map_err(|e| problem(e.to_string()))?;
+        Ok(protocol)
+    }
+
+    /// Reads a protocol file; the format by its extension (`.json`, else TOML).
+    pub fn read(path: &std::path::Path) -> Result<Self, ProtocolError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ProtocolError {
+            file: file.clone(),
+            problem: e.to_string(),
+        })?;
+        ProtocolFile::parse(&text, OptionsFormat::of_path(path).0, &file)
+    }
+
+    /// The options of this protocol under the command line's: `preset` (the command line's
+    /// `--preset` when typed) else the file's preset else `default`; then the file's options;
+    /// then `given` (the options typed on the command line).
+    pub fn layered(
+        &self,
+        preset: Option<&str>,
+        given: &serde_json::Map<String, serde_json::Value>,
+    ) -> Result<AnalyzeOptions, OptionError> {
+        let preset = preset.or(self.preset.as_deref()).unwrap_or("default");
+        AnalyzeOptions::layered_over(preset, &[&self.options, given])
+    }
+}
+
+impl AnalyzeOptions {
+    /// These options as a protocol file in `format`, every option spelled out (so the file
+    /// does not depend on the presets' definitions), with `preset` recorded for the reader:
+    /// [`ProtocolFile::parse`] of the text gives these options back. TOML has no null: an
+    /// unset pixel size or threshold is left out (the preset's, i.e. unset) and full
+    /// resolution is `resample = 0`. An error when TOML cannot hold a value (integers above
+    /// 2^63 - 1).
+    pub fn to_protocol(&self, preset: &str, format: OptionsFormat) -> Result<String, String> {
+        use serde_json::Value;
+        let map = self.to_json_map();
+        // In the order of OPTION_NAMES, the preset first.
+        let mut entries: Vec<(&str, Value)> = vec![("preset", preset.into())];
+        entries.extend(OPTION_NAMES.iter().map(|&k| (k, map[k].clone())));
+        match format {
+            OptionsFormat::Json => {
+                let lines: Vec<String> = entries
+                    .iter()
+                    .map(|(k, v)| format!("  {}: {v}", Value::from(*k)))
+                    .collect();
+                Ok(format!("{{\n{}\n}}\n", lines.join(",\n")))
+            }
+            OptionsFormat::Toml => {
+                let mut text = format!(
+                    "# semvis analyze protocol ({}): `semvis analyze --options FILE`.\n\
+                     # Options typed on the command line beat these.\n",
+                    self.protocol()
+                );
+                for (k, v) in entries {
+                    let v = match (k, v) {
+                        ("resample", Value::Null) => Value::from(0),
+                        (_, Value::Null) => continue,
+                        (_, v) => v,
+                    };
+                    let mut one = serde_json::Map::new();
+                    one.insert(k.to_string(), v);
+                    text.push_str(
+                        &toml::to_string(&Value::Object(one))
+                            .map_err(|e| format!("{k} does not fit TOML: {e}"))?,
+                    );
+                }
+                Ok(text)
+            }
+        }
     }
 }

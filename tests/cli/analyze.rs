@@ -847,3 +847,140 @@ fn ten_8192_square_16_bit_images_with_two_jobs_stay_below_4_gib() {
     let features = std::fs::read_to_string(out.join("features.csv")).unwrap();
     assert_eq!(features.lines().count(), 11);
 }
+
+/// `semvis analyze ARGS --print-options json`, parsed.
+fn effective_options(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["analyze"];
+    all.extend(args);
+    all.extend(["--print-options", "json"]);
+    let o = run(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn a_protocol_file_sits_between_the_preset_and_the_command_line() {
+    let dir = tempdir();
+    let file = dir.path().join("lab.toml");
+    std::fs::write(
+        &file,
+        "# our lab\npreset = \"article\"\nresample = 24\nbackground = \"poly:2\"\n",
+    )
+    .unwrap();
+    let f = s(&file);
+    // The file's values beat its preset's (resample 16); what the file leaves out is the
+    // preset's (all nodes); the rest the defaults'.
+    let o = effective_options(&["--options", f]);
+    assert_eq!(o["preset"], "article");
+    assert_eq!(o["resample"], 24);
+    assert_eq!(o["nodes"], "all");
+    assert_eq!(o["background"], "poly:2");
+    assert_eq!(o["denoise"], "none");
+    // A flag beats the file, even typed equal to the built-in default (256).
+    let o = effective_options(&["--options", f, "--resample", "256", "--denoise", "none"]);
+    assert_eq!(o["resample"], 256);
+    assert_eq!(o["background"], "poly:2");
+    // A typed --preset beats the file's preset, not the file's options.
+    let o = effective_options(&["--options", f, "--preset", "default"]);
+    assert_eq!(o["preset"], "default");
+    assert_eq!(o["nodes"], "random:1000");
+    assert_eq!(o["resample"], 24);
+    // Without the file, the preset alone.
+    let o = effective_options(&["--preset", "article"]);
+    assert_eq!(o["resample"], 16);
+}
+
+#[test]
+fn print_options_round_trips_and_toml_and_json_protocols_give_one_hash() {
+    let dir = tempdir();
+    let toml = dir.path().join("p.toml");
+    let json = dir.path().join("p.json");
+    let o = run(&[
+        "analyze",
+        "--preset",
+        "carbide",
+        "--nodes",
+        "random:150",
+        "--resample",
+        "0",
+        "--print-options",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(&toml, &o.stdout).unwrap();
+    let o = run(&["analyze", "--options", s(&toml), "--print-options", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(&json, &o.stdout).unwrap();
+    // Printed again from the JSON: the TOML text exactly.
+    let again = run(&["analyze", "--options", s(&json), "--print-options"]);
+    assert_eq!(again.stdout, std::fs::read(&toml).unwrap());
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["resample"], serde_json::Value::Null);
+    assert_eq!(j["split"], "watershed");
+
+    // One micrograph analysed under each file and under the flags: one parameter hash.
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    std::fs::copy(
+        data("micrographs/fbm_h050_256x192_8bit.png"),
+        input.join("S1_a.png"),
+    )
+    .unwrap();
+    let mut hashes = Vec::new();
+    for (name, extra) in [
+        ("toml", vec!["--options", s(&toml)]),
+        ("json", vec!["--options", s(&json)]),
+        (
+            "flags",
+            vec![
+                "--preset",
+                "carbide",
+                "--nodes",
+                "random:150",
+                "--resample",
+                "0",
+            ],
+        ),
+    ] {
+        let out = dir.path().join(name);
+        let mut args = vec!["analyze", s(&input), "--out", s(&out), "-q"];
+        args.extend(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        hashes.push(json_file(&out.join("S1_a.png.json"))["parameter_hash"].clone());
+        if name != "flags" {
+            // The protocol travels with the results.
+            let copy = out.join(format!("options.{name}"));
+            let original = if name == "toml" { &toml } else { &json };
+            assert_eq!(
+                std::fs::read(copy).unwrap(),
+                std::fs::read(original).unwrap()
+            );
+        }
+    }
+    assert_eq!(hashes[0], hashes[1]);
+    assert_eq!(hashes[0], hashes[2]);
+}
+
+#[test]
+fn a_bad_protocol_file_is_refused_naming_the_file_and_the_problem() {
+    let dir = tempdir();
+    for (name, text, needle) in [
+        ("syntax.toml", "nodes = [\n", "line 1"),
+        (
+            "unknown.toml",
+            "colour = 3\n",
+            "option colour: unknown option",
+        ),
+        ("value.toml", "nodes = \"bogus\"\n", "nodes \"bogus\""),
+        ("preset.json", "{\"preset\": \"fast\"}", "preset \"fast\""),
+        ("list.json", "[1, 2]", "expected a table"),
+    ] {
+        let file = dir.path().join(name);
+        std::fs::write(&file, text).unwrap();
+        let o = run(&["analyze", "--options", s(&file), "--print-options"]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let err = stderr(&o);
+        assert!(err.contains(s(&file)), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}

@@ -6,7 +6,7 @@ use semvis::image::CropSpec;
 use semvis::measures::phase::{Background, Denoise, MinArea, Split};
 use semvis::pipeline::{
     analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
-    OptionError, Outcome, Progress, ShardSpec, PRESETS,
+    OptionError, OptionsFormat, Outcome, Progress, ProtocolFile, ShardSpec, PRESETS,
 };
 use semvis::visibility::nodes::NodeSpec;
 use semvis::visibility::Criterion;
@@ -39,11 +39,21 @@ Exit status: 0 all micrographs succeeded, 2 some failed, 1 usage error.")]
 pub struct Args {
     /// Micrograph files or folders of them (found by content: TIFF, PNG, JPEG, BMP, NumPy).
     #[arg(
-        required_unless_present = "manifest",
+        required_unless_present_any = ["manifest", "print_options"],
         conflicts_with = "manifest",
         value_name = "DIR|FILE"
     )]
     pub inputs: Vec<PathBuf>,
+    /// Load a protocol: a TOML (or, named .json, JSON) file of analyze options by their names
+    /// (nodes, resample, background, ...; `preset = "carbide"` to start from a preset), as
+    /// --print-options writes it. Options typed on the command line beat the file's, the file's
+    /// beat its preset's. Copied into OUT as options.toml (options.json).
+    #[arg(long = "options", value_name = "FILE")]
+    pub options_file: Option<PathBuf>,
+    /// Print the effective options (after --preset, --options and the flags) as a protocol file,
+    /// toml (default) or json, and exit without analysing.
+    #[arg(long, value_name = "FORMAT", num_args = 0..=1, default_missing_value = "toml")]
+    pub print_options: Option<OptionsFormat>,
     /// Analyse the files of this manifest (`semvis manifest`) instead of folders; with --shard,
     /// one shard of them.
     #[arg(long, value_name = "FILE")]
@@ -200,7 +210,11 @@ impl Args {
     /// The options: those typed on the command line (clap's value source, so an option typed
     /// equal to its default counts too) over the preset's, by the library's one rule
     /// ([`AnalyzeOptions::layered`]).
-    fn options(&self, matches: &clap::ArgMatches) -> Result<AnalyzeOptions, OptionError> {
+    fn options(
+        &self,
+        matches: &clap::ArgMatches,
+        protocol: &ProtocolFile,
+    ) -> Result<AnalyzeOptions, OptionError> {
         let given = self.given().to_json_map();
         let mut typed = serde_json::Map::new();
         for (arg, option) in OPTION_ARGS {
@@ -208,7 +222,13 @@ impl Args {
                 typed.insert(option.to_string(), given[option].clone());
             }
         }
-        AnalyzeOptions::layered(&self.preset, &typed)
+        protocol.layered(self.typed_preset(matches), &typed)
+    }
+
+    /// `--preset` when typed on the command line (it beats a protocol file's preset).
+    fn typed_preset(&self, matches: &clap::ArgMatches) -> Option<&str> {
+        (matches.value_source("preset") == Some(clap::parser::ValueSource::CommandLine))
+            .then_some(self.preset.as_str())
     }
 
     /// The options exactly as given on the command line (defaults where none was given).
@@ -244,13 +264,63 @@ impl Args {
 }
 
 pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
-    let options = match args.options(matches).and_then(|o| o.validate().map(|()| o)) {
+    let protocol = match &args.options_file {
+        None => ProtocolFile::default(),
+        Some(path) => match ProtocolFile::read(path) {
+            Ok(p) => p,
+            Err(e) => {
+                eprintln!("semvis analyze: --options {e}");
+                return Ok(ExitCode::from(1));
+            }
+        },
+    };
+    let options = match args
+        .options(matches, &protocol)
+        .and_then(|o| o.validate().map(|()| o))
+    {
         Ok(o) => o,
         Err(e) => {
-            eprintln!("semvis analyze: {}", usage(&e));
+            let from = match &args.options_file {
+                Some(f) => format!(" (command line over {})", f.display()),
+                None => String::new(),
+            };
+            eprintln!("semvis analyze: {}{from}", usage(&e));
             return Ok(ExitCode::from(1));
         }
     };
+    if let Some(format) = args.print_options {
+        let preset = args
+            .typed_preset(matches)
+            .or(protocol.preset.as_deref())
+            .unwrap_or("default");
+        match options.to_protocol(preset, format) {
+            Ok(text) => {
+                print!("{text}");
+                return Ok(ExitCode::SUCCESS);
+            }
+            Err(e) => {
+                eprintln!("semvis analyze: --print-options: {e}");
+                return Ok(ExitCode::from(1));
+            }
+        }
+    }
+    if let Some(path) = &args.options_file {
+        // The protocol travels with the results it made.
+        let copy = args
+            .out
+            .join(format!("options.{}", OptionsFormat::of_path(path).1));
+        let written = std::fs::create_dir_all(&args.out)
+            .and_then(|()| std::fs::read(path))
+            .and_then(|bytes| semvis::output::write_atomic(&copy, &bytes));
+        if let Err(e) = written {
+            eprintln!(
+                "semvis analyze: copying {} to {}: {e}",
+                path.display(),
+                copy.display()
+            );
+            return Ok(ExitCode::from(1));
+        }
+    }
     let env = |name: &str| std::env::var(name).ok();
     let jobs = match (args.jobs, env("SLURM_CPUS_PER_TASK")) {
         (Some(j), _) => j,
