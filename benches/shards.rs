@@ -109,7 +109,7 @@ fn shards(c: &mut Criterion) {
         })
     });
     group.bench_function("merge (check every result, write both tables)", |b| {
-        b.iter(|| merge_results(&out, &manifest, Some(64)).unwrap())
+        b.iter(|| merge_results(&out, &manifest, Some(64), &Default::default()).unwrap())
     });
     group.finish();
 }

@@ -373,11 +373,21 @@ pub fn report_html(
         .map(|m| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect())
         .unwrap_or_default();
     // The features, per image, as text cells.
+    let specimen_of = specimens_of(out);
     let cells: Vec<Vec<String>> = ok
         .iter()
-        .map(|r| r.result.as_ref().expect("filtered").features.cells())
+        .map(|r| {
+            let result = r.result.as_ref().expect("filtered");
+            let mut row = result.features.cells();
+            row.extend(crate::pipeline::record::group_cells(
+                specimen_of.get(&r.file).as_deref(),
+                &result.image.acquisition,
+            ));
+            row
+        })
         .collect();
-    let columns: Vec<&str> = FEATURE_COLUMNS[1..].to_vec();
+    let mut columns: Vec<&str> = FEATURE_COLUMNS[1..].to_vec();
+    columns.extend(crate::pipeline::GROUP_COLUMNS);
     let histograms: Vec<(&str, Vec<f64>)> = columns
         .iter()
         .enumerate()
@@ -544,6 +554,14 @@ fn image_section(i: usize, r: &ImageRecord, out: &Path, page_dir: &Path) -> Mark
     }
 }
 
+/// The batch's images' specimens as its features.csv's specimen column says (the run's
+/// `--specimen-from`), else by the file-name prefix.
+fn specimens_of(out: &Path) -> crate::pipeline::SpecimenOf {
+    semvis_stats::Table::read(out.join("features.csv"))
+        .map(|t| crate::pipeline::SpecimenOf::of_table(&t))
+        .unwrap_or_default()
+}
+
 /// Per specimen, the distribution of its particles' equivalent diameters (those not touching a
 /// field's border, from `particles.csv`); nothing when the batch has no particle table.
 fn particle_distributions(out: &Path) -> Markup {
@@ -556,7 +574,10 @@ fn particle_distributions(out: &Path) -> Markup {
         .map(|row| row.iter().map(str::to_string).collect())
         .filter(|row: &Vec<String>| row.len() == crate::pipeline::PARTICLE_COLUMNS.len())
         .collect();
-    let groups = crate::pipeline::specimen_diameters(&crate::pipeline::field_particles(&rows));
+    let groups = crate::pipeline::specimen_diameters(
+        &crate::pipeline::field_particles(&rows),
+        &specimens_of(out),
+    );
     if groups.is_empty() {
         return html! {};
     }

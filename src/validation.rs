@@ -347,7 +347,7 @@ pub fn run_study(
         .iter()
         .map(|s| (s.name.as_str(), s.carbide_pct / 100.0))
         .collect();
-    let e562 = specimen_phase_summaries(&triples)
+    let e562 = specimen_phase_summaries(&triples, &crate::pipeline::SpecimenOf::prefix())
         .into_iter()
         .filter_map(|s| {
             let truth = *truth_of.get(s.specimen.as_str())?;

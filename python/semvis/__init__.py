@@ -304,6 +304,7 @@ def analyze(
     recursive: bool = False,
     force: bool = False,
     follow_links: bool = False,
+    specimen_from: str = "prefix",
     **options: Any,
 ):
     """The whole pipeline over micrographs (files or folders), as ``semvis analyze``: a pandas
@@ -318,6 +319,9 @@ def analyze(
     ``out``: keep the result files there (default: a temporary folder, removed after).
     ``follow_links``: enter symbolic links to folders when ``recursive`` (loops are named in the
     errors and not entered; a file reached twice is analysed once).
+    ``specimen_from``: how images are grouped into specimens (the ``specimen`` column), as
+    ``--specimen-from``: ``prefix``, ``regex:PATTERN`` (a named group ``specimen``), ``folder``
+    or ``map:FILE.csv``.
     """
     import pandas as pd
 
@@ -344,6 +348,7 @@ def analyze(
             recursive,
             force,
             follow_links,
+            specimen_from,
         )
         df = pd.read_csv(features)
         df.attrs["errors"] = pd.read_csv(errors)

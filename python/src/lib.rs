@@ -378,7 +378,7 @@ fn phase(
 /// paths of features.csv and errors.csv and the batch's counts as JSON. `options` is the JSON of
 /// an `AnalyzeOptions` (from a preset, with the caller's changes).
 #[pyfunction]
-#[pyo3(signature = (paths, out, options_json, jobs=0, recursive=false, force=false, follow_links=false))]
+#[pyo3(signature = (paths, out, options_json, jobs=0, recursive=false, force=false, follow_links=false, specimen_from="prefix"))]
 #[allow(clippy::too_many_arguments)]
 fn analyze(
     py: Python<'_>,
@@ -389,6 +389,7 @@ fn analyze(
     recursive: bool,
     force: bool,
     follow_links: bool,
+    specimen_from: &str,
 ) -> PyResult<(String, String, String)> {
     use semvis::pipeline::{analyze_batch, AnalyzeOptions, BatchOptions};
     let options: AnalyzeOptions = serde_json::from_str(options_json)
@@ -398,6 +399,9 @@ fn analyze(
         recursive,
         follow_links,
         force,
+        specimen_from: specimen_from
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(format!("specimen_from {e}")))?,
     };
     let summary = py
         .detach(|| analyze_batch(&paths, &out, &options, &batch, &|_| {}))

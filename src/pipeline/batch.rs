@@ -8,6 +8,7 @@ use super::manifest::{Manifest, ShardSpec};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
 use super::record::{
     stage_versions, ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS,
+    GROUP_COLUMNS,
 };
 use super::stages::{analyze_bytes, OutputPlace};
 use semvis_stats::protocol::{sidecar_path, Protocol};
@@ -16,8 +17,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Instant, SystemTime};
 
-/// Options of a batch that do not change any result.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Options of a batch that do not change any image's result.
+#[derive(Debug, Clone, Default)]
 pub struct BatchOptions {
     /// Worker threads (images in parallel); 0 = one per core.
     pub jobs: usize,
@@ -27,6 +28,9 @@ pub struct BatchOptions {
     pub follow_links: bool,
     /// Recompute even when a result for the same parameters and input exists.
     pub force: bool,
+    /// How images are grouped into specimens (`features.csv`'s `specimen` column, then
+    /// specimens.csv and the report).
+    pub specimen_from: super::grouping::SpecimenRule,
 }
 
 /// How one input ended.
@@ -505,12 +509,16 @@ fn run_tasks(
                 ]),
                 None => {
                     let p = out_dir.join(json_name(name));
-                    table_row(name, &p, read_record(&p).as_ref())
+                    table_row(name, &p, read_record(&p).as_ref(), &batch.specimen_from)
                 }
             }
         })
         .collect();
     let (features_csv, errors_csv, failed) = write_rows(out_dir, rows, skipped, options, tables)?;
+    let specimens: Vec<Option<String>> = images
+        .iter()
+        .map(|t| batch.specimen_from.specimen(&t.found.name, &t.found.path))
+        .collect();
     let acquired: Vec<(String, semvis_image::acquisition::Acquisition)> = images
         .iter()
         .filter_map(|t| {
@@ -518,7 +526,27 @@ fn run_tasks(
             Some((t.found.name.clone(), r.result?.image.acquisition))
         })
         .collect();
-    summary.warnings = super::specimens::acquisition_warnings(&acquired);
+    let placed = super::grouping::SpecimenOf::from_pairs(
+        images
+            .iter()
+            .zip(&specimens)
+            .map(|(t, s)| (t.found.name.as_str(), s.as_deref().unwrap_or(""))),
+    );
+    summary.warnings = super::specimens::acquisition_warnings(&acquired, &placed);
+    let unplaced: Vec<&str> = images
+        .iter()
+        .zip(&specimens)
+        .filter(|(_, s)| s.is_none())
+        .map(|(t, _)| t.found.name.as_str())
+        .collect();
+    if let Some(first) = unplaced.first() {
+        summary.warnings.push(format!(
+            "{} images belong to no specimen under --specimen-from {} (their specimen cell is \
+             empty; first: {first})",
+            unplaced.len(),
+            batch.specimen_from
+        ));
+    }
     summary.failed = failed;
     summary.features_csv = features_csv;
     summary.errors_csv = errors_csv;
@@ -688,21 +716,34 @@ fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
 /// One image's row of the tables: its features (with the article's names of them), or why it has
 /// none.
 pub(crate) enum TableRow {
-    /// The file name and the features' cells, and the article columns' cells.
-    Features(Vec<String>, Vec<String>),
+    /// The file name and the features' cells, the [`GROUP_COLUMNS`] cells, and the article
+    /// columns' cells.
+    Features(Vec<String>, Vec<String>, Vec<String>),
     /// `file, stage, message`.
     Error([String; 3]),
 }
 
 /// The row of image `name` from its result file `json` as read (`None`: missing or unreadable).
-pub(crate) fn table_row(name: &str, json: &Path, record: Option<&ImageRecord>) -> TableRow {
+pub(crate) fn table_row(
+    name: &str,
+    json: &Path,
+    record: Option<&ImageRecord>,
+    specimen_from: &super::grouping::SpecimenRule,
+) -> TableRow {
     match record {
-        Some(ImageRecord {
-            result: Some(r), ..
-        }) => {
+        Some(
+            rec @ ImageRecord {
+                result: Some(r), ..
+            },
+        ) => {
             let mut row = vec![name.to_string()];
             row.extend(r.features.cells());
-            TableRow::Features(row, r.features.article_cells())
+            let specimen = specimen_from.specimen(name, Path::new(&rec.path));
+            TableRow::Features(
+                row,
+                super::record::group_cells(specimen.as_deref(), &r.image.acquisition),
+                r.features.article_cells(),
+            )
         }
         Some(ImageRecord { error: Some(e), .. }) => TableRow::Error([
             name.to_string(),
@@ -734,7 +775,8 @@ pub(crate) fn write_rows(
     let mut errors = Vec::new();
     for row in rows {
         match row {
-            TableRow::Features(mut cells, article_cells) => {
+            TableRow::Features(mut cells, group, article_cells) => {
+                cells.extend(group);
                 if article {
                     cells.extend(article_cells);
                 }
@@ -755,6 +797,7 @@ pub(crate) fn write_rows(
         crate::output::write_atomic(p, &b).map_err(|cause| output_error(p, cause))
     };
     let mut header: Vec<&str> = FEATURE_COLUMNS.to_vec();
+    header.extend(GROUP_COLUMNS);
     if article {
         header.extend(ARTICLE_COLUMNS.iter().map(|(name, _)| *name));
     }
@@ -771,6 +814,12 @@ pub(crate) fn write_rows(
             })
             .collect();
         let names: Vec<&str> = features.iter().map(|r| r[0].as_str()).collect();
+        let specimen_at = FEATURE_COLUMNS.len();
+        let specimen_of = super::grouping::SpecimenOf::from_pairs(
+            features
+                .iter()
+                .map(|r| (r[file].as_str(), r[specimen_at].as_str())),
+        );
         let particles = joined_particles(out_dir, &names);
         let (width, height, pixel) = (col("width"), col("height"), col("pixel_size_m"));
         let field_areas: Vec<(String, Option<f64>)> = features
@@ -787,17 +836,22 @@ pub(crate) fn write_rows(
             })
             .collect();
         let field_particles = super::specimens::field_particles(&particles);
-        let pooled = super::specimens::specimen_particle_summaries(&field_areas, &field_particles);
-        let rows: Vec<Vec<String>> = super::specimens::specimen_phase_summaries(&fields)
-            .iter()
-            .zip(&pooled)
-            .map(|(s, p)| {
-                debug_assert_eq!(s.specimen, p.specimen);
-                let mut cells = s.cells();
-                cells.extend(p.cells());
-                cells
-            })
-            .collect();
+        let pooled = super::specimens::specimen_particle_summaries(
+            &field_areas,
+            &field_particles,
+            &specimen_of,
+        );
+        let rows: Vec<Vec<String>> =
+            super::specimens::specimen_phase_summaries(&fields, &specimen_of)
+                .iter()
+                .zip(&pooled)
+                .map(|(s, p)| {
+                    debug_assert_eq!(s.specimen, p.specimen);
+                    let mut cells = s.cells();
+                    cells.extend(p.cells());
+                    cells
+                })
+                .collect();
         let mut header = super::specimens::SPECIMEN_COLUMNS.to_vec();
         header.extend(super::specimens::SPECIMEN_PARTICLE_COLUMNS);
         w(&out_dir.join(name), csv_bytes(&header, &rows))?;

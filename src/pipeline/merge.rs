@@ -97,6 +97,7 @@ pub fn merge_results(
     out: &Path,
     manifest: &Manifest,
     shards: Option<usize>,
+    specimen_from: &super::grouping::SpecimenRule,
 ) -> Result<MergeSummary, MergeError> {
     let start = Start {
         clock: std::time::Instant::now(),
@@ -143,7 +144,7 @@ pub fn merge_results(
                 )),
                 Ok(rec) => Ok((rec.parameter_hash.clone(), rec.error.is_none())),
             };
-            let row = table_row(&e.name, &p, record.as_ref().ok());
+            let row = table_row(&e.name, &p, record.as_ref().ok(), specimen_from);
             let options = (Some(&i) == micrographs.first())
                 .then(|| record.ok().map(|r| r.parameters))
                 .flatten();

@@ -82,6 +82,7 @@
 
 pub mod batch;
 pub mod discover;
+pub mod grouping;
 pub mod join;
 pub mod manifest;
 pub mod merge;
@@ -97,6 +98,7 @@ pub use batch::{
     Outcome, Progress, RunCounts, RunRecord,
 };
 pub use discover::{discover, json_name, Discovery, Found, Skipped, WalkOptions};
+pub use grouping::{SpecimenOf, SpecimenRule};
 pub use join::{
     join_features, join_map_for, specimen_of_file, JoinError, Joined, DEFAULT_JOIN_MAP,
 };
@@ -110,7 +112,8 @@ pub use particles::{particle_rows, particles_csv, PARTICLE_COLUMNS};
 pub use predict::{predictions_csv, PREDICTION_COLUMNS};
 pub use record::{
     stage_versions, Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId,
-    NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, STAGE_VERSIONS,
+    NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, GROUP_COLUMNS,
+    STAGE_VERSIONS,
 };
 pub use specimens::{
     field_particles, specimen_diameters, specimen_particle_summaries, specimen_phase_summaries,

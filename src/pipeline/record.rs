@@ -377,6 +377,36 @@ pub const FEATURE_COLUMNS: [&str; 30] = [
     "mean_particle_area_um2",
 ];
 
+/// The columns of `features.csv` after [`FEATURE_COLUMNS`]: the image's specimen (by the
+/// batch's `--specimen-from` rule; empty when the rule places it nowhere) and how it was
+/// acquired, as its metadata states (empty when it does not).
+pub const GROUP_COLUMNS: [&str; 7] = [
+    "specimen",
+    "magnification",
+    "beam_voltage_v",
+    "working_distance_m",
+    "detector",
+    "date_time",
+    "instrument",
+];
+
+/// The cells of [`GROUP_COLUMNS`] for an image of `specimen` acquired as `a`.
+pub fn group_cells(
+    specimen: Option<&str>,
+    a: &semvis_image::acquisition::Acquisition,
+) -> Vec<String> {
+    let num = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    vec![
+        specimen.unwrap_or_default().to_string(),
+        num(a.magnification),
+        num(a.beam_voltage_v),
+        num(a.working_distance_m),
+        a.detector.clone().unwrap_or_default(),
+        a.date_time.clone().unwrap_or_default(),
+        a.instrument.clone().unwrap_or_default(),
+    ]
+}
+
 /// The article's names of three features (Table 3's columns) and the features they are:
 /// x3 = `d2_box`, x4 = `d3`, x5 = `density`. features.csv of the article protocol carries them
 /// after [`FEATURE_COLUMNS`].

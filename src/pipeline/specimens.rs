@@ -1,17 +1,17 @@
 //! Per-specimen phase statistics: the images (fields) of one specimen, grouped as `predict
-//! --features` groups them ([`specimen_of_file`]), summarised as ASTM E562 asks (mean point
+//! --features` groups them ([`SpecimenOf`]), summarised as ASTM E562 asks (mean point
 //! fraction, its standard deviation, the 95 % confidence interval from the field-to-field scatter
 //! and the relative accuracy), beside the mean area fraction (E1245). `analyze` writes them as
 //! `specimens.csv`.
 
-use super::join::specimen_of_file;
+use super::grouping::SpecimenOf;
 use semvis_stats::e562::{e562_summary, E562Summary};
 use serde::Serialize;
 
 /// The phase statistics of one specimen's fields.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SpecimenPhase {
-    /// The specimen (file-name prefix, see [`specimen_of_file`]).
+    /// The specimen (as [`SpecimenOf`] places its images).
     pub specimen: String,
     /// Mean area fraction of the fields (0..1).
     pub area_fraction_mean: f64,
@@ -38,13 +38,15 @@ pub const SPECIMEN_COLUMNS: [&str; 10] = [
 
 /// Groups fields `(file, area fraction, point fraction)` by specimen and summarises each;
 /// specimens in name order.
-pub fn specimen_phase_summaries(fields: &[(String, f64, f64)]) -> Vec<SpecimenPhase> {
+pub fn specimen_phase_summaries(
+    fields: &[(String, f64, f64)],
+    specimen_of: &SpecimenOf,
+) -> Vec<SpecimenPhase> {
     let mut groups: std::collections::BTreeMap<String, Vec<(f64, f64)>> = Default::default();
     for (file, area, point) in fields {
-        groups
-            .entry(specimen_of_file(file))
-            .or_default()
-            .push((*area, *point));
+        if let Some(specimen) = specimen_of.get(file) {
+            groups.entry(specimen).or_default().push((*area, *point));
+        }
     }
     groups
         .into_iter()
@@ -86,7 +88,7 @@ impl SpecimenPhase {
 /// pooled over its fields.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SpecimenParticles {
-    /// The specimen (file-name prefix, see [`specimen_of_file`]).
+    /// The specimen (as [`SpecimenOf`] places its images).
     pub specimen: String,
     /// Particles not touching their field's border, all fields.
     pub particles: usize,
@@ -128,18 +130,17 @@ pub struct FieldParticle {
 pub fn specimen_particle_summaries(
     fields: &[(String, Option<f64>)],
     particles: &[FieldParticle],
+    specimen_of: &SpecimenOf,
 ) -> Vec<SpecimenParticles> {
     type Group<'a> = (Vec<Option<f64>>, Vec<&'a FieldParticle>);
     let mut groups: std::collections::BTreeMap<String, Group> = Default::default();
     for (file, area) in fields {
-        groups
-            .entry(specimen_of_file(file))
-            .or_default()
-            .0
-            .push(*area);
+        if let Some(specimen) = specimen_of.get(file) {
+            groups.entry(specimen).or_default().0.push(*area);
+        }
     }
     for p in particles.iter().filter(|p| !p.touching_border) {
-        if let Some(g) = groups.get_mut(&specimen_of_file(&p.file)) {
+        if let Some(g) = specimen_of.get(&p.file).and_then(|s| groups.get_mut(&s)) {
             g.1.push(p);
         }
     }
@@ -179,10 +180,13 @@ fn diameters_of(particles: &[&FieldParticle]) -> (Vec<f64>, &'static str) {
 /// field's border, and their unit (`um` or `px`, as [`specimen_particle_summaries`] gives them).
 pub fn specimen_diameters(
     particles: &[FieldParticle],
+    specimen_of: &SpecimenOf,
 ) -> std::collections::BTreeMap<String, (Vec<f64>, &'static str)> {
     let mut groups: std::collections::BTreeMap<String, Vec<&FieldParticle>> = Default::default();
     for p in particles.iter().filter(|p| !p.touching_border) {
-        groups.entry(specimen_of_file(&p.file)).or_default().push(p);
+        if let Some(specimen) = specimen_of.get(&p.file) {
+            groups.entry(specimen).or_default().push(p);
+        }
     }
     groups
         .into_iter()
@@ -234,10 +238,13 @@ impl SpecimenParticles {
 /// such fields are not comparable. `images` are `(file, acquisition)` pairs.
 pub fn acquisition_warnings(
     images: &[(String, semvis_image::acquisition::Acquisition)],
+    specimen_of: &SpecimenOf,
 ) -> Vec<String> {
     let mut groups: std::collections::BTreeMap<String, Vec<&(String, _)>> = Default::default();
     for im in images {
-        groups.entry(specimen_of_file(&im.0)).or_default().push(im);
+        if let Some(specimen) = specimen_of.get(&im.0) {
+            groups.entry(specimen).or_default().push(im);
+        }
     }
     let mut out = Vec::new();
     for (specimen, ims) in groups {
@@ -283,7 +290,7 @@ mod tests {
             f("sub/S1-b.png", 0.20, 0.16),
             f("S1.c.tif", 0.15, 0.14),
         ];
-        let s = specimen_phase_summaries(&fields);
+        let s = specimen_phase_summaries(&fields, &SpecimenOf::prefix());
         assert_eq!(s.len(), 2);
         let s1 = &s[0];
         assert_eq!(s1.specimen, "S1");
@@ -328,7 +335,7 @@ mod tests {
             p("S2_a.tif", 4.0, None, false),
             p("S2_a.tif", 8.0, None, false),
         ];
-        let s = specimen_particle_summaries(&fields, &particles);
+        let s = specimen_particle_summaries(&fields, &particles, &SpecimenOf::prefix());
         assert_eq!(s.len(), 3);
         // S1: 3 interior particles over 150 µm²; diameters 0.1, 0.2, 0.3 µm: p10 = 0.1 + 0.2 *
         // 0.1 (NumPy's linear), p50 = 0.2, p90 = 0.2 + 0.8 * 0.1.
@@ -358,7 +365,7 @@ mod tests {
             ("S2_b.tif".to_string(), a(2000.0, "InLens")),
             ("S3_a.tif".to_string(), Acquisition::default()),
         ];
-        let w = acquisition_warnings(&images);
+        let w = acquisition_warnings(&images, &SpecimenOf::prefix());
         // S1 within 1 %: nothing; S2 both; S3 says nothing to compare.
         assert_eq!(w.len(), 2, "{w:?}");
         assert!(w[0].starts_with("specimen S2") && w[0].contains("S2_b.tif 2000x"));

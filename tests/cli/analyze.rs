@@ -984,3 +984,174 @@ fn a_bad_protocol_file_is_refused_naming_the_file_and_the_problem() {
         assert!(err.contains(needle), "{name}: {err}");
     }
 }
+
+/// The `file -> specimen` cells of OUT/features.csv.
+fn specimen_column(out: &Path) -> BTreeMap<String, String> {
+    let (_, rows) = features(out);
+    rows.into_iter()
+        .map(|(file, row)| (file, row["specimen"].clone()))
+        .collect()
+}
+
+#[test]
+fn each_specimen_rule_groups_a_folder_tree_and_every_table_follows_it() {
+    let dir = tempdir();
+    let input = dir.path().join("lab");
+    for (folder, file) in [
+        ("steelA", "s1_f1.png"),
+        ("steelA", "s1_f2.png"),
+        ("steelB", "s2_f1.png"),
+    ] {
+        std::fs::create_dir_all(input.join(folder)).unwrap();
+        std::fs::copy(
+            data("micrographs/fbm_h050_256x192_8bit.png"),
+            input.join(folder).join(file),
+        )
+        .unwrap();
+    }
+    let map = dir.path().join("map.csv");
+    std::fs::write(
+        &map,
+        "file,specimen\nsteelA/s1_f1.png,X\ns1_f2.png,X\nsteelB/s2_f1.png,Y\n",
+    )
+    .unwrap();
+    let map_rule = format!("map:{}", map.display());
+    let files = ["steelA/s1_f1.png", "steelA/s1_f2.png", "steelB/s2_f1.png"];
+    for (rule, expected) in [
+        ("prefix", ["s1", "s1", "s2"]),
+        ("folder", ["steelA", "steelA", "steelB"]),
+        (r"regex:^steel(?P<specimen>\w)/", ["A", "A", "B"]),
+        (map_rule.as_str(), ["X", "X", "Y"]),
+    ] {
+        let out = dir.path().join(format!("out-{}", &rule[..3]));
+        let o = run(&[
+            "analyze",
+            s(&input),
+            "-r",
+            "--out",
+            s(&out),
+            "--preset",
+            "article",
+            "--specimen-from",
+            rule,
+            "--report",
+            "-q",
+        ]);
+        assert!(o.status.success(), "{rule}: {}", stderr(&o));
+        let column = specimen_column(&out);
+        for (f, e) in files.iter().zip(expected) {
+            assert_eq!(column[*f], e, "{rule}: {f}");
+        }
+        // specimens.csv: one row per specimen, with its number of fields.
+        let text = std::fs::read_to_string(out.join("specimens.csv")).unwrap();
+        let rows: Vec<(String, String)> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                (c[0].to_string(), c[1].to_string())
+            })
+            .collect();
+        let want = vec![
+            (expected[0].to_string(), "2".to_string()),
+            (expected[2].to_string(), "1".to_string()),
+        ];
+        assert_eq!(rows, want, "{rule}: {text}");
+        // The report's particle distributions are per specimen of the same rule.
+        let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+        for e in [expected[0], expected[2]] {
+            assert!(
+                page.contains(&format!("{e}: ")),
+                "{rule}: no {e} in the report"
+            );
+        }
+    }
+    // predict --features joins by the specimen column, whatever the rule was.
+    let model = dir.path().join("model");
+    let train = run(&[
+        "train",
+        "--csv",
+        s(&data("table3.csv")),
+        "--target",
+        "y_carbide_content",
+        "--features",
+        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
+        "--cv",
+        "k=2",
+        "--out",
+        s(&model),
+    ]);
+    assert!(train.status.success(), "{}", stderr(&train));
+    let table = dir.path().join("specimens.csv");
+    std::fs::write(
+        &table,
+        "specimen,x1_temperature_c,x2_speed_mm_s,x6_carbides\nsteelA,1000,2,85\nsteelB,1000,3,85\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "predict",
+        "--model",
+        s(&model),
+        "--csv",
+        s(&table),
+        "--features",
+        s(&dir.path().join("out-fol").join("features.csv")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout.clone()).unwrap();
+    let specimens: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(specimens, ["steelA", "steelB"], "{text}");
+    assert!(!stderr(&o).contains("left out"), "{}", stderr(&o));
+}
+
+#[test]
+fn images_no_rule_places_are_named_in_a_warning() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    for f in ["steel1_a.png", "other.png"] {
+        std::fs::copy(data("micrographs/fbm_h050_256x192_8bit.png"), input.join(f)).unwrap();
+    }
+    let out = dir.path().join("out");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "--specimen-from",
+        r"regex:^(?P<specimen>steel\d+)_",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 images belong to no specimen") && stderr(&o).contains("other.png"),
+        "{}",
+        stderr(&o)
+    );
+    let column = specimen_column(&out);
+    assert_eq!(column["steel1_a.png"], "steel1");
+    assert_eq!(column["other.png"], "");
+    let text = std::fs::read_to_string(out.join("specimens.csv")).unwrap();
+    assert_eq!(text.lines().count(), 2, "{text}");
+    // A bad rule is a usage error naming it.
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--specimen-from",
+        "regex:^(S\\d+)",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("named group `specimen`"),
+        "{}",
+        stderr(&o)
+    );
+}

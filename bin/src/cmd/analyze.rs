@@ -158,6 +158,13 @@ pub struct Args {
     /// marker-controlled watershed; the area fraction is measured before the cut).
     #[arg(long, default_value_t = AnalyzeOptions::default().split, value_name = "SPEC")]
     pub split: Split,
+    /// How images are grouped into specimens (features.csv's specimen column, specimens.csv, the
+    /// report, predict --features): prefix (the file name up to the first _ - . or space),
+    /// regex:PATTERN (its named group `specimen`, matched against the name relative to the
+    /// input folder), folder (the folder holding the file) or map:FILE.csv (columns
+    /// file,specimen). Changes no image's result.
+    #[arg(long, default_value = "prefix", value_name = "RULE")]
+    pub specimen_from: semvis::pipeline::SpecimenRule,
     /// Recompute images even when their result exists for the same parameters.
     #[arg(long)]
     pub force: bool,
@@ -338,6 +345,7 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
         recursive: args.recursive,
         follow_links: args.follow_links,
         force: args.force,
+        specimen_from: args.specimen_from.clone(),
     };
     // A sharded run: the manifest, and the shard given or the Slurm array task's.
     let sharded = match &args.manifest {

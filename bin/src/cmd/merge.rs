@@ -25,6 +25,10 @@ pub struct Args {
     /// Shard count, to name the shard of a missing result (default: from OUT's features.K-of-N.csv).
     #[arg(long, value_name = "N")]
     pub shards: Option<usize>,
+    /// How images are grouped into specimens, as `analyze --specimen-from`: prefix, regex:PATTERN
+    /// (a named group `specimen`), folder or map:FILE.csv (columns file,specimen).
+    #[arg(long, default_value = "prefix", value_name = "RULE")]
+    pub specimen_from: semvis::pipeline::SpecimenRule,
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -35,7 +39,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    match merge_results(&args.out, &manifest, args.shards) {
+    match merge_results(&args.out, &manifest, args.shards, &args.specimen_from) {
         Ok(s) => {
             eprintln!(
                 "semvis merge: {} micrographs: {} analysed, {} failed (parameters {}). Results: {}, {}",
