@@ -16,6 +16,14 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Say less on stderr: no progress and no notes (warnings, errors and a batch's summary line
+    /// remain).
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    /// Say more on stderr: every image's line in a batch (even on a terminal) and the command's
+    /// wall time.
+    #[arg(long, short, global = true, conflicts_with = "quiet")]
+    verbose: bool,
 }
 
 #[derive(Subcommand)]
@@ -111,6 +119,15 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
             };
         }
     };
+    crate::log::set_verbosity(if cli.quiet {
+        crate::log::Verbosity::Quiet
+    } else if cli.verbose {
+        crate::log::Verbosity::Verbose
+    } else {
+        crate::log::Verbosity::Normal
+    });
+    let started = std::time::Instant::now();
+    let name = matches.subcommand_name().unwrap_or("semvis").to_string();
     let result = match cli.command {
         Command::Summary(args) => cmd::summary::run(args),
         Command::Triads(args) => cmd::triads::run(args),
@@ -146,6 +163,9 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Man(args) => cmd::completions::man(args),
         // New command arms above this line.
     };
+    if crate::log::verbosity() == crate::log::Verbosity::Verbose {
+        eprintln!("semvis {name}: {:.3} s", started.elapsed().as_secs_f64());
+    }
     match result {
         Ok(code) => code,
         Err(err) => {
@@ -174,4 +194,14 @@ fn flag_hint(err: &anyhow::Error) -> Option<&'static str> {
             _ => None,
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// clap's own consistency checks (no two flags with one name or short, global flags valid
+    /// in every subcommand), which release builds skip.
+    #[test]
+    fn the_command_line_is_consistent() {
+        super::command().debug_assert();
+    }
 }

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod app;
 mod cmd;
+mod log;
 
 fn main() -> ExitCode {
     app::main(hand_over_to_models_binary)

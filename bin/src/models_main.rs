@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod app;
 mod cmd;
+mod log;
 
 fn main() -> ExitCode {
     app::main(run_models)

@@ -1155,3 +1155,129 @@ fn images_no_rule_places_are_named_in_a_warning() {
         stderr(&o)
     );
 }
+
+/// A folder of three images and one text file named `.tif` (it fails at reading).
+fn batch_with_a_failure(dir: &Path) -> PathBuf {
+    let input = dir.join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    for f in ["S1_a.png", "S1_b.png", "S2_a.png"] {
+        std::fs::copy(data("micrographs/fbm_h050_256x192_8bit.png"), input.join(f)).unwrap();
+    }
+    std::fs::write(input.join("S3_bad.tif"), "II*\0 not really a TIFF").unwrap();
+    input
+}
+
+#[test]
+fn a_log_file_gets_plain_progress_lines_and_quiet_gets_none() {
+    let dir = tempdir();
+    let input = batch_with_a_failure(dir.path());
+    let out = dir.path().join("out");
+    // stderr is a pipe here, as in a Slurm job's log: lines, not a bar.
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    let progress: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(" images (") && l.contains("images/s"))
+        .collect();
+    assert!(!progress.is_empty(), "{err}");
+    // The last line says all four, whatever the one-a-second limit left out before it.
+    let last = progress.last().unwrap();
+    assert!(
+        last.starts_with("semvis analyze: 4/4 images (100 %)"),
+        "{err}"
+    );
+    assert!(last.contains("left; last "), "{err}");
+    assert!(err.contains("failed: S3_bad.tif"), "{err}");
+    assert!(!err.contains('\r'), "no terminal control in a log: {err:?}");
+    // --verbose: a line for every image and the wall time.
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "-v",
+    ]);
+    let err = stderr(&o);
+    let progress = err.lines().filter(|l| l.contains("images/s")).count();
+    assert_eq!(progress, 4, "{err}");
+    assert!(err
+        .lines()
+        .any(|l| l.starts_with("semvis analyze: ") && l.ends_with(" s")));
+    // --quiet: no progress line, the summary still.
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "-q",
+    ]);
+    let err = stderr(&o);
+    assert!(!err.contains("images/s"), "{err}");
+    assert!(
+        err.contains("4 micrographs: 0 analysed, 3 up to date, 1 failed"),
+        "{err}"
+    );
+}
+
+#[test]
+fn json_log_lines_follow_the_schema() {
+    let dir = tempdir();
+    let input = batch_with_a_failure(dir.path());
+    let out = dir.path().join("out");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--preset",
+        "article",
+        "--log-format",
+        "json",
+        "--report",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let events: Vec<serde_json::Value> = stderr(&o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
+        .collect();
+    for e in &events {
+        assert_eq!(e["schema"], 1, "{e}");
+    }
+    let kinds: Vec<&str> = events
+        .iter()
+        .map(|e| e["event"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds.first(), Some(&"run_started"));
+    assert_eq!(kinds[1], "images_found");
+    assert_eq!(events[1]["total"], 4);
+    assert_eq!(kinds.iter().filter(|k| **k == "image").count(), 4);
+    let failed: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["event"] == "image" && e["outcome"] == "failed")
+        .collect();
+    assert_eq!(failed.len(), 1);
+    assert_eq!(failed[0]["file"], "S3_bad.tif");
+    assert_eq!(failed[0]["stage"], "read");
+    assert!(failed[0]["error"].as_str().unwrap().contains("S3_bad.tif"));
+    let summary = events.iter().find(|e| e["event"] == "summary").unwrap();
+    assert_eq!(summary["images"], 4);
+    assert_eq!(summary["analysed"], 3);
+    assert_eq!(summary["failed"], 1);
+    assert_eq!(kinds.last(), Some(&"report"));
+    assert_eq!(
+        events[0]["parameter_hash"],
+        json_file(&out.join("S1_a.png.json"))["parameter_hash"]
+    );
+}

@@ -1,5 +1,6 @@
 //! `semvis analyze`: the whole pipeline over folders of micrographs (see `semvis::pipeline`).
 
+use crate::log::{LogFormat, ProgressLines, Verbosity};
 use anyhow::Result;
 use semvis::fractal::SeriesKind;
 use semvis::image::CropSpec;
@@ -168,9 +169,11 @@ pub struct Args {
     /// Recompute images even when their result exists for the same parameters.
     #[arg(long)]
     pub force: bool,
-    /// No progress bar and no notes; the summary line only.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// How progress and events go to stderr: text (a bar on a terminal; otherwise one plain
+    /// line per image, at most one a second, with the count, rate and time left) or json (one
+    /// JSON object per line: run_started, image, warning, note, summary; schema 1, see README).
+    #[arg(long, value_enum, default_value_t = LogFormat::Text, value_name = "FORMAT")]
+    pub log_format: LogFormat,
 }
 
 /// The command-line flag of an [`AnalyzeOptions`] field.
@@ -369,12 +372,35 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
             Some((manifest, shard))
         }
     };
-    let show_bar = !args.quiet && std::io::stderr().is_terminal();
+    let verbosity = crate::log::verbosity();
+    let quiet = verbosity == Verbosity::Quiet;
+    let json = args.log_format == LogFormat::Json;
+    // A bar on a terminal; plain lines for a log file (or every image with --verbose).
+    let show_bar =
+        !json && !quiet && verbosity < Verbosity::Verbose && std::io::stderr().is_terminal();
+    let every = if verbosity == Verbosity::Verbose {
+        std::time::Duration::ZERO
+    } else {
+        std::time::Duration::from_secs(1)
+    };
     let bar: Mutex<Option<indicatif::ProgressBar>> = Mutex::new(None);
-    let progress = |p: Progress| {
-        let mut guard = bar.lock().expect("progress lock");
-        match p {
-            Progress::Started { total } if show_bar => {
+    let lines: Mutex<Option<ProgressLines>> = Mutex::new(None);
+    if json {
+        crate::log::json_event(
+            "run_started",
+            serde_json::json!({
+                "semvis_version": semvis::VERSION,
+                "out": args.out.display().to_string(),
+                "protocol": options.protocol(),
+                "parameter_hash": semvis::pipeline::parameter_hash(&options),
+            }),
+        );
+    }
+    let progress = |p: Progress| match p {
+        Progress::Started { total } => {
+            if json {
+                crate::log::json_event("images_found", serde_json::json!({ "total": total }));
+            } else if show_bar {
                 let b = indicatif::ProgressBar::new(total as u64);
                 b.set_style(
                     indicatif::ProgressStyle::with_template(
@@ -383,22 +409,50 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
                     .expect("template")
                     .progress_chars("=> "),
                 );
-                *guard = Some(b);
+                *bar.lock().expect("progress lock") = Some(b);
+            } else if !quiet {
+                *lines.lock().expect("progress lock") = Some(ProgressLines::new(total, every));
             }
-            Progress::Finished { name, outcome } => {
-                if let Some(b) = guard.as_ref() {
-                    b.inc(1);
-                    b.set_message(name.clone());
-                    if let Outcome::Failed(e) = &outcome {
-                        b.println(format!("failed: {name}: {e}"));
+        }
+        Progress::Finished { name, outcome } => {
+            if json {
+                let (kind, stage, error) = match &outcome {
+                    Outcome::Done => ("done", None, None),
+                    Outcome::Recomputed => ("recomputed", None, None),
+                    Outcome::UpToDate => ("reused", None, None),
+                    Outcome::Failed(e) => {
+                        ("failed", Some(e.stage.as_str()), Some(e.message.as_str()))
                     }
-                } else if !args.quiet {
-                    if let Outcome::Failed(e) = &outcome {
-                        eprintln!("failed: {name}: {e}");
-                    }
+                    Outcome::NotAnImage => ("not_an_image", None, None),
+                };
+                crate::log::json_event(
+                    "image",
+                    serde_json::json!({
+                        "file": name, "outcome": kind, "stage": stage, "error": error,
+                    }),
+                );
+                return;
+            }
+            let failed = match &outcome {
+                Outcome::Failed(e) => Some(format!("failed: {name}: {e}")),
+                _ => None,
+            };
+            if let Some(b) = bar.lock().expect("progress lock").as_ref() {
+                b.inc(1);
+                b.set_message(name.clone());
+                if let Some(f) = failed {
+                    b.println(f);
+                }
+                return;
+            }
+            if let Some(f) = &failed {
+                eprintln!("{f}");
+            }
+            if let Some(l) = lines.lock().expect("progress lock").as_mut() {
+                if let Some(line) = l.advance(&name) {
+                    eprintln!("{line}");
                 }
             }
-            _ => {}
         }
     };
     let result = match &sharded {
@@ -430,12 +484,35 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
     if let Some(b) = bar.lock().expect("progress lock").take() {
         b.finish_and_clear();
     }
-    if !args.quiet {
+    if json {
+        for n in &summary.notes {
+            crate::log::json_event("note", serde_json::json!({ "message": n }));
+        }
+        for w in &summary.warnings {
+            crate::log::json_event("warning", serde_json::json!({ "message": w }));
+        }
+        crate::log::json_event(
+            "summary",
+            serde_json::json!({
+                "images": summary.images,
+                "analysed": summary.done,
+                "recomputed": summary.recomputed,
+                "reused": summary.up_to_date,
+                "failed": summary.failed,
+                "not_images": summary.not_images,
+                "skipped": summary.skipped,
+                "elapsed_s": summary.elapsed_s,
+                "features_csv": summary.features_csv.display().to_string(),
+                "errors_csv": summary.errors_csv.display().to_string(),
+            }),
+        );
+    }
+    if !quiet && !json {
         for n in &summary.notes {
             eprintln!("note: {n}");
         }
     }
-    for w in &summary.warnings {
+    for w in summary.warnings.iter().filter(|_| !json) {
         eprintln!("semvis analyze: warning: {w}");
     }
     let recomputed = if summary.recomputed > 0 {
@@ -454,20 +531,26 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
     } else {
         String::new()
     };
-    eprintln!(
-        "semvis analyze: {} micrographs: {} analysed{recomputed}, {} up to date, {} failed; {} other files skipped{skipped}; {:.1} s. Results: {}, {}",
-        summary.images,
-        summary.done,
-        summary.up_to_date,
-        summary.failed,
-        summary.not_images,
-        summary.elapsed_s,
-        summary.features_csv.display(),
-        summary.errors_csv.display()
-    );
+    if !json {
+        eprintln!(
+            "semvis analyze: {} micrographs: {} analysed{recomputed}, {} up to date, {} failed; {} other files skipped{skipped}; {:.1} s. Results: {}, {}",
+            summary.images,
+            summary.done,
+            summary.up_to_date,
+            summary.failed,
+            summary.not_images,
+            summary.elapsed_s,
+            summary.features_csv.display(),
+            summary.errors_csv.display()
+        );
+    }
     if args.report {
         let page = args.out.join("report.html");
         match semvis::report::write_report(&args.out, &page, &Default::default()) {
+            Ok(r) if json => crate::log::json_event(
+                "report",
+                serde_json::json!({ "path": r.path.display().to_string(), "bytes": r.bytes }),
+            ),
             Ok(r) => eprintln!(
                 "semvis analyze: report {} ({:.0} kB)",
                 r.path.display(),
@@ -479,9 +562,14 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
             }
         }
     }
-    Ok(if summary.failed > 0 {
+    Ok(exit_code(summary.failed))
+}
+
+/// 2 when some images failed, else 0.
+fn exit_code(failed: usize) -> ExitCode {
+    if failed > 0 {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
-    })
+    }
 }

@@ -71,7 +71,7 @@ pub fn read_table(
         Table::from_bytes_as(path, &bytes, dialect)?
     };
     if let Some(note) = table.dialect_note() {
-        eprintln!("semvis: note: {note}");
+        crate::log::note(note);
     }
     Ok(table)
 }
