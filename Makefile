@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build install test test-python demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
+.PHONY: all bootstrap build install test test-python wheel demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
 
 all: build
 
@@ -50,11 +50,22 @@ test: build
 # The Python package (python/, PyO3 + maturin) in its own virtual environment under target/: the
 # README's pip command, then its pytest suite (each function against the CLI on the same inputs)
 # and the worked example. maturin runs cargo, so cargo's folder goes on PATH.
+# The package is the wheel of `make wheel`, installed into a fresh venv with no cargo on PATH (as
+# a user without Rust installs it); the tests then put cargo's folder back for the CLI they compare with.
 PYVENV := target/pyvenv
-test-python: build
-	test -x $(PYVENV)/bin/python || $(PYTHON) -m venv $(PYVENV)
-	PATH="$(dir $(CARGO)):$$PATH" $(PYVENV)/bin/pip install -q ./python pytest networkx matplotlib
+test-python: build wheel
+	rm -rf $(PYVENV) && $(PYTHON) -m venv $(PYVENV)
+	env PATH=/usr/local/bin:/usr/bin:/bin $(PYVENV)/bin/pip install -q $(WHEEL_DIR)/semvis-*-abi3-*.whl pytest networkx matplotlib
 	$(PYVENV)/bin/python -m pytest -q python/tests
+
+# One abi3 wheel of the Python package (CPython >= 3.9, every version), built by maturin from its
+# own venv into target/wheels/: `pip install target/wheels/semvis-*.whl` needs no Rust.
+WHEEL_DIR := target/wheels
+BUILDVENV := target/buildvenv
+wheel:
+	test -x $(BUILDVENV)/bin/maturin || ($(PYTHON) -m venv $(BUILDVENV) && $(BUILDVENV)/bin/pip install -q "maturin>=1.8,<2")
+	rm -f $(WHEEL_DIR)/semvis-*.whl
+	PATH="$(dir $(CARGO)):$$PATH" $(BUILDVENV)/bin/maturin build --release --strip -m python/Cargo.toml --out $(WHEEL_DIR)
 
 # The main job: synthetic micrographs with databars -> `semvis analyze` with figures; models
 # trained on the article's Table 3, their predictions; and predictions from the images' features.

@@ -355,6 +355,14 @@ def test_the_extension_does_not_link_libtorch():
     assert "libtorch" not in ldd and "libc10" not in ldd, ldd
 
 
+def test_the_package_is_the_installed_abi3_wheel():
+    # `make test-python` installs the wheel of `make wheel`, not the source tree: the extension
+    # is built for the stable ABI (one file for every CPython >= 3.9) and sits in site-packages.
+    native = Path(semvis._native.__file__)
+    assert native.name.endswith(".abi3.so"), native
+    assert "site-packages" in native.parts, native
+
+
 def test_version_matches_the_crates():
     manifest = (ROOT / "Cargo.toml").read_text()
     line = next(l for l in manifest.splitlines() if l.startswith("version = "))
