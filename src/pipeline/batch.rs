@@ -10,7 +10,7 @@ use super::record::{
     stage_versions, ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS,
     GROUP_COLUMNS,
 };
-use super::stages::{analyze_bytes, OutputPlace};
+use super::stages::{analyze_bytes_reusing, OutputPlace};
 use semvis_stats::protocol::{sidecar_path, Protocol};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -623,6 +623,9 @@ fn run_one(
         }
     }
     let mut recomputed = false;
+    // A result of this input by this build with the same options but other stages: what it ran
+    // is taken rather than run again (stage results are reused per stage).
+    let mut earlier: Option<super::record::ImageResult> = None;
     if !force {
         if let Some(old) = read_record(&json_path) {
             let promised = t.expected.as_ref().is_none_or(|e| *e == input);
@@ -635,6 +638,14 @@ fn run_one(
                         None => Outcome::UpToDate,
                     });
                 }
+            } else if old.input == input && promised && written_by_this_build(&old) {
+                let other_stages = AnalyzeOptions {
+                    stages: options.stages,
+                    ..old.parameters.clone()
+                };
+                if other_stages == *options {
+                    earlier = old.result;
+                }
             }
         }
     }
@@ -643,7 +654,9 @@ fn run_one(
         dir: out_dir,
         stem: &stem,
     };
-    let result = bytes.and_then(|b| analyze_bytes(&f.path, &b, &f.name, Some(place), options));
+    let result = bytes.and_then(|b| {
+        analyze_bytes_reusing(&f.path, &b, &f.name, Some(place), options, earlier.as_ref())
+    });
     if let Err(e) = &result {
         if e.storage_full {
             return Err(BatchError::StorageFull {

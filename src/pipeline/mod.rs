@@ -106,7 +106,7 @@ pub use manifest::{Manifest, ManifestEntry, ManifestError, ShardSpec};
 pub use merge::{merge_results, MergeError, MergeProblem, MergeSummary};
 pub use options::{
     image_seed, min_area_value, parameter_hash, AnalyzeOptions, MaxWindow, OptionError,
-    OptionsFormat, ProtocolError, ProtocolFile, OPTION_NAMES, PRESETS,
+    OptionsFormat, ProtocolError, ProtocolFile, StageSet, OPTION_NAMES, PRESETS,
 };
 pub use particles::{particle_rows, particles_csv, PARTICLE_COLUMNS};
 pub use predict::{predictions_csv, PREDICTION_COLUMNS};

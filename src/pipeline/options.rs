@@ -79,6 +79,127 @@ pub struct AnalyzeOptions {
     /// Separate touching phase particles (`none`, `watershed`). Default none.
     #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
     pub split: Split,
+    /// The stages to run (`read,phase,network,measures,fractal,figures`); the others' columns
+    /// stay empty. Default all (not written into the JSON then, so earlier results keep their
+    /// hash).
+    #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
+    pub stages: StageSet,
+}
+
+/// A set of the per-image stages of `analyze --stages`: read (always), phase (area fraction,
+/// point count, particles), network (the visibility network and its graph measures), measures
+/// (the extreme number, with the network), fractal (Hurst exponents, box counting) and figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StageSet(u8);
+
+impl StageSet {
+    /// The stages' names, in pipeline order; bit `i` of the set is `NAMES[i]`.
+    pub const NAMES: [&'static str; 6] =
+        ["read", "phase", "network", "measures", "fractal", "figures"];
+
+    /// Every stage.
+    pub const ALL: StageSet = StageSet(0b11_1111);
+
+    /// Whether the set holds the stage `name` (one of [`StageSet::NAMES`]).
+    pub fn has(self, name: &str) -> bool {
+        let i = Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or_else(|| panic!("unknown stage {name}"));
+        self.0 & (1 << i) != 0
+    }
+
+    /// Whether every stage of `self` is in `other`.
+    pub fn is_subset(self, other: StageSet) -> bool {
+        self.0 & !other.0 == 0
+    }
+
+    /// The stages of `self` that need one of `self` missing, with it: measures needs the
+    /// network; figures need the network, the fractal stage and the phase.
+    pub fn missing_needs(self) -> Vec<(&'static str, &'static str)> {
+        let mut missing = Vec::new();
+        let needs: [(&str, &[&str]); 2] = [
+            ("measures", &["network"]),
+            ("figures", &["network", "fractal", "phase"]),
+        ];
+        for (stage, wants) in needs {
+            if self.has(stage) {
+                missing.extend(wants.iter().filter(|w| !self.has(w)).map(|w| (stage, *w)));
+            }
+        }
+        missing
+    }
+}
+
+impl StageSet {
+    /// Read and the stages that ran (figures counted as run: they add files, not columns).
+    pub fn of(phase: bool, network: bool, measures: bool, fractal: bool) -> Self {
+        let bit = |on: bool, i: u8| if on { 1u8 << i } else { 0 };
+        StageSet(1 | bit(phase, 1) | bit(network, 2) | bit(measures, 3) | bit(fractal, 4) | 1 << 5)
+    }
+
+    /// Whether this is every stage.
+    pub fn is_all(&self) -> bool {
+        *self == StageSet::ALL
+    }
+}
+
+impl serde::Serialize for StageSet {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for StageSet {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+impl Default for StageSet {
+    fn default() -> Self {
+        StageSet::ALL
+    }
+}
+
+impl std::fmt::Display for StageSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if *self == StageSet::ALL {
+            return f.write_str("all");
+        }
+        let names: Vec<&str> = Self::NAMES
+            .iter()
+            .filter(|n| self.has(n))
+            .copied()
+            .collect();
+        f.write_str(&names.join(","))
+    }
+}
+
+impl std::str::FromStr for StageSet {
+    type Err = String;
+
+    /// Parses `all` or a comma-separated list of [`StageSet::NAMES`] (any order; read is always
+    /// included).
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim() == "all" {
+            return Ok(StageSet::ALL);
+        }
+        let mut bits = 1u8; // read
+        for name in s.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            match Self::NAMES.iter().position(|n| *n == name) {
+                Some(i) => bits |= 1 << i,
+                None => {
+                    return Err(format!(
+                        "{name:?}: unknown stage (the stages are {})",
+                        Self::NAMES.join(", ")
+                    ))
+                }
+            }
+        }
+        Ok(StageSet(bits))
+    }
 }
 
 /// Whether `v` is its type's default (an option left out of the JSON).
@@ -166,6 +287,7 @@ impl Default for AnalyzeOptions {
             fill_holes: false,
             min_area: MinArea::Px(0),
             split: Split::None,
+            stages: StageSet::ALL,
         }
     }
 }
@@ -258,7 +380,7 @@ impl AnalyzeOptions {
 
 /// The options' names, as in the result JSON and [`AnalyzeOptions::layered`] (the command
 /// line's flags with `_` for `-`; `pixel_size_m` is `--pixel-size`, `hurst_as` is `--as`).
-pub const OPTION_NAMES: [&str; 21] = [
+pub const OPTION_NAMES: [&str; 22] = [
     "nodes",
     "resample",
     "crop",
@@ -280,6 +402,7 @@ pub const OPTION_NAMES: [&str; 21] = [
     "fill_holes",
     "min_area",
     "split",
+    "stages",
 ];
 
 impl AnalyzeOptions {
@@ -290,13 +413,14 @@ impl AnalyzeOptions {
         let Value::Object(mut m) = serde_json::to_value(self).expect("options serialise") else {
             unreachable!("options serialise to an object")
         };
-        let fill: [(&str, Value); 6] = [
+        let fill: [(&str, Value); 7] = [
             ("hurst_max_window", self.hurst_max_window.to_string().into()),
             ("background", self.background.to_string().into()),
             ("denoise", self.denoise.to_string().into()),
             ("fill_holes", self.fill_holes.into()),
             ("min_area", min_area_json::value(&self.min_area)),
             ("split", self.split.to_string().into()),
+            ("stages", self.stages.to_string().into()),
         ];
         for (k, v) in fill {
             m.entry(k).or_insert(v);
@@ -410,6 +534,13 @@ impl AnalyzeOptions {
             if !t.is_finite() {
                 return bad("threshold", t.to_string(), "not a finite grey level".into());
             }
+        }
+        if let Some((stage, need)) = self.stages.missing_needs().first() {
+            return bad(
+                "stages",
+                self.stages.to_string(),
+                format!("{stage} needs the {need} stage"),
+            );
         }
         if self.figure_lattice < 2 {
             return bad(
@@ -889,5 +1020,36 @@ impl AnalyzeOptions {
                 Ok(text)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod stage_set_tests {
+    use super::StageSet;
+
+    #[test]
+    fn stage_lists_parse_in_any_order_and_print_in_pipeline_order() {
+        let s: StageSet = "fractal, phase".parse().unwrap();
+        assert_eq!(s.to_string(), "read,phase,fractal");
+        assert!(s.has("read") && s.has("phase") && s.has("fractal"));
+        assert!(!s.has("network") && !s.has("figures"));
+        assert_eq!("all".parse::<StageSet>().unwrap(), StageSet::ALL);
+        let every = "read,phase,network,measures,fractal,figures";
+        assert_eq!(every.parse::<StageSet>().unwrap(), StageSet::ALL);
+        assert_eq!(StageSet::ALL.to_string(), "all");
+        assert!(s.is_subset(StageSet::ALL) && !StageSet::ALL.is_subset(s));
+        assert!("read,mesh".parse::<StageSet>().is_err());
+    }
+
+    #[test]
+    fn a_stage_needs_what_it_draws_on() {
+        let needs = |t: &str| t.parse::<StageSet>().unwrap().missing_needs();
+        assert_eq!(needs("measures"), [("measures", "network")]);
+        assert_eq!(
+            needs("figures,phase"),
+            [("figures", "network"), ("figures", "fractal")]
+        );
+        assert!(needs("network,measures").is_empty());
+        assert!(StageSet::ALL.missing_needs().is_empty());
     }
 }

@@ -1,6 +1,6 @@
 //! What the pipeline writes per image: the result JSON's parts and the features.csv row.
 
-use super::options::AnalyzeOptions;
+use super::options::{AnalyzeOptions, StageSet};
 use semvis_fractal::LogLogFit;
 use semvis_image::HeightField;
 use semvis_measures::phase::PhaseReport;
@@ -340,6 +340,25 @@ pub struct Features {
     /// Their mean area, µm² (empty when uncalibrated or none).
     #[serde(default)]
     pub mean_particle_area_um2: Option<f64>,
+    /// The stages whose columns these are (`analyze --stages`; all when absent).
+    #[serde(default, skip_serializing_if = "StageSet::is_all")]
+    pub ran: StageSet,
+}
+
+/// The stage (of [`StageSet::NAMES`]) that computes a column of [`FEATURE_COLUMNS`]; `None` for
+/// the read stage's (file, size, pixel size).
+pub fn column_stage(column: &str) -> Option<&'static str> {
+    Some(match column {
+        "file" | "width" | "height" | "pixel_size_m" => return None,
+        "extreme_number" | "extrema_maxima" | "extrema_minima" => "measures",
+        "hurst_rs" | "hurst_dfa" | "hurst_variogram" | "d3" | "d2_box" | "d_dbc" => "fractal",
+        "area_fraction"
+        | "point_fraction"
+        | "particle_count"
+        | "particles_per_um2"
+        | "mean_particle_area_um2" => "phase",
+        _ => "network",
+    })
 }
 
 /// The columns of `features.csv`, in order: `file`, then the fields of [`Features`] (a test ties
@@ -417,25 +436,51 @@ pub const ARTICLE_COLUMNS: [(&str, &str); 3] = [
 ];
 
 impl Features {
-    /// The cells of [`ARTICLE_COLUMNS`], in order.
+    /// The cells of [`ARTICLE_COLUMNS`], in order (empty for stages that did not run).
     pub fn article_cells(&self) -> Vec<String> {
+        let fractal = self.ran.has("fractal");
         vec![
-            self.d2_box.to_string(),
-            self.d3.to_string(),
-            self.density.map(|d| d.to_string()).unwrap_or_default(),
+            if fractal {
+                self.d2_box.to_string()
+            } else {
+                String::new()
+            },
+            if fractal {
+                self.d3.to_string()
+            } else {
+                String::new()
+            },
+            self.density
+                .filter(|_| self.ran.has("network"))
+                .map(|d| d.to_string())
+                .unwrap_or_default(),
         ]
     }
 
-    /// Gathers the row from the record's parts.
+    /// Gathers the row from the record's parts; a stage that did not run (`None`) leaves its
+    /// columns empty in [`Features::cells`] (its numbers are 0 in the JSON, and `ran` says so).
     pub fn new(
         image: &ImageInfo,
-        network: &NetworkInfo,
-        extrema: ExtremeNumber,
-        fractal: &FractalInfo,
-        phase: &PhaseReport,
+        network: Option<&NetworkInfo>,
+        extrema: Option<ExtremeNumber>,
+        fractal: Option<&FractalInfo>,
+        phase: Option<&PhaseReport>,
     ) -> Self {
-        let m = &network.measures;
-        let triads = |t: &str| network.triad_census.get(t).copied().unwrap_or(0);
+        let ran = StageSet::of(
+            phase.is_some(),
+            network.is_some(),
+            extrema.is_some(),
+            fractal.is_some(),
+        );
+        let m = network.map(|n| n.measures.clone()).unwrap_or_default();
+        let triads = |t: &str| {
+            network
+                .and_then(|n| n.triad_census.get(t).copied())
+                .unwrap_or(0)
+        };
+        let extrema = extrema.unwrap_or_default();
+        let f = |get: fn(&FractalInfo) -> f64| fractal.map_or(0.0, get);
+        let p = |get: fn(&PhaseReport) -> f64| phase.map_or(0.0, get);
         Features {
             width: image.width,
             height: image.height,
@@ -455,23 +500,34 @@ impl Features {
             global_clustering: m.global_clustering,
             mean_local_clustering: m.mean_local_clustering,
             components: m.components,
-            hurst_rs: fractal.hurst_rs,
-            hurst_dfa: fractal.hurst_dfa,
-            hurst_variogram: fractal.hurst_variogram,
-            d3: fractal.d3,
-            d2_box: fractal.d2_box,
-            d_dbc: fractal.d_dbc,
-            area_fraction: phase.area_fraction,
-            point_fraction: phase.point_fraction,
-            particle_count: phase.particles.count,
-            particles_per_um2: phase.particles.per_um2,
-            mean_particle_area_um2: phase.particles.mean_area_um2,
+            hurst_rs: f(|x| x.hurst_rs),
+            hurst_dfa: f(|x| x.hurst_dfa),
+            hurst_variogram: f(|x| x.hurst_variogram),
+            d3: f(|x| x.d3),
+            d2_box: f(|x| x.d2_box),
+            d_dbc: fractal.and_then(|x| x.d_dbc),
+            area_fraction: p(|x| x.area_fraction),
+            point_fraction: p(|x| x.point_fraction),
+            particle_count: phase.map_or(0, |x| x.particles.count),
+            particles_per_um2: phase.and_then(|x| x.particles.per_um2),
+            mean_particle_area_um2: phase.and_then(|x| x.particles.mean_area_um2),
+            ran,
         }
     }
 
-    /// The CSV cells after `file`, in [`FEATURE_COLUMNS`] order (empty for missing values;
-    /// numbers in Rust's shortest round-trip form).
+    /// The CSV cells after `file`, in [`FEATURE_COLUMNS`] order (empty for missing values and
+    /// for the columns of stages that did not run; numbers in Rust's shortest round-trip form).
     pub fn cells(&self) -> Vec<String> {
+        let mut cells = self.all_cells();
+        for (cell, column) in cells.iter_mut().zip(&FEATURE_COLUMNS[1..]) {
+            if column_stage(column).is_some_and(|stage| !self.ran.has(stage)) {
+                cell.clear();
+            }
+        }
+        cells
+    }
+
+    fn all_cells(&self) -> Vec<String> {
         fn opt(v: Option<f64>) -> String {
             v.map(|x| x.to_string()).unwrap_or_default()
         }
@@ -516,10 +572,10 @@ pub struct ImageResult {
     pub image_seed: u64,
     /// Calibration, crop and heights.
     pub image: ImageInfo,
-    /// The network and its measures.
-    pub network: NetworkInfo,
-    /// Hurst exponents and box counting.
-    pub fractal: FractalInfo,
+    /// The network and its measures (`None` when the network stage did not run).
+    pub network: Option<NetworkInfo>,
+    /// Hurst exponents and box counting (`None` when the fractal stage did not run).
+    pub fractal: Option<FractalInfo>,
     /// The features.csv row.
     pub features: Features,
     /// Area fraction, E562 point count and particles (absent in results of earlier versions).
@@ -535,6 +591,10 @@ pub struct ImageResult {
     pub particles_file: Option<String>,
     /// Seconds per stage.
     pub timings: Timings,
+    /// The stages taken from an earlier result of the same image and options (a run with more
+    /// `--stages` reuses what a run with fewer did), by name.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reused_stages: Vec<String>,
 }
 
 /// Size and SHA-256 of an input file: what a later run compares to decide whether to reuse.
@@ -645,6 +705,7 @@ mod tests {
             particle_count: 14,
             particles_per_um2: Some(0.0625),
             mean_particle_area_um2: None,
+            ran: StageSet::ALL,
         }
     }
 

@@ -66,9 +66,25 @@ pub fn analyze_bytes(
     out: Option<OutputPlace>,
     options: &AnalyzeOptions,
 ) -> Result<ImageResult, StageError> {
+    analyze_bytes_reusing(path, bytes, name, out, options, None)
+}
+
+/// [`analyze_bytes`], taking from `previous` (the result of the same input and options but for
+/// `stages`, by this build) the stages it ran instead of running them again; the result lists
+/// them in `reused_stages`.
+pub fn analyze_bytes_reusing(
+    path: &Path,
+    bytes: &[u8],
+    name: &str,
+    out: Option<OutputPlace>,
+    options: &AnalyzeOptions,
+    previous: Option<&ImageResult>,
+) -> Result<ImageResult, StageError> {
     // A panic in a stage (a bug) fails this image at that stage; the batch goes on.
     let stage = Cell::new(Stage::Read);
-    let run = std::panic::AssertUnwindSafe(|| run_stages(path, bytes, name, out, options, &stage));
+    let run = std::panic::AssertUnwindSafe(|| {
+        run_stages(path, bytes, name, out, options, previous, &stage)
+    });
     match std::panic::catch_unwind(run) {
         Ok(r) => r,
         Err(payload) => {
@@ -92,11 +108,14 @@ fn run_stages(
     name: &str,
     out: Option<OutputPlace>,
     options: &AnalyzeOptions,
+    previous: Option<&ImageResult>,
     stage: &Cell<Stage>,
 ) -> Result<ImageResult, StageError> {
     let t_all = Instant::now();
     let seed = image_seed(options.seed, name);
     let mut timings = Timings::default();
+    let stages = options.stages;
+    let mut reused: Vec<String> = Vec::new();
     // Each stage's errors carry its name.
     let at = |s: Stage| move |e: String| StageError::new(s, path, e);
 
@@ -106,9 +125,21 @@ fn run_stages(
     let mut image = ImageInfo::from(&field);
     timings.read_s = t.elapsed().as_secs_f64();
 
+    // The figures draw the network itself, which a result file does not hold: with them the
+    // network is built again.
+    let figures = stages.has("figures") && options.figures && out.is_some();
+    let earlier_network = previous.filter(|_| !figures).and_then(|p| {
+        p.network
+            .clone()
+            .zip(p.features.ran.has("measures").then_some(p))
+    });
     stage.set(Stage::Network);
     let t = Instant::now();
-    let net = network_stage(&field, options, seed).map_err(at(Stage::Network))?;
+    let net = if stages.has("network") && earlier_network.is_none() {
+        Some(network_stage(&field, options, seed).map_err(at(Stage::Network))?)
+    } else {
+        None
+    };
     timings.network_s = t.elapsed().as_secs_f64();
 
     // The floating-point stages run on one thread, so their sums do not depend on --jobs.
@@ -119,64 +150,126 @@ fn run_stages(
 
     stage.set(Stage::Measures);
     let t = Instant::now();
-    let (network, extrema) = single.install(|| measures_stage(&field, &net, options));
+    let (network, extrema) = match (&net, earlier_network) {
+        (Some(net), _) => {
+            let (n, e) = single.install(|| measures_stage(&field, net, options));
+            (Some(n), Some(e))
+        }
+        (None, Some((network, p))) if stages.has("network") => {
+            reused.extend(["network".to_string(), "measures".to_string()]);
+            let e = ExtremeNumber {
+                total: p.features.extreme_number,
+                maxima: p.features.extrema_maxima,
+                minima: p.features.extrema_minima,
+            };
+            (Some(network), Some(e))
+        }
+        _ => (None, None),
+    };
     timings.measures_s = t.elapsed().as_secs_f64();
 
     stage.set(Stage::Fractal);
     let t = Instant::now();
-    let fractal = single
-        .install(|| fractal_stage(&field, options, &mut image.warnings))
-        .map_err(at(Stage::Fractal))?;
+    let earlier_fractal = previous.and_then(|p| p.fractal.clone());
+    let fractal = if !stages.has("fractal") {
+        None
+    } else if let (Some(f), Some(p)) = (earlier_fractal, previous) {
+        reused.push("fractal".into());
+        // Its warnings: the earlier ones that neither the read stage (run again) nor the phase
+        // raised.
+        let phase_warnings = p
+            .phase
+            .as_ref()
+            .map(|ph| ph.warnings.clone())
+            .unwrap_or_default();
+        let mine: Vec<String> = p
+            .image
+            .warnings
+            .iter()
+            .filter(|w| !image.warnings.contains(w) && !phase_warnings.contains(w))
+            .cloned()
+            .collect();
+        image.warnings.extend(mine);
+        Some(f)
+    } else {
+        Some(
+            single
+                .install(|| fractal_stage(&field, options, &mut image.warnings))
+                .map_err(at(Stage::Fractal))?,
+        )
+    };
     timings.fractal_s = t.elapsed().as_secs_f64();
 
     // After the fractal stage, which names a blank (constant) image first; its time counts to the
     // measures.
     stage.set(Stage::Measures);
     let t = Instant::now();
-    let (phase, phase_particles) =
-        phase_stage(&field, options, fractal.box_threshold, out.is_some())
+    let earlier_phase = previous
+        .filter(|p| p.features.ran.has("phase") && (!figures || p.particles_file.is_some()))
+        .and_then(|p| p.phase.clone().map(|ph| (ph, p.particles_file.clone())));
+    let (phase, phase_particles, earlier_particles) = if !stages.has("phase") {
+        (None, None, None)
+    } else if let Some((phase, file)) = earlier_phase.filter(|_| !figures) {
+        reused.push("phase".into());
+        image.warnings.extend(phase.warnings.iter().cloned());
+        (Some(phase), None, file)
+    } else {
+        // Without the fractal stage, Otsu's threshold of the phase's own (the box counting's
+        // is the same histogram's).
+        let box_threshold = fractal.as_ref().and_then(|f| f.box_threshold);
+        let (phase, table) = phase_stage(&field, options, box_threshold, out.is_some())
             .map_err(at(Stage::Measures))?;
-    image.warnings.extend(phase.warnings.iter().cloned());
+        image.warnings.extend(phase.warnings.iter().cloned());
+        (Some(phase), table, None)
+    };
     timings.measures_s += t.elapsed().as_secs_f64();
 
     stage.set(Stage::Figures);
     let t = Instant::now();
-    let (figure_files, edge_list, particles_file) = match (out, &phase_particles) {
-        (Some(place), Some(table)) => {
-            // The particles as counted, for the table and the overlay.
-            let file_name = format!("{}.particles.csv", place.stem);
-            let file = place.dir.join(&file_name);
-            let rows = super::particles::particle_rows(name, field.pixel_size_m, &table.particles);
-            crate::output::write_atomic(&file, &super::particles::particles_csv(&rows))
-                .map_err(|e| StageError::write(&file, &e))?;
-            let (figures, edges) = figures_stage(
+    let mut particles_file = earlier_particles;
+    let (mut figure_files, mut edge_list) = (Vec::new(), None);
+    if let (Some(place), Some(table)) = (out, &phase_particles) {
+        // The particles as counted, for the table and the overlay.
+        let file_name = format!("{}.particles.csv", place.stem);
+        let file = place.dir.join(&file_name);
+        let rows = super::particles::particle_rows(name, field.pixel_size_m, &table.particles);
+        crate::output::write_atomic(&file, &super::particles::particles_csv(&rows))
+            .map_err(|e| StageError::write(&file, &e))?;
+        particles_file = Some(file_name);
+        if let (true, Some(net), Some(fractal), Some(phase)) = (figures, &net, &fractal, &phase) {
+            (figure_files, edge_list) = figures_stage(
                 path,
                 place,
                 options,
                 seed,
-                &net,
-                &fractal,
-                (&field, &phase, table),
+                net,
+                fractal,
+                (&field, phase, table),
             )?;
-            (figures, edges, Some(file_name))
         }
-        _ => (Vec::new(), None, None),
-    };
+    }
     timings.figures_s = t.elapsed().as_secs_f64();
     timings.total_s = t_all.elapsed().as_secs_f64();
 
-    let features = Features::new(&image, &network, extrema, &fractal, &phase);
+    let features = Features::new(
+        &image,
+        network.as_ref(),
+        extrema,
+        fractal.as_ref(),
+        phase.as_ref(),
+    );
     Ok(ImageResult {
         image_seed: seed,
         image,
         network,
         fractal,
         features,
-        phase: Some(phase),
+        phase,
         figures: figure_files,
         edge_list,
         particles_file,
         timings,
+        reused_stages: reused,
     })
 }
 

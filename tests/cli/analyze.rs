@@ -1281,3 +1281,107 @@ fn json_log_lines_follow_the_schema() {
         json_file(&out.join("S1_a.png.json"))["parameter_hash"]
     );
 }
+
+#[test]
+fn a_phase_only_run_leaves_the_other_columns_empty_and_a_full_run_reuses_its_phase() {
+    let dir = tempdir();
+    let input = dir.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    for f in ["S1_a.png", "S2_a.png"] {
+        std::fs::copy(data("micrographs/fbm_h050_256x192_8bit.png"), input.join(f)).unwrap();
+    }
+    let out = dir.path().join("out");
+    let analyze = |extra: &[&str]| {
+        let mut args = vec![
+            "analyze",
+            s(&input),
+            "--out",
+            s(&out),
+            "--preset",
+            "article",
+            "-q",
+        ];
+        args.extend(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    analyze(&["--stages", "read,phase"]);
+    let (_, rows) = features(&out);
+    let row = &rows["S1_a.png"];
+    for column in [
+        "nodes",
+        "density",
+        "extreme_number",
+        "hurst_rs",
+        "d3",
+        "d2_box",
+    ] {
+        assert_eq!(row[column], "", "{column} of a phase-only run");
+    }
+    for column in ["width", "area_fraction", "point_fraction", "particle_count"] {
+        assert!(!row[column].is_empty(), "{column}");
+    }
+    assert_eq!(row["specimen"], "S1");
+    let phase_only = json_file(&out.join("S1_a.png.json"));
+    assert_eq!(phase_only["parameters"]["stages"], "read,phase");
+    assert_eq!(phase_only["result"]["network"], serde_json::Value::Null);
+    assert_eq!(phase_only["result"]["fractal"], serde_json::Value::Null);
+    let phase = phase_only["result"]["phase"].clone();
+
+    // All stages: another parameter hash, the phase taken from the first run, the rest computed.
+    analyze(&[]);
+    let full = json_file(&out.join("S1_a.png.json"));
+    assert_ne!(full["parameter_hash"], phase_only["parameter_hash"]);
+    assert_eq!(
+        full["result"]["reused_stages"],
+        serde_json::json!(["phase"])
+    );
+    assert_eq!(full["result"]["phase"], phase);
+    let (_, rows) = features(&out);
+    assert!(!rows["S1_a.png"]["density"].is_empty());
+    // ... and equal to a run of all stages from nothing.
+    let fresh = dir.path().join("fresh");
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&fresh),
+        "--preset",
+        "article",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(out.join("features.csv")).unwrap(),
+        std::fs::read(fresh.join("features.csv")).unwrap()
+    );
+    assert_eq!(
+        json_file(&fresh.join("S1_a.png.json"))["parameter_hash"],
+        full["parameter_hash"]
+    );
+    // A set missing what a stage needs is a usage error naming both.
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--stages",
+        "read,measures",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("measures needs the network stage"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "analyze",
+        s(&input),
+        "--out",
+        s(&out),
+        "--stages",
+        "read,meshes",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown stage"), "{}", stderr(&o));
+}

@@ -7,7 +7,7 @@ use semvis::image::CropSpec;
 use semvis::measures::phase::{Background, Denoise, MinArea, Split};
 use semvis::pipeline::{
     analyze_batch, analyze_shard, AnalyzeOptions, BatchError, BatchOptions, Manifest, MaxWindow,
-    OptionError, OptionsFormat, Outcome, Progress, ProtocolFile, ShardSpec, PRESETS,
+    OptionError, OptionsFormat, Outcome, Progress, ProtocolFile, ShardSpec, StageSet, PRESETS,
 };
 use semvis::visibility::nodes::NodeSpec;
 use semvis::visibility::Criterion;
@@ -159,6 +159,13 @@ pub struct Args {
     /// marker-controlled watershed; the area fraction is measured before the cut).
     #[arg(long, default_value_t = AnalyzeOptions::default().split, value_name = "SPEC")]
     pub split: Split,
+    /// The per-image stages to run, comma-separated: read (always), phase, network, measures
+    /// (the extreme number; needs network), fractal, figures (needs network, fractal, phase), or
+    /// all. The others' columns stay empty in features.csv; the set is part of the parameter
+    /// hash, and a later run with more stages takes the stages already done from the result
+    /// files.
+    #[arg(long, default_value_t = AnalyzeOptions::default().stages, value_name = "LIST")]
+    pub stages: StageSet,
     /// How images are grouped into specimens (features.csv's specimen column, specimens.csv, the
     /// report, predict --features): prefix (the file name up to the first _ - . or space),
     /// regex:PATTERN (its named group `specimen`, matched against the name relative to the
@@ -192,7 +199,7 @@ fn usage(e: &OptionError) -> String {
 
 /// The arguments of [`Args`] that are analyze options, with their names in
 /// [`semvis::pipeline::OPTION_NAMES`].
-const OPTION_ARGS: [(&str, &str); 21] = [
+const OPTION_ARGS: [(&str, &str); 22] = [
     ("nodes", "nodes"),
     ("resample", "resample"),
     ("crop", "crop"),
@@ -214,6 +221,7 @@ const OPTION_ARGS: [(&str, &str); 21] = [
     ("fill_holes", "fill_holes"),
     ("min_area", "min_area"),
     ("split", "split"),
+    ("stages", "stages"),
 ];
 
 impl Args {
@@ -269,6 +277,7 @@ impl Args {
             fill_holes: self.fill_holes,
             min_area: self.min_area,
             split: self.split,
+            stages: self.stages,
         }
     }
 }

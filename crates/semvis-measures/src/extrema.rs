@@ -11,7 +11,7 @@ use semvis_image::HeightField;
 use semvis_visibility::nodes::strict_local_extrema;
 
 /// Strict local extrema of a height field, counted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub struct ExtremeNumber {
     /// Strict local maxima (pixels).
     pub maxima: u64,

@@ -76,7 +76,7 @@ pub fn connected_components(g: &Csr) -> Components {
 }
 
 /// Summary measures of an undirected graph.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct GraphMeasures {
     /// Number of nodes n.
     pub nodes: u64,
