@@ -7,7 +7,7 @@ PYTHON ?= python3
 LIBTORCH_STAMP := .libtorch/.complete-2.13.0
 SEMVIS := target/release/semvis
 
-.PHONY: all bootstrap build install test test-python wheel demo check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
+.PHONY: all bootstrap build install test test-python wheel demo docs check clippy fmt bench bench-peers test-slurm test-memory validate fuzz clean
 
 all: build
 
@@ -72,36 +72,45 @@ wheel:
 DEMO := target/demo
 FEATURES3 := x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides
 demo: build
-	$(SEMVIS) summary data/table3.csv
 	rm -rf $(DEMO) && mkdir -p $(DEMO)
-	$(SEMVIS) synth $(DEMO)/micrographs --cols 256 --rows 192
-	@# Two images named for specimens S1 and S2 of Table 3 (file-name prefix rule of the join).
-	cp $(DEMO)/micrographs/fbm_h030_256x192_8bit_zeissbar.tif $(DEMO)/micrographs/S1_a.tif
-	cp $(DEMO)/micrographs/fbm_h070_256x192_16bit_feibar.tif $(DEMO)/micrographs/S2_a.tif
-	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --figures --preset article
+	@# A small lab's carbide micrographs with a known answer: 8 specimens x 3 fields, FEI databar
+	@# and metadata, noise, a mild gradient and vignetting; specimens.csv with the truth.
+	$(SEMVIS) synth $(DEMO) --demo-lab > /dev/null
+	@# One analysis: the article's features and the carbide recipe (data/demo/protocol.toml).
+	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --options data/demo/protocol.toml --figures
+	@# The article's models (Table 3) and their predictions for the demo specimens, flagged where
+	@# they extrapolate.
 	$(SEMVIS) train --csv data/table3.csv --target y_carbide_content --features $(FEATURES3) \
-		--out $(DEMO)/model --figure $(DEMO)/measured_vs_predicted.png
-	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv --out $(DEMO)/predictions_table3.csv
-	$(SEMVIS) predict --model $(DEMO)/model --csv data/table3.csv \
-		--features $(DEMO)/analysis/features.csv --out $(DEMO)/predictions_from_images.csv
-	$(SEMVIS) report $(DEMO)/analysis --model $(DEMO)/model --specimens data/table3.csv \
-		--measured y_carbide_content
+		--out $(DEMO)/model_table3 --figure $(DEMO)/measured_vs_predicted_table3.png > /dev/null
+	$(SEMVIS) predict --model $(DEMO)/model_table3 --csv $(DEMO)/specimens.csv \
+		--features $(DEMO)/analysis/features.csv --out $(DEMO)/predictions_table3_model.csv
+	@# Calibrated on the lab's own specimens: their measured area fraction and process parameters.
+	$(SEMVIS) join --specimens $(DEMO)/specimens.csv --features $(DEMO)/analysis/features.csv \
+		--columns area_fraction --out $(DEMO)/joined.csv
+	$(SEMVIS) train --csv $(DEMO)/joined.csv --target true_carbide_pct \
+		--features x1_temperature_c,x2_speed_mm_s,area_fraction --out $(DEMO)/model_lab \
+		--figure $(DEMO)/measured_vs_predicted_lab.png
+	$(SEMVIS) report $(DEMO)/analysis --model $(DEMO)/model_lab --specimens $(DEMO)/joined.csv \
+		--measured true_carbide_pct
 	@echo
 	@echo "semvis demo outputs, in $(DEMO)/:"
-	@echo "  micrographs/                  synthetic micrographs (8/16-bit and palette TIFF with databars, PNG)"
-	@echo "  analysis/features.csv         one row of features per micrograph (article preset: x3, x4, x5 columns too);"
-	@echo "                                features.csv.protocol.json; errors.csv; <name>.json per image"
-	@echo "  analysis/*.surface.png        height fields as shaded 3D surfaces (Fig. 2)"
-	@echo "  analysis/*.network.png        visibility networks of a 12x12 lattice over the images (Fig. 4)"
-	@echo "  analysis/*.hurst.png          Hurst log-log fits (R/S and DFA)"
-	@echo "  measured_vs_predicted.png     Table 3: measured vs predicted carbide content per model (Fig. 9)"
-	@echo "  model/model.json              the trained models"
-	@echo "  predictions_table3.csv        predictions for the Table 3 specimens"
-	@echo "  predictions_from_images.csv   S1, S2 with x3, x4, x5 from their (synthetic) images; in_domain,"
-	@echo "                                leverage and outside say where they extrapolate the training data"
+	@echo "  micrographs/                  24 synthetic carbide micrographs (8 specimens x 3 fields) with databars"
+	@echo "  specimens.csv, truth.csv      process parameters and true carbide content; per-field truth"
+	@echo "  analysis/features.csv         one row per micrograph (specimen, x3, x4, x5, area_fraction, ...)"
+	@echo "  analysis/specimens.csv        per specimen: mean area fraction, E562 point count and 95 % CI, particles"
+	@echo "  analysis/*.phase.png          each micrograph with the counted particles outlined"
+	@echo "  predictions_table3_model.csv  the article's models on the demo specimens, with domain flags"
+	@echo "  model_lab/, joined.csv        models calibrated on the demo specimens (nested LOO in their output)"
 	@echo "  analysis/report.html          the batch on one self-contained page (open it in a browser)"
 	@echo
-	@cat $(DEMO)/predictions_from_images.csv
+	@echo "Measured (analysis/specimens.csv) against the truth (specimens.csv), carbide area %:"
+	@paste -d, <(cut -d, -f1,5 $(DEMO)/specimens.csv) <(cut -d, -f3 $(DEMO)/analysis/specimens.csv) | \
+		awk -F, 'NR == 1 { print "specimen  true  measured"; next } { printf "%-8s %5.2f %8.2f\n", $$1, $$2, 100 * $$3 }'
+
+# The picture of README.md from the demo: the report's first screen (headless Chromium), into
+# docs/report-summary.png.
+docs: demo
+	bash scripts/docs-screenshots.sh $(DEMO)/analysis/report.html docs
 
 check: bootstrap
 	$(CARGO) fmt --all -- --check

@@ -9,25 +9,6 @@ set -euo pipefail
 semvis=$(realpath "${1:?usage: $0 SEMVIS_BINARY}")
 root=$(cd "$(dirname "$0")/.." && pwd)
 
-browser=""
-for b in chromium chromium-browser google-chrome; do
-  command -v "$b" >/dev/null 2>&1 && { browser=$(command -v "$b"); break; }
-done
-if [ -z "$browser" ]; then
-  if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null; then
-    echo "test-report: installing chromium with apt-get"
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get install -y -q chromium >/dev/null 2>&1 || {
-      apt-get update -q >/dev/null
-      apt-get install -y -q chromium >/dev/null
-    }
-    browser=$(command -v chromium)
-  else
-    echo "test-report: no Chromium and no apt-get as root to install it" >&2
-    exit 1
-  fi
-fi
-
 tmp=$(mktemp -d /tmp/semvis-report.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 # The demo batch: the shipped micrographs, a broken copy and a text file, with figures.
@@ -38,12 +19,8 @@ echo "specimen notes" >"$tmp/in/notes.txt"
 "$semvis" analyze "$tmp/in" --out "$tmp/out" --figures --report --quiet || [ $? -eq 2 ]
 page="$tmp/out/report.html"
 images=$(($(wc -l <"$tmp/out/features.csv") - 1))
-run_browser() {
-  # --no-sandbox: root in a container; a fresh profile per run.
-  timeout 120 "$browser" --headless=new --no-sandbox --disable-gpu --no-first-run \
-    --user-data-dir="$tmp/profile-$1" --enable-logging=stderr --v=0 \
-    --virtual-time-budget=5000 "${@:2}" 2>"$tmp/console-$1.log"
-}
+# shellcheck source=scripts/chromium.sh
+source "$root/scripts/chromium.sh"
 run_browser dom --dump-dom "file://$page#selftest" >"$tmp/dom.html"
 result=$(grep -o '<pre id="selftest-result">[^<]*' "$tmp/dom.html" | sed 's/.*>//' || true)
 echo "test-report: $result"

@@ -12,6 +12,7 @@ pub use semvis_stats as stats;
 pub use semvis_visibility as visibility;
 
 pub mod artefacts;
+pub mod demo;
 pub mod figures;
 pub mod output;
 pub mod pipeline;

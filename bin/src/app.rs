@@ -66,6 +66,8 @@ enum Command {
     Train(cmd::train::Args),
     /// Predict carbide content of new specimens with models saved by `train`.
     Predict(cmd::predict::Args),
+    /// Image features averaged per specimen into a specimen table (for `train` on one's own specimens).
+    Join(cmd::join::Args),
     /// Ground-truth study: synthetic specimens of known carbide content through analyze, join and
     /// train, scored against the truth (`make validate`, docs/validation.md).
     Validate(cmd::validate::Args),
@@ -158,6 +160,7 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::Train(args) => run_models(ModelsCommand::Train(args)),
         Command::Predict(args) => run_models(ModelsCommand::Predict(args)),
+        Command::Join(args) => cmd::join::run(args),
         Command::Validate(args) => run_models(ModelsCommand::Validate(args)),
         Command::Completions(args) => cmd::completions::run(args),
         Command::Man(args) => cmd::completions::man(args),

@@ -783,7 +783,8 @@ pub(crate) fn write_rows(
     let protocol = options.protocol();
     // The article protocol's features also carry the article's column names, so that train
     // and predict read them with no mapping.
-    let article = protocol == "article";
+    let image_protocol = options.image_protocol();
+    let article = image_protocol == "article";
     let mut features = Vec::new();
     let mut errors = Vec::new();
     for row in rows {
@@ -879,6 +880,7 @@ pub(crate) fn write_rows(
         parameter_hash: Some(parameter_hash(options)),
         semvis_version: Some(crate::VERSION.to_string()),
         source: Some("semvis analyze".into()),
+        image_protocol: (image_protocol != protocol).then_some(image_protocol),
         ..Protocol::named(protocol)
     };
     w(&sidecar_path(&fp), sidecar.to_json())?;

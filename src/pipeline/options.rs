@@ -366,6 +366,23 @@ impl AnalyzeOptions {
         format!("custom-{}", &parameter_hash(&measured)[..12])
     }
 
+    /// The protocol of the features other than the phase's (network, measures, fractal; the
+    /// article's x3, x4, x5): [`AnalyzeOptions::protocol`] of these options with the phase's
+    /// filters at their defaults, which change none of those features. `--preset article` with
+    /// the carbide recipe's filters is `custom-...` but of image protocol `article`.
+    pub fn image_protocol(&self) -> String {
+        let d = AnalyzeOptions::default();
+        AnalyzeOptions {
+            background: d.background,
+            denoise: d.denoise,
+            fill_holes: d.fill_holes,
+            min_area: d.min_area,
+            split: d.split,
+            ..self.clone()
+        }
+        .protocol()
+    }
+
     /// These options without the ones that only add output files.
     fn measurement(&self) -> AnalyzeOptions {
         let d = AnalyzeOptions::default();

@@ -1385,3 +1385,119 @@ fn a_phase_only_run_leaves_the_other_columns_empty_and_a_full_run_reuses_its_pha
     assert!(!o.status.success());
     assert!(stderr(&o).contains("unknown stage"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_demo_set_is_measured_within_half_a_point_of_its_truth_without_warnings() {
+    let dir = tempdir();
+    let demo = dir.path().join("demo");
+    let o = run(&["synth", s(&demo), "--demo-lab"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("analysis");
+    let o = run(&[
+        "analyze",
+        s(&demo.join("micrographs")),
+        "--out",
+        s(&out),
+        "--options",
+        s(&root().join("data/demo/protocol.toml")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    // The protocol: the article's features and the carbide recipe for the phase.
+    let sidecar = json_file(&out.join("features.csv.protocol.json"));
+    assert_eq!(sidecar["image_protocol"], "article");
+    let truth: BTreeMap<String, f64> = std::fs::read_to_string(demo.join("specimens.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[0].to_string(), c[4].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(truth.len(), 8);
+    let measured = std::fs::read_to_string(out.join("specimens.csv")).unwrap();
+    let mut seen = 0;
+    for l in measured.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        let (specimen, fields, mean): (&str, usize, f64) =
+            (c[0], c[1].parse().unwrap(), c[2].parse().unwrap());
+        assert_eq!(fields, 3, "{l}");
+        let error = 100.0 * mean - truth[specimen];
+        assert!(error.abs() < 0.5, "{specimen}: {error:+.2} points");
+        seen += 1;
+    }
+    assert_eq!(seen, 8);
+    // The truth of a specimen is the mean of its fields' exact area fractions.
+    let fields = std::fs::read_to_string(demo.join("truth.csv")).unwrap();
+    let l01: Vec<f64> = fields
+        .lines()
+        .filter(|l| l.contains(",L01,"))
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(l01.len(), 3);
+    let mean = 100.0 * l01.iter().sum::<f64>() / 3.0;
+    assert!(
+        (mean - truth["L01"]).abs() < 1e-3,
+        "{mean} vs {}",
+        truth["L01"]
+    );
+}
+
+#[test]
+fn a_model_of_image_features_applies_whatever_phase_recipe_the_batch_used() {
+    let tmp = tempdir();
+    let t = tmp.path();
+    let model = t.join("model");
+    let train = run(&[
+        "train",
+        "--csv",
+        s(&data("table3.csv")),
+        "--target",
+        "y_carbide_content",
+        "--features",
+        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
+        "--cv",
+        "k=2",
+        "--out",
+        s(&model),
+    ]);
+    assert!(train.status.success(), "{}", stderr(&train));
+    let specimens = t.join("specimens.csv");
+    std::fs::write(
+        &specimens,
+        "specimen,x1_temperature_c,x2_speed_mm_s,x6_carbides\nS1,1000,2,85\n",
+    )
+    .unwrap();
+    let features = t.join("features.csv");
+    std::fs::write(
+        &features,
+        "file,d2_box,d3,density\nS1_a.tif,1.90,2.20,0.2\n",
+    )
+    .unwrap();
+    let sidecar = t.join("features.csv.protocol.json");
+    let predict = || {
+        run(&[
+            "predict",
+            "--model",
+            s(&model),
+            "--csv",
+            s(&specimens),
+            "--features",
+            s(&features),
+        ])
+    };
+    // The article's features with another phase recipe: the model (no phase column) applies.
+    std::fs::write(
+        &sidecar,
+        r#"{"protocol": "custom-0123456789ab", "image_protocol": "article"}"#,
+    )
+    .unwrap();
+    let o = predict();
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Features measured another way altogether are refused.
+    std::fs::write(&sidecar, r#"{"protocol": "custom-0123456789ab"}"#).unwrap();
+    let o = predict();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("custom-0123456789ab"), "{}", stderr(&o));
+}

@@ -6,6 +6,7 @@ pub mod correlate;
 pub mod fractal;
 pub mod heightfield;
 pub mod hurst;
+pub mod join;
 pub mod manifest;
 pub mod merge;
 pub mod network;

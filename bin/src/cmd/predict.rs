@@ -46,7 +46,8 @@ pub struct Args {
 
 /// Refuses image features measured by another protocol than the model's training features.
 fn check_protocol(trained: &Trained, features: &std::path::Path, allow: bool) -> Result<()> {
-    let theirs = Protocol::of_table(features)?.map(|p| p.protocol);
+    let sidecar = Protocol::of_table(features)?;
+    let theirs = sidecar.as_ref().map(|p| p.protocol.clone());
     let Some(ours) = &trained.protocol else {
         eprintln!(
             "semvis predict: warning: the model does not record the protocol of its training \
@@ -57,6 +58,24 @@ fn check_protocol(trained: &Trained, features: &std::path::Path, allow: bool) ->
         return Ok(());
     };
     if theirs.as_deref() == Some(ours.as_str()) {
+        return Ok(());
+    }
+    // Another phase recipe changes only the phase's columns: a model that uses none of them
+    // applies when the rest was measured by its protocol.
+    const PHASE_COLUMNS: [&str; 5] = [
+        "area_fraction",
+        "point_fraction",
+        "particle_count",
+        "particles_per_um2",
+        "mean_particle_area_um2",
+    ];
+    let image = sidecar.as_ref().and_then(|p| p.image_protocol.as_deref());
+    if image == Some(ours.as_str())
+        && !trained
+            .features
+            .iter()
+            .any(|f| PHASE_COLUMNS.contains(&f.as_str()))
+    {
         return Ok(());
     }
     let what = format!(

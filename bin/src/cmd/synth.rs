@@ -51,6 +51,13 @@ pub struct Args {
     /// validate`; `semvis validate --artefacts DIR`).
     #[arg(long, conflicts_with = "carbides")]
     pub artefact_set: bool,
+    /// Instead of the fBm demo set: a small lab's carbide micrographs with a known answer (8
+    /// specimens x 3 fields, 768 x 576 pixels of 20 nm, FEI databar and metadata, 8/16-bit,
+    /// noise, a mild gradient and vignetting, some touching particles) in DIR/micrographs, with
+    /// DIR/specimens.csv (process parameters, true carbide content) and DIR/truth.csv (`make
+    /// demo`).
+    #[arg(long, conflicts_with_all = ["carbides", "artefact_set"])]
+    pub demo_lab: bool,
     /// Large particles (60-140 px equivalent diameter) placed among the others.
     #[arg(long, default_value_t = 0, requires = "carbides", value_name = "N")]
     pub large: usize,
@@ -65,6 +72,15 @@ fn share(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
+    if args.demo_lab {
+        let set = semvis::demo::write_demo_lab(&args.dir).map_err(anyhow::Error::msg)?;
+        for f in &set.micrographs {
+            println!("{}", args.dir.join("micrographs").join(f).display());
+        }
+        println!("{}", args.dir.join("specimens.csv").display());
+        println!("{}", args.dir.join("truth.csv").display());
+        return Ok(ExitCode::SUCCESS);
+    }
     if args.artefact_set {
         let written =
             semvis::artefacts::write_artefact_set(&args.dir).map_err(anyhow::Error::msg)?;

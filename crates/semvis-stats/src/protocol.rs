@@ -21,6 +21,12 @@ pub struct Protocol {
     /// Where the numbers come from, in words.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// The protocol of the table's features other than the phase's (the network's and the
+    /// fractal measures, the article's x3, x4, x5), when it differs from `protocol`: the phase's
+    /// filters (background, denoise, ...) do not change them, so a model trained on them
+    /// applies whatever phase recipe the batch used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_protocol: Option<String>,
 }
 
 /// Why a protocol sidecar cannot be read.
@@ -51,6 +57,7 @@ impl Protocol {
             parameter_hash: None,
             semvis_version: None,
             source: None,
+            image_protocol: None,
         }
     }
 
