@@ -17,4 +17,5 @@ mod models;
 mod phase;
 mod report;
 mod shards;
+mod tutorial;
 mod visibility;
