@@ -140,7 +140,12 @@ fn min_max(z: &Array2<f32>) -> (f64, f64) {
 /// 35° elevation: quads drawn back to front (painter's algorithm), coloured by height and shaded
 /// by a Lambertian light. Fields larger than 96 pixels a side are block-averaged first. The
 /// vertical scale is 0.35 of the field's width for the full height range.
-pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), FigureError> {
+pub fn surface_3d(
+    z: &Array2<f32>,
+    extent_m: Option<(f64, f64)>,
+    path: &Path,
+    title: &str,
+) -> Result<(), FigureError> {
     let data_err = |m: &str| FigureError::Data {
         path: path.to_path_buf(),
         message: m.to_string(),
@@ -230,6 +235,65 @@ pub fn surface_3d(z: &Array2<f32>, path: &Path, title: &str) -> Result<(), Figur
                 (oy + k * (vmax - p.1)).round() as i32,
             )
         };
+        // The base of the field (height lo) behind the surface, its two front edges labelled with
+        // the field's width and height, and a height axis at its left corner.
+        let corners: Vec<(i32, i32)> = [(0, 0), (0, cols - 1), (rows - 1, cols - 1), (rows - 1, 0)]
+            .iter()
+            .map(|&(r, c)| {
+                let w = world(r, c);
+                to_px(&project([w[0], w[1], 0.0]))
+            })
+            .collect();
+        let frame = RGBColor(90, 90, 90);
+        let mut ring = corners.clone();
+        ring.push(corners[0]);
+        root.draw(&PathElement::new(ring, frame.stroke_width(1)))
+            .map_err(s)?;
+        let label = |n: usize, metres: Option<f64>| match metres {
+            Some(m) => format!("{} µm", crate::output::fmt_num(m * 1e6)),
+            None => format!("{n} px"),
+        };
+        let (x_label, y_label) = (
+            label(z.ncols(), extent_m.map(|e| e.0)),
+            label(z.nrows(), extent_m.map(|e| e.1)),
+        );
+        let font = ("sans-serif", 15).into_font();
+        // Corner 2 (last row, last column) and 3 (last row, first column) bound the columns' edge;
+        // corners 1 and 2 the rows' edge.
+        let mid = |a: (i32, i32), b: (i32, i32)| ((a.0 + b.0) / 2, (a.1 + b.1) / 2);
+        let (mx, my) = mid(corners[2], corners[3]);
+        root.draw(&Text::new(
+            format!("x: {x_label}"),
+            (mx - 40, my + 14),
+            font.clone(),
+        ))
+        .map_err(s)?;
+        let (mx, my) = mid(corners[1], corners[2]);
+        root.draw(&Text::new(
+            format!("y: {y_label}"),
+            (mx + 8, my + 14),
+            font.clone(),
+        ))
+        .map_err(s)?;
+        let left = *corners.iter().min_by_key(|p| p.0).expect("four corners");
+        let (lr, lc) = [(0, 0), (0, cols - 1), (rows - 1, cols - 1), (rows - 1, 0)]
+            [corners.iter().position(|p| *p == left).expect("found")];
+        let w = world(lr, lc);
+        let top_px = to_px(&project([w[0], w[1], 0.7]));
+        root.draw(&PathElement::new(vec![left, top_px], frame.stroke_width(1)))
+            .map_err(s)?;
+        root.draw(&Text::new(
+            format!("{lo:.1}"),
+            (left.0 - 6, left.1 + 2),
+            font.clone(),
+        ))
+        .map_err(s)?;
+        root.draw(&Text::new(
+            format!("{hi:.1} (height, grey level)"),
+            (top_px.0 - 6, top_px.1 - 18),
+            font,
+        ))
+        .map_err(s)?;
         for (_, pts, colour) in &quads {
             let poly: Vec<(i32, i32)> = pts.iter().map(to_px).collect();
             root.draw(&Polygon::new(poly.clone(), colour.filled()))
@@ -410,13 +474,16 @@ pub fn network_overlay(
     let span = if hi > lo { hi - lo } else { 1.0 };
     let img_w = (cols as f64 * k).ceil() as u32;
     let img_h = (rows as f64 * k).ceil() as u32;
-    let top = 40u32;
+    // Two lines above the field: the title, and the degree scale.
+    let top = 58u32;
     let size = (img_w + 20, img_h + top + 10);
     render_png(path, size, |root| {
         let (ox, oy) = (10.0, top as f64);
         for r in 0..rows {
             for c in 0..cols {
-                let g = (255.0 * (z[[r, c]] as f64 - lo) / span) as u8;
+                // Lightened (the upper half of the grey range), so that nodes and edges stand
+                // out on dark and bright parts alike.
+                let g = (128.0 + 127.0 * (z[[r, c]] as f64 - lo) / span) as u8;
                 let x0 = (ox + c as f64 * k) as i32;
                 let y0 = (oy + r as f64 * k) as i32;
                 let x1 = (ox + (c + 1) as f64 * k) as i32;
@@ -434,7 +501,10 @@ pub fn network_overlay(
                 (oy + (n.0 as f64 + 0.5) * k) as i32,
             )
         };
-        let edge_style = RGBAColor(230, 40, 20, 0.55).stroke_width(1);
+        // Thin edges, the more translucent the more there are, so that a dense network shows
+        // its structure rather than a solid mat; nodes on top, coloured by degree.
+        let alpha = edge_alpha(graph.edge_count() as usize);
+        let edge_style = RGBAColor(230, 40, 20, alpha).stroke_width(1);
         for (u, v) in graph.edges() {
             root.draw(&PathElement::new(
                 vec![at(nodes[u as usize]), at(nodes[v as usize])],
@@ -442,10 +512,41 @@ pub fn network_overlay(
             ))
             .map_err(s)?;
         }
-        for &n in nodes {
-            root.draw(&Circle::new(at(n), 3, RGBColor(255, 200, 0).filled()))
+        let degrees = graph.degrees();
+        let (dmin, dmax) = degrees
+            .iter()
+            .fold((u32::MAX, 0u32), |(a, b), &d| (a.min(d), b.max(d)));
+        let share = |d: u32| {
+            if dmax > dmin {
+                (d - dmin) as f64 / (dmax - dmin) as f64
+            } else {
+                0.5
+            }
+        };
+        for (&n, &d) in nodes.iter().zip(&degrees) {
+            root.draw(&Circle::new(at(n), 4, BLACK.filled()))
+                .map_err(s)?;
+            root.draw(&Circle::new(at(n), 3, viridis(share(d)).filled()))
                 .map_err(s)?;
         }
+        // The degree scale, under the title.
+        let small = ("sans-serif", 14).into_font();
+        root.draw(&Text::new(
+            format!("degree {dmin}"),
+            (10, 34),
+            small.clone(),
+        ))
+        .map_err(s)?;
+        let (lx, ly, lw) = (90, 36, 120);
+        for i in 0..lw {
+            root.draw(&Rectangle::new(
+                [(lx + i, ly), (lx + i + 1, ly + 10)],
+                viridis(i as f64 / (lw - 1) as f64).filled(),
+            ))
+            .map_err(s)?;
+        }
+        root.draw(&Text::new(format!("{dmax}"), (lx + lw + 6, 34), small))
+            .map_err(s)?;
         let bar = pixel_size_m.and_then(|p| {
             let (length_m, label) = scale_bar(p * cols as f64)?;
             Some(((length_m / p * k).round() as i32, label))
@@ -456,12 +557,37 @@ pub fn network_overlay(
         }
         root.draw(&Text::new(
             title.to_string(),
-            (10, 10),
-            ("sans-serif", 20).into_font(),
+            (10, 8),
+            ("sans-serif", 17).into_font(),
         ))
         .map_err(s)?;
         Ok(())
     })
+}
+
+/// The opacity of a network figure's edges: 1 over the edge count's share of 300 edges, within
+/// [0.06, 0.6] (a few dozen edges show solid, thousands as a haze that shows where they run).
+pub fn edge_alpha(edges: usize) -> f64 {
+    (300.0 / edges.max(1) as f64).clamp(0.06, 0.6)
+}
+
+/// The viridis colour map (matplotlib's) at `t` in [0, 1], by linear interpolation between five
+/// of its colours: dark blue-violet (0) to yellow (1), ordered in lightness for any reader.
+pub fn viridis(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+    let x = t * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
 const PALETTE: [RGBColor; 5] = [
@@ -670,6 +796,22 @@ mod tests {
     }
 
     #[test]
+    fn viridis_runs_from_violet_to_yellow_and_edges_fade_with_their_number() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(0.5), RGBColor(33, 145, 140));
+        // Halfway between the first two stops.
+        assert_eq!(viridis(0.125), RGBColor(64, 42, 112));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+        let luma = |c: RGBColor| 0.2126 * c.0 as f64 + 0.7152 * c.1 as f64 + 0.0722 * c.2 as f64;
+        let l: Vec<f64> = (0..=10).map(|i| luma(viridis(i as f64 / 10.0))).collect();
+        assert!(l.windows(2).all(|w| w[1] > w[0]), "lightness rises: {l:?}");
+        assert_eq!(edge_alpha(10), 0.6);
+        assert_eq!(edge_alpha(3000), 0.1);
+        assert_eq!(edge_alpha(1_000_000), 0.06);
+    }
+
+    #[test]
     fn scale_bars_are_round_and_at_most_a_fifth() {
         let (l, s) = scale_bar(2.56e-6).unwrap(); // 256 px of 10 nm
         assert_eq!((l, s.as_str()), (5e-7, "500 nm"));
@@ -688,7 +830,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let z = Array2::from_shape_fn((20, 30), |(r, c)| ((r * 7 + c * 3) % 11) as f32);
         let p = dir.path().join("s.png");
-        surface_3d(&z, &p, "t").unwrap();
+        surface_3d(&z, Some((2e-6, 1.5e-6)), &p, "t").unwrap();
         assert_eq!(png_size(&p), (800, 640));
         let nodes = vec![(0u32, 0u32), (5, 5), (10, 20)];
         let g = Csr::from_edges(3, &[(0, 1), (1, 2)]);
@@ -745,7 +887,7 @@ mod tests {
             Err(FigureError::Data { .. })
         ));
         let flat = Array2::from_elem((1, 5), 1.0f32);
-        assert!(surface_3d(&flat, &p, "t").is_err());
+        assert!(surface_3d(&flat, None, &p, "t").is_err());
         assert!(network_overlay(&z, &nodes[..2], &g, None, &p, "t").is_err());
     }
 }

@@ -74,6 +74,23 @@ fn injected_fault(len: usize) -> std::io::Result<()> {
     }
 }
 
+/// A number for people to read: at most four decimals, trailing zeros dropped (`0.1894`, `12`,
+/// `2.5`), scientific notation outside [1e-3, 1e6) (`2.000e-8`). Tables and files keep full
+/// precision; figures and the report show this.
+pub fn fmt_num(x: f64) -> String {
+    if x == 0.0 || (x.abs() >= 1e-3 && x.abs() < 1e6) {
+        let s = format!("{x:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
+        if s.is_empty() || s == "-" {
+            "0".into()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

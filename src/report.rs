@@ -16,6 +16,7 @@
 //! network).
 
 use crate::figures::scale_bar;
+use crate::output::fmt_num;
 use crate::pipeline::{ImageRecord, FEATURE_COLUMNS};
 use base64::Engine;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
@@ -208,20 +209,6 @@ fn histogram_svg(values: &[f64]) -> Markup {
             }
             title { (v.len()) " values, " (fmt_num(lo)) " .. " (fmt_num(hi)) }
         }
-    }
-}
-
-fn fmt_num(x: f64) -> String {
-    if x == 0.0 || (x.abs() >= 1e-3 && x.abs() < 1e6) {
-        let s = format!("{x:.4}");
-        let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
-        if s.is_empty() || s == "-" {
-            "0".into()
-        } else {
-            s
-        }
-    } else {
-        format!("{x:.3e}")
     }
 }
 

@@ -283,12 +283,12 @@ pub struct Fitted {
     pub cross_validated: Vec<Vec<f64>>,
 }
 
-/// How the study trains: `(table, feature columns, target column, seed)` -> the leave-one-out
-/// training of every model, the hybrid with stacked weights (`semvis validate` passes
-/// `semvis train --cv loo --combination stacked`). A parameter, not a call, so that this crate's code, which every
-/// executable links, never references the models' libtorch code: only the executable that
-/// trains (`semvis-models`) does.
-pub type Trainer<'a> = &'a dyn Fn(&Table, &[String], &str, u64) -> Result<Fitted, String>;
+/// How the study trains: `(table, feature columns, target column, seed, combination)` -> the
+/// leave-one-out training of every model, the hybrid combined as `combination` says (`stacked`
+/// or `auto`; `semvis validate` passes `semvis train --cv loo --combination C`). A parameter,
+/// not a call, so that this crate's code, which every executable links, never references the
+/// models' libtorch code: only the executable that trains (`semvis-models`) does.
+pub type Trainer<'a> = &'a dyn Fn(&Table, &[String], &str, u64, &str) -> Result<Fitted, String>;
 
 /// Runs the whole study in `out` (`micrographs/`, `analysis/`, `joined.csv`) and returns its
 /// scores; figures are written to `figures` (a folder) when given; `train` as [`Trainer`] says.
@@ -427,7 +427,11 @@ fn score_models(
     let names: Vec<String> = features.iter().map(|s| s.to_string()).collect();
     // Stacked weights; the default equal-weight hybrid is the mean of the same bases' held-out
     // predictions (its weights need no fitting), so one training gives both.
-    let trained = train(joined, &names, "true_carbide_pct", seed).map_err(StudyError::Other)?;
+    let trained =
+        train(joined, &names, "true_carbide_pct", seed, "stacked").map_err(StudyError::Other)?;
+    // `semvis train`'s default: equal or stacked weights chosen inside each outer fold.
+    let auto =
+        train(joined, &names, "true_carbide_pct", seed, "auto").map_err(StudyError::Other)?;
     let y = &trained.measured;
     let idx = |n: &str| MODEL_NAMES.iter().position(|m| *m == n).expect(n);
     let equal = |preds: &[Vec<f64>]| -> Vec<f64> {
@@ -466,6 +470,13 @@ fn score_models(
                 precision(&equal_in)?,
                 rmse(&equal_cv),
             ));
+            let (cv, ins) = (&auto.cross_validated[m], &auto.in_sample[m]);
+            models.push((
+                HYBRID_AUTO.to_string(),
+                precision(cv)?,
+                precision(ins)?,
+                rmse(cv),
+            ));
         }
     }
     if let Some(path) = figure {
@@ -490,6 +501,8 @@ fn score_models(
 pub const HYBRID_STACKED: &str = "hybrid (stacked weights)";
 /// See [`HYBRID_STACKED`].
 pub const HYBRID_EQUAL: &str = "hybrid (equal weights)";
+/// See [`HYBRID_STACKED`]: `semvis train`'s default, `--combination auto`.
+pub const HYBRID_AUTO: &str = "hybrid (auto: equal or stacked by inner CV)";
 
 impl StudyResult {
     /// Largest |measured - exact| area fraction over the images, percentage points.
@@ -562,15 +575,23 @@ impl StudyResult {
         let hybrid_b = self.with_area_fraction.precision_of(HYBRID_STACKED);
         let _ = writeln!(
             md,
-            "| hybrid LOO precision >= 95 % with the area fraction | stacked weights {hybrid_b:.2} %, equal weights {:.2} % | {} |",
+            "| hybrid LOO precision >= 95 % with the area fraction | stacked weights {hybrid_b:.2} %, equal weights {:.2} %, auto {:.2} % | {} |",
             self.with_area_fraction.precision_of(HYBRID_EQUAL),
+            self.with_area_fraction.precision_of(HYBRID_AUTO),
             yes(hybrid_b >= 95.0)
+        );
+        let auto_b = self.with_area_fraction.precision_of(HYBRID_AUTO);
+        let _ = writeln!(
+            md,
+            "| `train --combination auto` (the default) reaches the stacked weights' precision with the area fraction | auto {auto_b:.2} %, stacked {hybrid_b:.2} % | {} |",
+            yes(auto_b >= hybrid_b - 0.05)
         );
         let _ = writeln!(
             md,
-            "| the article's features alone, reported | stacked weights {:.2} %, equal weights {:.2} % | - |\n",
+            "| the article's features alone, reported | stacked weights {:.2} %, equal weights {:.2} %, auto {:.2} % | - |\n",
             self.article_features.precision_of(HYBRID_STACKED),
-            self.article_features.precision_of(HYBRID_EQUAL)
+            self.article_features.precision_of(HYBRID_EQUAL),
+            self.article_features.precision_of(HYBRID_AUTO)
         );
         if !self.failures.is_empty() {
             let _ = writeln!(md, "Failed images:\n");

@@ -513,8 +513,17 @@ pub fn figures_stage(
     if options.figures {
         let heights = &net.field.heights;
         let name = format!("{stem}.surface.png");
-        figures::surface_3d(heights, &dir.join(&name), &format!("{title} height field"))
-            .map_err(s)?;
+        let extent = net
+            .field
+            .pixel_size_m
+            .map(|p| (p * heights.ncols() as f64, p * heights.nrows() as f64));
+        figures::surface_3d(
+            heights,
+            extent,
+            &dir.join(&name),
+            &format!("{title} height field"),
+        )
+        .map_err(s)?;
         figure_files.push(name);
 
         let name = format!("{stem}.network.png");
@@ -529,7 +538,12 @@ pub fn figures_stage(
             .terrain
             .network(&lattice, options.criterion)
             .map_err(|e| other(e.to_string()))?;
-        let caption = format!("{title} {kr}x{kc} lattice, {} edges", g.edge_count());
+        let caption = format!(
+            "{title}: a {kr}x{kc} lattice of nodes on the {}x{} network field, {} edges",
+            heights.ncols(),
+            heights.nrows(),
+            g.edge_count()
+        );
         figures::network_overlay(
             heights,
             &lattice,

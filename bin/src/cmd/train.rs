@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Result};
 use semvis::models::eval::{interval_coverage, train, Cv, MODEL_NAMES};
-use semvis::models::hybrid::Settings;
+use semvis::models::hybrid::{Combination, Settings};
 use semvis::models::report::train_json;
 use semvis::models::Dataset;
 use semvis::stats::Protocol;
@@ -32,6 +32,12 @@ pub struct Args {
     /// Seed of the network's initial weights and of genetic programming.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// How the hybrid weighs MR, NN, GP and the training mean: equal (1/4 each), stacked
+    /// (convex weights fitted on inner out-of-fold predictions) or auto (whichever of the two
+    /// has the smaller error on the training rows' inner folds, chosen inside each outer fold, so
+    /// the cross-validation stays honest; about four times the fits of equal).
+    #[arg(long, default_value = "auto", value_name = "HOW")]
+    pub combination: Combination,
     /// Prediction-interval level in percent (CV+ / jackknife+ from the cross-validation).
     #[arg(long, default_value_t = 90.0)]
     pub level: f64,
@@ -86,22 +92,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Some(p) => Some(p.clone()),
         None => Protocol::of_table(&args.csv)?.map(|p| p.protocol),
     };
-    let mut trained = train(
-        &data,
-        &Settings::with_seed(args.seed),
-        cv,
-        1.0 - args.level / 100.0,
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
+    let settings = Settings {
+        combination: args.combination,
+        ..Settings::with_seed(args.seed)
+    };
+    let mut trained = train(&data, &settings, cv, 1.0 - args.level / 100.0)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
     trained.protocol = protocol;
     if args.coverage {
-        let c = interval_coverage(
-            &data,
-            &Settings::with_seed(args.seed),
-            cv,
-            1.0 - args.level / 100.0,
-        )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
+        let c = interval_coverage(&data, &settings, cv, 1.0 - args.level / 100.0)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", args.csv.display()))?;
         eprintln!(
             "semvis: held-out coverage of the {} % intervals: {} of {} rows ({:.1} %)",
             args.level,

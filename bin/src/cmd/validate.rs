@@ -73,7 +73,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(dir) = &figures {
         std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
     }
-    let result = run_study(&spec, &args.out, figures.as_deref(), &loo_stacked)?;
+    let result = run_study(&spec, &args.out, figures.as_deref(), &loo)?;
     eprintln!(
         "semvis validate: {} images of {} specimens; area fraction: largest error {:.3} points; \
          E562 95 % CI holds the truth for {:.1} % of specimens; stacked hybrid LOO precision {:.2} % \
@@ -132,16 +132,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
 }
 
 /// The study's trainer ([`semvis::validation::Trainer`]): `semvis train --cv loo --combination
-/// stacked --seed SEED` on the joined table.
-fn loo_stacked(
+/// COMBINATION --seed SEED` on the joined table.
+fn loo(
     table: &Table,
     features: &[String],
     target: &str,
     seed: u64,
+    combination: &str,
 ) -> Result<Fitted, String> {
     let data = Dataset::from_table(table, features, target).map_err(|e| e.to_string())?;
     let settings = Settings {
-        combination: Combination::Stacked,
+        combination: combination.parse::<Combination>()?,
         ..Settings::with_seed(seed)
     };
     let t = train(&data, &settings, Cv::Loo, 0.1).map_err(|e| e.to_string())?;

@@ -183,7 +183,7 @@ pub fn train(
     // training set and each outer training set's inner folds.
     let inner = |rows: &[usize]| match settings.combination {
         Combination::Equal => Vec::new(),
-        Combination::Stacked => folds(rows, settings.inner_folds),
+        Combination::Stacked | Combination::Auto => folds(rows, settings.inner_folds),
     };
     let mut groups: Vec<(Vec<usize>, Vec<Fold>)> = vec![(all.clone(), inner(&all))];
     for (train_rows, _) in &outer {
@@ -210,6 +210,16 @@ pub fn train(
         hybrids.push(match settings.combination {
             Combination::Equal => Hybrid::equal(full),
             Combination::Stacked => Hybrid::from_parts(full, &p, &y)?,
+            Combination::Auto => {
+                let mut fold_of = vec![0; n];
+                for (f, (_, held)) in inner.iter().enumerate() {
+                    for &r in held {
+                        fold_of[r] = f;
+                    }
+                }
+                let fold: Vec<usize> = rows.iter().map(|&r| fold_of[r]).collect();
+                Hybrid::auto(full, &p, &y, &fold)?
+            }
         });
     }
     let hybrid = hybrids.remove(0);

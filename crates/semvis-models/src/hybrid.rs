@@ -47,6 +47,34 @@ pub enum Combination {
     Equal,
     /// Convex weights minimising the relative absolute error of inner out-of-fold predictions.
     Stacked,
+    /// Equal or stacked weights by their relative absolute error on the training rows' inner
+    /// folds (the stacked weights refitted without each inner fold and scored on it), stacked
+    /// only when clearly smaller ([`AUTO_MARGIN`]): chosen inside each outer fold from its training rows
+    /// alone, so the outer cross-validation stays honest. The default of `semvis train`.
+    Auto,
+}
+
+impl std::str::FromStr for Combination {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "equal" => Ok(Combination::Equal),
+            "stacked" => Ok(Combination::Stacked),
+            "auto" => Ok(Combination::Auto),
+            other => Err(format!("{other:?}: expected auto, equal or stacked")),
+        }
+    }
+}
+
+impl std::fmt::Display for Combination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Combination::Equal => "equal",
+            Combination::Stacked => "stacked",
+            Combination::Auto => "auto",
+        })
+    }
 }
 
 impl Settings {
@@ -146,6 +174,9 @@ pub struct Hybrid {
     pub bases: Bases,
     /// Weights of (MR, NN, GP, mean): non-negative, summing to 1.
     pub weights: [f64; 4],
+    /// How [`Combination::Auto`] chose them, in words (`None` for a fixed combination).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<String>,
 }
 
 impl Hybrid {
@@ -155,6 +186,7 @@ impl Hybrid {
         Ok(Hybrid {
             bases,
             weights: convex_relative_l1(oof, y)?,
+            chosen: None,
         })
     }
 
@@ -163,7 +195,34 @@ impl Hybrid {
         Hybrid {
             bases,
             weights: [0.25; 4],
+            chosen: None,
         }
+    }
+
+    /// [`Combination::Auto`]: equal or stacked weights by the inner cross-validation of the
+    /// weights themselves. `oof[i]` are out-of-fold predictions for target `y[i]` and `fold[i]`
+    /// the inner fold that held row `i` out.
+    pub fn auto(
+        bases: Bases,
+        oof: &[[f64; 4]],
+        y: &[f64],
+        fold: &[usize],
+    ) -> Result<Hybrid, ModelError> {
+        let (equal, stacked) = auto_errors(oof, y, fold)?;
+        let stacked_wins = stacked < AUTO_MARGIN * equal;
+        let mut h = if stacked_wins {
+            Hybrid::from_parts(bases, oof, y)?
+        } else {
+            Hybrid::equal(bases)
+        };
+        h.chosen = Some(format!(
+            "auto chose {} weights (inner cross-validation: mean relative error {:.4} equal, \
+             {:.4} stacked)",
+            if stacked_wins { "stacked" } else { "equal" },
+            equal,
+            stacked
+        ));
+        Ok(h)
     }
 
     /// Predicts one row of raw features (target units).
@@ -175,11 +234,49 @@ impl Hybrid {
     /// The combination in words.
     pub fn description(&self) -> String {
         let w = self.weights;
-        format!(
+        let mut text = format!(
             "Y = {:.4} MR + {:.4} NN + {:.4} GP + {:.4} × {:.4} (training mean); convex weights",
             w[0], w[1], w[2], w[3], self.bases.mean
-        )
+        );
+        if let Some(c) = &self.chosen {
+            text.push_str("; ");
+            text.push_str(c);
+        }
+        text
     }
+}
+
+/// [`Combination::Auto`] takes the stacked weights only when their inner cross-validated error is
+/// below this share of the equal weights': fitted weights carry estimation error that the inner
+/// folds of a small table measure only roughly, so a small apparent gain is not taken (on the
+/// article's 22 rows the fold-to-fold differences are a few percent either way; on the
+/// ground-truth study's 40 the stacked weights' error is a fraction of the equal ones').
+pub const AUTO_MARGIN: f64 = 0.9;
+
+/// The mean relative absolute errors, on the rows' inner folds, of equal weights (on the
+/// out-of-fold predictions as they are) and of stacked weights (fitted without each inner fold,
+/// scored on it).
+pub fn auto_errors(oof: &[[f64; 4]], y: &[f64], fold: &[usize]) -> Result<(f64, f64), ModelError> {
+    let n = y.len();
+    let combined = |w: &[f64; 4], p: &[f64; 4]| (0..4).map(|j| w[j] * p[j]).sum::<f64>();
+    let relative = |i: usize, w: &[f64; 4]| (y[i] - combined(w, &oof[i])).abs() / y[i].abs();
+    let equal = (0..n).map(|i| relative(i, &[0.25; 4])).sum::<f64>() / n as f64;
+    let folds = fold.iter().copied().max().map_or(0, |m| m + 1);
+    let mut stacked = 0.0;
+    for f in 0..folds {
+        let train: Vec<usize> = (0..n).filter(|&i| fold[i] != f).collect();
+        if train.is_empty() || train.len() == n {
+            continue;
+        }
+        let p: Vec<[f64; 4]> = train.iter().map(|&i| oof[i]).collect();
+        let t: Vec<f64> = train.iter().map(|&i| y[i]).collect();
+        let w = convex_relative_l1(&p, &t)?;
+        stacked += (0..n)
+            .filter(|&i| fold[i] == f)
+            .map(|i| relative(i, &w))
+            .sum::<f64>();
+    }
+    Ok((equal, stacked / n as f64))
 }
 
 /// Grid steps per unit of [`convex_relative_l1`]'s simplex search.
@@ -227,6 +324,34 @@ pub fn convex_relative_l1(p: &[[f64; 4]], y: &[f64]) -> Result<[f64; 4], ModelEr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn auto_scores_equal_weights_as_they_are_and_stacked_weights_out_of_fold() {
+        // Component 1 is the target exactly: stacked weights (all on it, learnt on the other
+        // folds) have no error on every fold; equal weights' error is worked out by hand.
+        let p: Vec<[f64; 4]> = (1..=6)
+            .map(|i| [i as f64 + 1.0, 10.0 * i as f64, 2.0 * i as f64, 5.0])
+            .collect();
+        let y: Vec<f64> = p.iter().map(|r| r[1]).collect();
+        let fold = [0, 1, 2, 0, 1, 2];
+        let (equal, stacked) = auto_errors(&p, &y, &fold).unwrap();
+        let by_hand = (1..=6)
+            .map(|i| {
+                let i = i as f64;
+                let mean = (i + 1.0 + 10.0 * i + 2.0 * i + 5.0) / 4.0;
+                (10.0 * i - mean).abs() / (10.0 * i)
+            })
+            .sum::<f64>()
+            / 6.0;
+        assert!((equal - by_hand).abs() < 1e-12, "{equal} vs {by_hand}");
+        assert!(stacked < 1e-12, "{stacked}");
+        // Targets that are the components' mean: equal weights are exact; stacked weights,
+        // learnt without each fold, can only match them.
+        let y: Vec<f64> = p.iter().map(|r| r.iter().sum::<f64>() / 4.0).collect();
+        let (equal, stacked) = auto_errors(&p, &y, &fold).unwrap();
+        assert!(equal < 1e-12 && stacked >= equal, "{equal} {stacked}");
+        assert!(!(stacked < AUTO_MARGIN * equal));
+    }
 
     #[test]
     fn convex_weights_by_hand() {
