@@ -920,6 +920,10 @@ pub struct ProtocolFile {
     pub preset: Option<String>,
     /// The options the file sets.
     pub options: serde_json::Map<String, serde_json::Value>,
+    /// How the file's lab groups images into specimens (`specimen_from = "folder"`, as
+    /// `--specimen-from`), if it says: a batch option (it changes no image's result), so not part
+    /// of the parameter hash.
+    pub specimen_from: Option<String>,
 }
 
 /// A protocol file that cannot be used: `file` and what is wrong (the parser's message with its
@@ -963,7 +967,24 @@ impl ProtocolFile {
                 )))
             }
         };
-        let protocol = ProtocolFile { preset, options };
+        let specimen_from = match options.remove("specimen_from") {
+            None => None,
+            Some(Value::String(rule)) => {
+                rule.parse::<super::grouping::SpecimenRule>()
+                    .map_err(|e| problem(format!("specimen_from {e}")))?;
+                Some(rule)
+            }
+            Some(other) => {
+                return Err(problem(format!(
+                    "specimen_from {other}: expected a rule such as \"folder\""
+                )))
+            }
+        };
+        let protocol = ProtocolFile {
+            preset,
+            options,
+            specimen_from,
+        };
         // Checked now, so that an error names the file rather than surfacing mid-batch.
         protocol
             .layered(None, &serde_json::Map::new())
@@ -996,17 +1017,24 @@ impl ProtocolFile {
 
 impl AnalyzeOptions {
     /// These options as a protocol file in `format`, every option spelled out (so the file
-    /// does not depend on the presets' definitions), with `preset` recorded for the reader:
+    /// does not depend on the presets' definitions), with `preset` recorded for the reader and
+    /// the batch's `specimen_from` rule:
     /// [`ProtocolFile::parse`] of the text gives these options back. TOML has no null: an
     /// unset pixel size or threshold is left out (the preset's, i.e. unset) and full
     /// resolution is `resample = 0`. An error when TOML cannot hold a value (integers above
     /// 2^63 - 1).
-    pub fn to_protocol(&self, preset: &str, format: OptionsFormat) -> Result<String, String> {
+    pub fn to_protocol(
+        &self,
+        preset: &str,
+        specimen_from: &str,
+        format: OptionsFormat,
+    ) -> Result<String, String> {
         use serde_json::Value;
         let map = self.to_json_map();
-        // In the order of OPTION_NAMES, the preset first.
+        // In the order of OPTION_NAMES, the preset first, the grouping last.
         let mut entries: Vec<(&str, Value)> = vec![("preset", preset.into())];
         entries.extend(OPTION_NAMES.iter().map(|&k| (k, map[k].clone())));
+        entries.push(("specimen_from", specimen_from.into()));
         match format {
             OptionsFormat::Json => {
                 let lines: Vec<String> = entries

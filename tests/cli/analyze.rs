@@ -864,7 +864,7 @@ fn a_protocol_file_sits_between_the_preset_and_the_command_line() {
     let file = dir.path().join("lab.toml");
     std::fs::write(
         &file,
-        "# our lab\npreset = \"article\"\nresample = 24\nbackground = \"poly:2\"\n",
+        "# our lab\npreset = \"article\"\nresample = 24\nbackground = \"poly:2\"\nspecimen_from = \"folder\"\n",
     )
     .unwrap();
     let f = s(&file);
@@ -876,6 +876,10 @@ fn a_protocol_file_sits_between_the_preset_and_the_command_line() {
     assert_eq!(o["nodes"], "all");
     assert_eq!(o["background"], "poly:2");
     assert_eq!(o["denoise"], "none");
+    // The lab's grouping travels in the file too, below a typed flag.
+    assert_eq!(o["specimen_from"], "folder");
+    let typed = effective_options(&["--options", f, "--specimen-from", "prefix"]);
+    assert_eq!(typed["specimen_from"], "prefix");
     // A flag beats the file, even typed equal to the built-in default (256).
     let o = effective_options(&["--options", f, "--resample", "256", "--denoise", "none"]);
     assert_eq!(o["resample"], 256);
@@ -974,6 +978,11 @@ fn a_bad_protocol_file_is_refused_naming_the_file_and_the_problem() {
         ("value.toml", "nodes = \"bogus\"\n", "nodes \"bogus\""),
         ("preset.json", "{\"preset\": \"fast\"}", "preset \"fast\""),
         ("list.json", "[1, 2]", "expected a table"),
+        (
+            "rule.toml",
+            "specimen_from = \"regex:^(S\\\\d+)\"\n",
+            "named group `specimen`",
+        ),
     ] {
         let file = dir.path().join(name);
         std::fs::write(&file, text).unwrap();

@@ -307,12 +307,19 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
+    // The grouping: typed, else the protocol file's, else the default prefix rule.
+    let typed_rule =
+        matches.value_source("specimen_from") == Some(clap::parser::ValueSource::CommandLine);
+    let specimen_from = match (&protocol.specimen_from, typed_rule) {
+        (Some(rule), false) => rule.parse().expect("checked when the file was read"),
+        _ => args.specimen_from.clone(),
+    };
     if let Some(format) = args.print_options {
         let preset = args
             .typed_preset(matches)
             .or(protocol.preset.as_deref())
             .unwrap_or("default");
-        match options.to_protocol(preset, format) {
+        match options.to_protocol(preset, &specimen_from.to_string(), format) {
             Ok(text) => {
                 print!("{text}");
                 return Ok(ExitCode::SUCCESS);
@@ -357,7 +364,7 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
         recursive: args.recursive,
         follow_links: args.follow_links,
         force: args.force,
-        specimen_from: args.specimen_from.clone(),
+        specimen_from,
     };
     // A sharded run: the manifest, and the shard given or the Slurm array task's.
     let sharded = match &args.manifest {
