@@ -350,7 +350,7 @@ mod tests {
         let y: Vec<f64> = p.iter().map(|r| r.iter().sum::<f64>() / 4.0).collect();
         let (equal, stacked) = auto_errors(&p, &y, &fold).unwrap();
         assert!(equal < 1e-12 && stacked >= equal, "{equal} {stacked}");
-        assert!(!(stacked < AUTO_MARGIN * equal));
+        assert!(stacked >= AUTO_MARGIN * equal);
     }
 
     #[test]
