@@ -437,26 +437,8 @@ fn the_shipped_and_real_micrographs_analyse() {
 fn predict_fills_x3_x4_x5_from_image_features_averaged_per_specimen() {
     let tmp = tempdir();
     let t = tmp.path();
-    let table3 = data("table3.csv");
     let model = t.join("model");
-    let train = run(&[
-        "train",
-        "--csv",
-        s(&table3),
-        "--target",
-        "y_carbide_content",
-        "--features",
-        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
-        "--cv",
-        "k=2",
-        "--out",
-        s(&model),
-    ]);
-    assert!(
-        train.status.success(),
-        "{}",
-        String::from_utf8_lossy(&train.stderr)
-    );
+    train_table3(&model);
     // Specimens without image columns; S3 has no image.
     let specimens = t.join("specimens.csv");
     std::fs::write(
@@ -1077,20 +1059,7 @@ fn each_specimen_rule_groups_a_folder_tree_and_every_table_follows_it() {
     }
     // predict --features joins by the specimen column, whatever the rule was.
     let model = dir.path().join("model");
-    let train = run(&[
-        "train",
-        "--csv",
-        s(&data("table3.csv")),
-        "--target",
-        "y_carbide_content",
-        "--features",
-        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
-        "--cv",
-        "k=2",
-        "--out",
-        s(&model),
-    ]);
-    assert!(train.status.success(), "{}", stderr(&train));
+    train_table3(&model);
     let table = dir.path().join("specimens.csv");
     std::fs::write(
         &table,
@@ -1458,20 +1427,7 @@ fn a_model_of_image_features_applies_whatever_phase_recipe_the_batch_used() {
     let tmp = tempdir();
     let t = tmp.path();
     let model = t.join("model");
-    let train = run(&[
-        "train",
-        "--csv",
-        s(&data("table3.csv")),
-        "--target",
-        "y_carbide_content",
-        "--features",
-        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
-        "--cv",
-        "k=2",
-        "--out",
-        s(&model),
-    ]);
-    assert!(train.status.success(), "{}", stderr(&train));
+    train_table3(&model);
     let specimens = t.join("specimens.csv");
     std::fs::write(
         &specimens,
@@ -1509,4 +1465,22 @@ fn a_model_of_image_features_applies_whatever_phase_recipe_the_batch_used() {
     let o = predict();
     assert!(!o.status.success());
     assert!(stderr(&o).contains("custom-0123456789ab"), "{}", stderr(&o));
+}
+
+/// The article's models on Table 3 (x1-x6, 2-fold cross-validation: quick) saved in `model`.
+fn train_table3(model: &Path) {
+    let train = run(&[
+        "train",
+        "--csv",
+        s(&data("table3.csv")),
+        "--target",
+        "y_carbide_content",
+        "--features",
+        "x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides",
+        "--cv",
+        "k=2",
+        "--out",
+        s(model),
+    ]);
+    assert!(train.status.success(), "{}", stderr(&train));
 }

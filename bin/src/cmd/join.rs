@@ -37,22 +37,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     let joined = semvis::pipeline::join_features(&specimens, &features, "specimen", &map)?;
-    if !joined.unmatched_specimens.is_empty() {
-        eprintln!(
-            "semvis join: {} specimens without an image in {}, left out: {}",
-            joined.unmatched_specimens.len(),
-            args.features.display(),
-            joined.unmatched_specimens.join(", ")
-        );
-    }
-    if !joined.unmatched_images.is_empty() {
-        eprintln!(
-            "semvis join: {} images of no specimen of {}: {}",
-            joined.unmatched_images.len(),
-            args.specimens.display(),
-            joined.unmatched_images.join(", ")
-        );
-    }
+    super::note_unmatched("join", &joined, &args.features, &args.specimens);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(&joined.table.headers)?;
     for row in &joined.table.rows {

@@ -76,3 +76,29 @@ pub fn read_table(
     }
     Ok(table)
 }
+
+/// Lists on stderr what a join of image features to specimen rows left out: the specimens of
+/// `table` without an image in `features`, and the images of no specimen of it.
+pub fn note_unmatched(
+    command: &str,
+    joined: &semvis::pipeline::Joined,
+    features: &std::path::Path,
+    table: &std::path::Path,
+) {
+    if !joined.unmatched_specimens.is_empty() {
+        eprintln!(
+            "semvis {command}: {} specimens without an image in {}, left out: {}",
+            joined.unmatched_specimens.len(),
+            features.display(),
+            joined.unmatched_specimens.join(", ")
+        );
+    }
+    if !joined.unmatched_images.is_empty() {
+        eprintln!(
+            "semvis {command}: {} images of no specimen in {}: {}",
+            joined.unmatched_images.len(),
+            table.display(),
+            joined.unmatched_images.join(", ")
+        );
+    }
+}

@@ -102,22 +102,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let features = super::read_table(f, &args.table_format)?;
         let map = semvis::pipeline::join_map_for(&features);
         let joined = semvis::pipeline::join_features(&table, &features, "specimen", &map)?;
-        if !joined.unmatched_specimens.is_empty() {
-            eprintln!(
-                "semvis predict: {} specimens without an image in {}, left out: {}",
-                joined.unmatched_specimens.len(),
-                f.display(),
-                joined.unmatched_specimens.join(", ")
-            );
-        }
-        if !joined.unmatched_images.is_empty() {
-            eprintln!(
-                "semvis predict: {} images of no specimen in {}: {}",
-                joined.unmatched_images.len(),
-                args.csv.display(),
-                joined.unmatched_images.join(", ")
-            );
-        }
+        super::note_unmatched("predict", &joined, f, &args.csv);
         table = joined.table;
     }
     let predictions = trained.predict_table(&table)?;
