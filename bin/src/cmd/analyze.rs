@@ -24,7 +24,7 @@ Per image: height field -> exact 3D visibility network -> network measures -> Hu
 box counting. Writes OUT/<name>.json (every number, parameters and their hash, calibration, crop,
 timings, version), OUT/features.csv (one row per image, sorted by file), OUT/errors.csv
 (file,stage,message; non-micrographs appear with stage `skipped`) and OUT/specimens.csv (per
-specimen, i.e. file-name prefix: mean area fraction, ASTM E562 point-count mean, sd, 95 % CI; the
+specimen, as --specimen-from groups the images, by default by file-name prefix: mean area fraction, ASTM E562 point-count mean, sd, 95 % CI; the
 interior particles' count, density and diameter percentiles), OUT/particles.csv (every particle of
 every image) and OUT/run.json (command line, version, commit, host, times, options, counts).
 Re-running skips images whose JSON holds the same parameters and input content and was written by
