@@ -134,9 +134,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if p.levelled {
         println!("levelled: least-squares plane subtracted");
     }
+    // Rounded for reading (--json keeps full precision).
+    let num = |k: &str| {
+        r[k].as_f64()
+            .map_or_else(|| r[k].to_string(), semvis::output::fmt_num)
+    };
     println!(
         "heights: min {} max {} mean {}",
-        r["min"], r["max"], r["mean"]
+        num("min"),
+        num("max"),
+        num("mean")
     );
     for (flag, path) in [("npy", &args.save_npy), ("png", &args.save_png)] {
         if let Some(path) = path {

@@ -185,7 +185,7 @@ pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
         field.height(),
         r.thresholds
             .iter()
-            .map(|t| t.to_string())
+            .map(|&t| semvis::output::fmt_num(t))
             .collect::<Vec<_>>()
             .join(", "),
         args.threshold,
