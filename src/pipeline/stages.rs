@@ -128,11 +128,9 @@ fn run_stages(
     // The figures draw the network itself, which a result file does not hold: with them the
     // network is built again.
     let figures = stages.has("figures") && options.figures && out.is_some();
-    let earlier_network = previous.filter(|_| !figures).and_then(|p| {
-        p.network
-            .clone()
-            .zip(p.features.ran.has("measures").then_some(p))
-    });
+    let earlier_network = previous
+        .filter(|p| !figures && p.features.ran.has("measures"))
+        .and_then(|p| Some((p.network.clone()?, p)));
     stage.set(Stage::Network);
     let t = Instant::now();
     let net = if stages.has("network") && earlier_network.is_none() {
@@ -204,12 +202,13 @@ fn run_stages(
     // measures.
     stage.set(Stage::Measures);
     let t = Instant::now();
+    // With figures the overlay needs the particle table itself: the phase is measured again.
     let earlier_phase = previous
-        .filter(|p| p.features.ran.has("phase") && (!figures || p.particles_file.is_some()))
-        .and_then(|p| p.phase.clone().map(|ph| (ph, p.particles_file.clone())));
+        .filter(|p| !figures && p.features.ran.has("phase"))
+        .and_then(|p| Some((p.phase.clone()?, p.particles_file.clone())));
     let (phase, phase_particles, earlier_particles) = if !stages.has("phase") {
         (None, None, None)
-    } else if let Some((phase, file)) = earlier_phase.filter(|_| !figures) {
+    } else if let Some((phase, file)) = earlier_phase {
         reused.push("phase".into());
         image.warnings.extend(phase.warnings.iter().cloned());
         (Some(phase), None, file)

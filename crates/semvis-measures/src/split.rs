@@ -123,41 +123,14 @@ pub fn h_maxima_markers(d: &Array2<f64>, domain: &Array2<bool>, h: f64) -> (Arra
     let lowered = Array2::from_shape_fn(dim, |p| if domain[p] { d[p] - h } else { d[p] });
     let hm = reconstruct(&lowered, d, domain);
     let mut labels = Array2::<u32>::zeros(dim);
-    let mut seen = Array2::from_elem(dim, false);
     let mut count = 0u32;
-    let mut plateau = Vec::new();
-    let mut queue = VecDeque::new();
-    for ((y, x), &m) in domain.indexed_iter() {
-        if !m || seen[[y, x]] {
-            continue;
+    maximal_plateaus(&hm, domain, |plateau| {
+        count += 1;
+        for &p in plateau {
+            labels[p] = count;
         }
-        // The plateau of equal values around (y, x); a maximum when no neighbour is higher.
-        let v = hm[[y, x]];
-        plateau.clear();
-        queue.push_back((y, x));
-        seen[[y, x]] = true;
-        let mut maximal = true;
-        while let Some(p) = queue.pop_front() {
-            plateau.push(p);
-            for q in neighbours(p, dim) {
-                if !domain[q] {
-                    continue;
-                }
-                if hm[q] > v {
-                    maximal = false;
-                } else if hm[q] == v && !seen[q] {
-                    seen[q] = true;
-                    queue.push_back(q);
-                }
-            }
-        }
-        if maximal {
-            count += 1;
-            for &p in &plateau {
-                labels[p] = count;
-            }
-        }
-    }
+        true
+    });
     (labels, count)
 }
 
@@ -301,27 +274,45 @@ fn split_particle(mask: &Array2<bool>, h_px: f64) -> Option<Array2<bool>> {
     }))
 }
 
-/// The number of regional maxima (8-connected plateaus with no higher neighbour) of `v` within
-/// `domain`, counting stops at two.
+/// The number of regional maxima of `v` within `domain` ([`maximal_plateaus`]), counting stops
+/// at two.
 fn regional_maxima(v: &Array2<f64>, domain: &Array2<bool>) -> usize {
+    let mut count = 0;
+    maximal_plateaus(v, domain, |_| {
+        count += 1;
+        count < 2
+    });
+    count
+}
+
+/// Calls `found` with each regional maximum of `v` within `domain` (an 8-connected plateau of
+/// equal values with no higher neighbour), in raster order of its first pixel, until `found`
+/// returns false.
+fn maximal_plateaus(
+    v: &Array2<f64>,
+    domain: &Array2<bool>,
+    mut found: impl FnMut(&[(usize, usize)]) -> bool,
+) {
     let dim = v.dim();
     let mut seen = Array2::from_elem(dim, false);
+    let mut plateau = Vec::new();
     let mut queue = VecDeque::new();
-    let mut count = 0;
     for (p, &m) in domain.indexed_iter() {
         if !m || seen[p] {
             continue;
         }
-        // Only a pixel with no higher neighbour can start a maximal plateau.
+        // Only a pixel with no higher neighbour can be on a maximal plateau (and the first pixel
+        // of a maximal plateau, in raster order, is reached first).
         let value = v[p];
         if neighbours(p, dim).any(|q| domain[q] && v[q] > value) {
             continue;
         }
-        queue.clear();
+        plateau.clear();
         queue.push_back(p);
         seen[p] = true;
         let mut maximal = true;
         while let Some(a) = queue.pop_front() {
+            plateau.push(a);
             for q in neighbours(a, dim) {
                 if !domain[q] {
                     continue;
@@ -334,14 +325,10 @@ fn regional_maxima(v: &Array2<f64>, domain: &Array2<bool>) -> usize {
                 }
             }
         }
-        if maximal {
-            count += 1;
-            if count == 2 {
-                break;
-            }
+        if maximal && !found(&plateau) {
+            return;
         }
     }
-    count
 }
 
 #[cfg(test)]
