@@ -73,8 +73,8 @@ DEMO := target/demo
 FEATURES3 := x1_temperature_c,x2_speed_mm_s,x3_complexity_2d,x4_complexity_3d,x5_density_3d_vn,x6_carbides
 demo: build
 	rm -rf $(DEMO) && mkdir -p $(DEMO)
-	@# A small lab's carbide micrographs with a known answer: 8 specimens x 3 fields, FEI databar
-	@# and metadata, noise, a mild gradient and vignetting; specimens.csv with the truth.
+	@# A small lab's carbide micrographs with a known answer: 8 specimens x 3 fields, FEI and
+	@# Zeiss databars and metadata, noise, a mild gradient and vignetting; specimens.csv with the truth.
 	$(SEMVIS) synth $(DEMO) --demo-lab > /dev/null
 	@# One analysis: the article's features and the carbide recipe (data/demo/protocol.toml).
 	$(SEMVIS) analyze $(DEMO)/micrographs --out $(DEMO)/analysis --options data/demo/protocol.toml --figures
@@ -94,7 +94,7 @@ demo: build
 		--measured true_carbide_pct
 	@echo
 	@echo "semvis demo outputs, in $(DEMO)/:"
-	@echo "  micrographs/                  24 synthetic carbide micrographs (8 specimens x 3 fields) with databars"
+	@echo "  micrographs/                  24 synthetic carbide micrographs (8 specimens x 3 fields), FEI and Zeiss"
 	@echo "  specimens.csv, truth.csv      process parameters and true carbide content; per-field truth"
 	@echo "  analysis/features.csv         one row per micrograph (specimen, x3, x4, x5, area_fraction, ...)"
 	@echo "  analysis/specimens.csv        per specimen: mean area fraction, E562 point count and 95 % CI, particles"

@@ -143,6 +143,7 @@ pub fn write_artefact_set(dir: &Path) -> Result<Vec<PathBuf>, String> {
             &case.spec,
             BitDepth::Eight,
             Some(20e-9),
+            semvis_image::micrograph::DatabarStyle::FeiBand,
         )
         .map_err(|e| e.to_string())?;
         // The per-image truth CSV is folded into one table.

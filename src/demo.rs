@@ -1,12 +1,13 @@
 //! The demo set of `make demo`: a small lab's carbide micrographs with a known answer. Eight
 //! laser-hardened specimens ([`DEMO_PROCESS`], carbide content after the ground-truth study's
 //! law, [`demo_carbide_pct`]), three fields each, 768 x 576 pixels of 20 nm with an
-//! FEI databar and metadata, 8- and 16-bit in turn, with the artefacts of a good lab image
+//! FEI databar and metadata (L01, L03, ...) or a Zeiss data zone and CZ_SEM records (L02, L04,
+//! ...), 8- and 16-bit in turn, with the artefacts of a good lab image
 //! (shot noise, a mild illumination gradient and vignetting, some touching particles), and a
 //! specimens table with the process parameters and the true carbide content.
 
 use semvis_image::carbides::{carbide_mask, CarbideSpec};
-use semvis_image::micrograph::BitDepth;
+use semvis_image::micrograph::{BitDepth, DatabarStyle};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -82,16 +83,28 @@ pub fn write_demo_lab(dir: &Path) -> Result<DemoSet, String> {
                 BitDepth::Sixteen
             };
             let seed = 500 + (k * 10 + j) as u64;
-            jobs.push((stem, name, field_spec(fraction, median, seed), bits));
+            // Two instruments in the lab: odd specimens on the FEI, even ones on the Zeiss.
+            let style = if k % 2 == 0 {
+                DatabarStyle::FeiBand
+            } else {
+                DatabarStyle::ZeissBox
+            };
+            jobs.push((stem, name, field_spec(fraction, median, seed), bits, style));
         }
     }
     let images = dir.join("micrographs");
     let truths: Vec<(String, String, f64, usize)> = jobs
         .par_iter()
-        .map(|(stem, name, spec, bits)| {
-            let [_, truth_csv] =
-                crate::pipeline::write_carbide_micrograph(&images, stem, spec, *bits, Some(20e-9))
-                    .map_err(|e| e.to_string())?;
+        .map(|(stem, name, spec, bits, style)| {
+            let [_, truth_csv] = crate::pipeline::write_carbide_micrograph(
+                &images,
+                stem,
+                spec,
+                *bits,
+                Some(20e-9),
+                *style,
+            )
+            .map_err(|e| e.to_string())?;
             let _ = std::fs::remove_file(truth_csv);
             let (_, truth) = carbide_mask(spec).map_err(|e| e.to_string())?;
             Ok((

@@ -26,16 +26,33 @@ use std::path::{Path, PathBuf};
 /// Longer side of the inline thumbnails, pixels.
 pub const THUMBNAIL_PX: usize = 240;
 
-/// Predictions to show: the table `semvis predict` writes, and optionally measured values per
-/// specimen.
+/// Predictions to show: the table `semvis predict` writes.
 #[derive(Debug, Clone, Default)]
 pub struct PredictionTable {
     /// Column names.
     pub header: Vec<String>,
     /// Rows, cells as text.
     pub rows: Vec<Vec<String>>,
-    /// Measured value per specimen (for the measured-vs-predicted figure), if known.
-    pub measured: Vec<(String, f64)>,
+}
+
+/// Carbide contents known independently of the batch (a lab's reference measurement, or the
+/// truth of synthetic micrographs), per specimen, in percent.
+#[derive(Debug, Clone, Default)]
+pub struct ReferenceValues {
+    /// Where they come from (the specimen table's column), for the page's labels.
+    pub column: String,
+    /// (specimen, carbide content %).
+    pub values: Vec<(String, f64)>,
+}
+
+impl ReferenceValues {
+    /// The value of `specimen`, if known.
+    pub fn of(&self, specimen: &str) -> Option<f64> {
+        self.values
+            .iter()
+            .find(|(s, _)| s == specimen)
+            .map(|(_, v)| *v)
+    }
 }
 
 /// What a report shows besides the batch folder.
@@ -45,6 +62,9 @@ pub struct ReportOptions {
     pub title: Option<String>,
     /// Predictions of the batch's specimens.
     pub predictions: Option<PredictionTable>,
+    /// Reference carbide contents of the specimens: shown beside the batch's measurement
+    /// (specimens.csv) and against the predictions.
+    pub reference: Option<ReferenceValues>,
 }
 
 /// What a report holds.
@@ -470,8 +490,9 @@ pub fn report_html(
                         }
                     }
                 }
+                (specimens_html(out, opts.reference.as_ref()))
                 (particle_distributions(out))
-                @if let Some(p) = &opts.predictions { (predictions_html(p)) }
+                @if let Some(p) = &opts.predictions { (predictions_html(p, opts.reference.as_ref())) }
                 (PreEscaped(DEFINITIONS))
                 script { (PreEscaped(SCRIPT)) }
             }
@@ -631,7 +652,7 @@ fn thumbnail_figure(r: &ImageRecord) -> Markup {
     }
 }
 
-fn predictions_html(p: &PredictionTable) -> Markup {
+fn predictions_html(p: &PredictionTable, reference: Option<&ReferenceValues>) -> Markup {
     let dom = p.header.iter().position(|c| c == "in_domain");
     let shown = |c: &str| {
         c.parse::<f64>()
@@ -642,18 +663,11 @@ fn predictions_html(p: &PredictionTable) -> Markup {
         p.header.iter().position(|c| c == "specimen"),
         p.header.iter().position(|c| c == "prediction"),
     );
-    let pairs: Vec<(f64, f64)> = match (spec, pred) {
-        (Some(si), Some(pi)) => p
+    let pairs: Vec<(f64, f64)> = match (spec, pred, reference) {
+        (Some(si), Some(pi), Some(reference)) => p
             .rows
             .iter()
-            .filter_map(|r| {
-                let m = p
-                    .measured
-                    .iter()
-                    .find(|(s, _)| Some(s) == r.get(si).as_ref().map(|x| *x))?
-                    .1;
-                Some((m, r.get(pi)?.parse().ok()?))
-            })
+            .filter_map(|r| Some((reference.of(r.get(si)?)?, r.get(pi)?.parse().ok()?)))
             .collect(),
         _ => Vec::new(),
     };
@@ -677,12 +691,26 @@ fn predictions_html(p: &PredictionTable) -> Markup {
                 }
             }
         }
-        @if !pairs.is_empty() { (measured_vs_predicted_svg(&pairs)) }
+        @if let (false, Some(r)) = (pairs.is_empty(), reference) {
+            (identity_scatter_svg(&pairs, &Axes {
+                x: &r.column,
+                y: "predicted",
+                caption: &format!("{} against the prediction, the dashed line predicted = {}", r.column, r.column),
+            }))
+        }
     }
 }
 
-/// Measured against predicted, one point per specimen, and the line predicted = measured.
-fn measured_vs_predicted_svg(pairs: &[(f64, f64)]) -> Markup {
+/// The labels of an [`identity_scatter_svg`].
+struct Axes<'a> {
+    x: &'a str,
+    y: &'a str,
+    caption: &'a str,
+}
+
+/// One point per specimen `(x, y)` on equal axes, and the dashed line y = x; each point's
+/// tooltip names both values.
+fn identity_scatter_svg(pairs: &[(f64, f64)], axes: &Axes) -> Markup {
     let (lo, hi) = pairs
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(m, p)| {
@@ -700,16 +728,102 @@ fn measured_vs_predicted_svg(pairs: &[(f64, f64)]) -> Markup {
                     stroke-dasharray="4 3" {}
                 @for &(m, p) in pairs {
                     circle cx=(px(m)) cy=(py(p)) r="4" fill="#d62728" {
-                        title { "measured " (fmt_num(m)) ", predicted " (fmt_num(p)) }
+                        title { (axes.x) " " (fmt_num(m)) ", " (axes.y) " " (fmt_num(p)) }
                     }
                 }
                 text x="190" y="345" text-anchor="middle" font-size="12" {
-                    "measured (" (fmt_num(lo)) " .. " (fmt_num(hi)) ")"
+                    (axes.x) " (" (fmt_num(lo)) " .. " (fmt_num(hi)) ")"
                 }
                 text x="12" y="170" font-size="12" transform="rotate(-90 12 170)"
-                    text-anchor="middle" { "predicted" }
+                    text-anchor="middle" { (axes.y) }
             }
-            figcaption { "measured against predicted, the dashed line predicted = measured" }
+            figcaption { (axes.caption) }
+        }
+    }
+}
+
+/// The batch's carbide measurement per specimen (OUT/specimens.csv, as `analyze` wrote it), with
+/// the reference values beside it and against it when known.
+fn specimens_html(out: &Path, reference: Option<&ReferenceValues>) -> Markup {
+    let Ok(mut table) = csv::Reader::from_path(out.join("specimens.csv")) else {
+        return html! {};
+    };
+    let Ok(header) = table.headers().cloned() else {
+        return html! {};
+    };
+    let col = |name: &str| header.iter().position(|c| c == name);
+    let (Some(si), Some(fi), Some(ai), Some(sdi), Some(pi), Some(ci), Some(ni)) = (
+        col("specimen"),
+        col("fields"),
+        col("area_fraction_mean"),
+        col("area_fraction_sd"),
+        col("point_fraction_mean"),
+        col("point_fraction_ci95"),
+        col("particles"),
+    ) else {
+        return html! {};
+    };
+    let rows: Vec<csv::StringRecord> = table.records().filter_map(Result::ok).collect();
+    if rows.is_empty() {
+        return html! {};
+    }
+    let pct = |row: &csv::StringRecord, i: usize| -> Option<f64> {
+        row.get(i)?.parse::<f64>().ok().map(|v| 100.0 * v)
+    };
+    let cell = |v: Option<f64>| v.map(fmt_num).unwrap_or_default();
+    let pairs: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((reference?.of(r.get(si)?)?, pct(r, ai)?)))
+        .collect();
+    html! {
+        h2 #specimens { "Carbide content per specimen" }
+        p {
+            "The batch's measurement (" code { "specimens.csv" } "): the mean area fraction of a \
+             specimen's fields with its field-to-field standard deviation, the ASTM E562 point \
+             count with its 95 % confidence interval, and the particles not touching a border."
+            @if let Some(r) = reference {
+                " Beside it the reference values of the specimen table's column " code { (r.column) }
+                " (in %) and the difference measured - reference, in points."
+            }
+        }
+        div.wide {
+            table.sortable #specimens-table {
+                thead {
+                    tr {
+                        th { "specimen" } th { "fields" } th { "area %" } th { "sd" }
+                        th { "point count %" } th { "95 % CI" } th { "particles" }
+                        @if let Some(r) = reference { th { (r.column) } th { "difference" } }
+                    }
+                }
+                tbody {
+                    @for row in &rows {
+                        @let specimen = row.get(si).unwrap_or_default();
+                        @let area = pct(row, ai);
+                        tr {
+                            td data-v=(specimen) { (specimen) }
+                            td data-v=(row.get(fi).unwrap_or_default()) { (row.get(fi).unwrap_or_default()) }
+                            td data-v=(cell(area)) { (cell(area)) }
+                            td data-v=(cell(pct(row, sdi))) { (cell(pct(row, sdi))) }
+                            td data-v=(cell(pct(row, pi))) { (cell(pct(row, pi))) }
+                            td { @if let Some(c) = pct(row, ci) { "± " (fmt_num(c)) } }
+                            td data-v=(row.get(ni).unwrap_or_default()) { (row.get(ni).unwrap_or_default()) }
+                            @if let Some(r) = reference {
+                                @let known = r.of(specimen);
+                                @let diff = known.zip(area).map(|(k, a)| a - k);
+                                td data-v=(cell(known)) { (cell(known)) }
+                                td data-v=(cell(diff)) { (cell(diff)) }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        @if let (false, Some(r)) = (pairs.is_empty(), reference) {
+            (identity_scatter_svg(&pairs, &Axes {
+                x: &r.column,
+                y: "measured area %",
+                caption: &format!("the batch's area fraction against {}, the dashed line measured = reference", r.column),
+            }))
         }
     }
 }
@@ -726,8 +840,9 @@ minima of the full-resolution field.</li>\
 <li><b>Hurst exponent</b>: of the rows laid end to end, by rescaled range (calibrated R/S), DFA-1 and \
 the variogram; <b>d3</b> = 3 - H(R/S); <b>box-counting dimension</b> of the Otsu-binarised image and \
 differential box counting.</li>\
-<li><b>area fraction</b>: the phase brighter than the Otsu threshold (ASTM E1245), with the E562 point \
-fraction and 8-connected particles.</li>\
+<li><b>area fraction</b>: the phase brighter than the threshold (ASTM E1245; Otsu's, after the \
+protocol's background correction, denoising, hole filling, minimum area and split), with the E562 \
+point fraction and 8-connected particles.</li>\
 <li><b>Predictions</b>: multiple regression, a neural network, genetic programming and their hybrid, \
 trained on the article's Table 3; intervals from cross-validated errors; the domain from the training \
 ranges and the leverage.</li></ul>";

@@ -189,6 +189,7 @@ pub fn write_study(
                 carbides,
                 *bits,
                 Some(spec.pixel_size_m),
+                semvis_image::micrograph::DatabarStyle::FeiBand,
             )?;
             // The per-image truth lives in the study's truth.csv; one file of them is enough.
             let _ = std::fs::remove_file(&truth_csv);

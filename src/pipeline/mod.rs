@@ -152,13 +152,14 @@ pub fn write_carbide_micrograph(
     spec: &semvis_image::carbides::CarbideSpec,
     bits: semvis_image::micrograph::BitDepth,
     pixel_size_m: Option<f64>,
+    style: semvis_image::micrograph::DatabarStyle,
 ) -> Result<[PathBuf; 2], semvis_image::ImageError> {
     let io = |p: &Path, cause| semvis_image::ImageError::Io {
         path: p.to_path_buf(),
         cause,
     };
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    let (tiff, truth) = semvis_image::carbides::carbide_tiff(spec, bits, pixel_size_m)?;
+    let (tiff, truth) = semvis_image::carbides::carbide_tiff(spec, bits, pixel_size_m, style)?;
     let image = dir.join(format!("{stem}.tif"));
     let table = dir.join(format!("{stem}.truth.csv"));
     crate::output::write_atomic(&image, &tiff).map_err(|e| io(&image, e))?;

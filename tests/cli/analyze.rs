@@ -1384,6 +1384,29 @@ fn the_demo_set_is_measured_within_half_a_point_of_its_truth_without_warnings() 
     // The protocol: the article's features and the carbide recipe for the phase.
     let sidecar = json_file(&out.join("features.csv.protocol.json"));
     assert_eq!(sidecar["image_protocol"], "article");
+    // Two instruments, each file read as its maker writes it: FEI by its INI metadata, Zeiss by
+    // its CZ_SEM records (µm in Latin-1) and the data zone found by its frame; 20 nm pixels
+    // and the 576 scanned rows of every field.
+    let (files, rows) = features(&out);
+    assert_eq!(files.len(), 24);
+    for (file, row) in &rows {
+        let odd = ["L01", "L03", "L05", "L07"]
+            .iter()
+            .any(|p| file.starts_with(p));
+        let maker = if odd { "FEI" } else { "Zeiss" };
+        assert_eq!(
+            row["instrument"],
+            format!("{maker} semvis synthetic"),
+            "{file}"
+        );
+        assert!((num(row, "pixel_size_m") - 20e-9).abs() < 1e-15, "{file}");
+        assert_eq!(
+            (num(row, "width"), num(row, "height")),
+            (768.0, 576.0),
+            "{file}"
+        );
+        assert_eq!(num(row, "beam_voltage_v"), 15e3, "{file}");
+    }
     let truth: BTreeMap<String, f64> = std::fs::read_to_string(demo.join("specimens.csv"))
         .unwrap()
         .lines()

@@ -130,7 +130,7 @@ fn report_of_a_folder_with_predictions_and_errors() {
     )
     .unwrap();
     let spec = tmp.path().join("spec.csv");
-    std::fs::write(&spec, "specimen,y\nS1,31\nS2,33.5\n").unwrap();
+    std::fs::write(&spec, "specimen,y\nS1,31\nS2,33.5\nfbm,40\n").unwrap();
     let page = tmp.path().join("elsewhere/r.html");
     std::fs::create_dir_all(page.parent().unwrap()).unwrap();
     let out = semvis()
@@ -159,8 +159,64 @@ fn report_of_a_folder_with_predictions_and_errors() {
         html.contains("<tr class=\"bad\"><td data-v=\"S2\">S2</td>"),
         "S2 is outside the domain"
     );
-    assert_eq!(html.matches("<circle").count(), 2, "two specimens measured");
-    assert!(html.contains("<title>measured 33.5, predicted 35</title>"));
+    // The reference beside the measurement: one row per specimen of specimens.csv, the
+    // reference and the difference in points, one point each on both figures.
+    let mut table = csv::Reader::from_path(out_dir.join("specimens.csv")).unwrap();
+    let measured: Vec<(String, f64)> = table
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            (r[0].to_string(), 100.0 * r[2].parse::<f64>().unwrap())
+        })
+        .collect();
+    assert_eq!(
+        measured.len(),
+        1,
+        "the synthetic images are one specimen: {measured:?}"
+    );
+    let fmt = semvis::output::fmt_num;
+    for (specimen, area) in &measured {
+        let reference = 40.0;
+        assert_eq!(specimen, "fbm");
+        assert!(
+            html.contains(&format!(
+                "<title>y {reference}, measured area % {}</title>",
+                fmt(*area)
+            )),
+            "{specimen}'s point"
+        );
+        let row = format!(
+            "<td data-v=\"{r}\">{r}</td><td data-v=\"{d}\">{d}</td></tr>",
+            r = fmt(reference),
+            d = fmt(area - reference)
+        );
+        assert!(html.contains(&row), "{specimen}'s row ends {row}");
+    }
+    assert_eq!(
+        html.matches("<circle").count(),
+        1 + 2,
+        "one measured, two predicted"
+    );
+    assert!(html.contains("<title>y 33.5, predicted 35</title>"));
+    // A reference that is not a number is named with its row; --measured needs --specimens.
+    std::fs::write(&spec, "specimen,y\nS1,31\nS2,n/a\n").unwrap();
+    let out = semvis()
+        .args(["report", s(&out_dir), "--out", s(&page)])
+        .args(["--specimens", s(&spec), "--measured", "y"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("row 3: y is \"n/a\", not a number"),
+        "{}",
+        stderr(&out)
+    );
+    let out = semvis()
+        .args(["report", s(&out_dir), "--measured", "y"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "a usage error");
+    assert!(stderr(&out).contains("--specimens"), "{}", stderr(&out));
 }
 
 /// Every tag and attribute of a parsed page: (tag name, [(attribute, value)]).

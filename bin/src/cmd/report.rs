@@ -1,7 +1,7 @@
 //! `semvis report`: one self-contained HTML page of a batch (see `semvis::report`).
 
 use anyhow::{bail, Context, Result};
-use semvis::report::{write_report, PredictionTable, ReportOptions};
+use semvis::report::{write_report, PredictionTable, ReferenceValues, ReportOptions};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -10,8 +10,10 @@ use std::process::ExitCode;
 Reads OUT (the folder `semvis analyze` wrote): every <name>.json, errors.csv, the figures. Writes
 one HTML file with the CSS, the script and the thumbnails inline (the figures are linked beside it
 in OUT); it opens offline. With --model and --specimens the specimens' predictions (as `semvis
-predict --features OUT/features.csv` makes them) are shown too; --measured names the specimen
-table's column of measured values for the measured-vs-predicted figure.")]
+predict --features OUT/features.csv` makes them) are shown too. --measured names the column of
+--specimens holding each specimen's carbide content measured another way (or the truth of
+synthetic micrographs), in percent: shown beside the batch's area fractions, and against the
+predictions.")]
 pub struct Args {
     /// The output folder of `semvis analyze`.
     #[arg(value_name = "OUT")]
@@ -28,8 +30,9 @@ pub struct Args {
     /// A predictions table written by `semvis predict`, instead of --model.
     #[arg(long, value_name = "CSV", conflicts_with = "model")]
     pub predictions: Option<PathBuf>,
-    /// Column of --specimens holding measured values (for the measured-vs-predicted figure).
-    #[arg(long, value_name = "COLUMN")]
+    /// Column of --specimens holding reference carbide contents, % (beside the measurement and
+    /// the predictions).
+    #[arg(long, value_name = "COLUMN", requires = "specimens")]
     pub measured: Option<String>,
     /// Page title.
     #[arg(long)]
@@ -85,6 +88,40 @@ fn predict(
     table
 }
 
+/// The `column` of the specimen table `path`, per specimen; empty cells are left out, anything
+/// else that is not a number is an error naming the row.
+fn reference_values(path: &Path, column: &str) -> Result<ReferenceValues> {
+    let (h, rows) = read_csv(path)?;
+    let (Some(si), Some(mi)) = (
+        h.iter().position(|c| c == "specimen"),
+        h.iter().position(|c| c == column),
+    ) else {
+        bail!(
+            "{}: needs the columns specimen and {column} for --measured",
+            path.display()
+        );
+    };
+    let mut values = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        let cell = row.get(mi).map(|c| c.trim()).unwrap_or_default();
+        if cell.is_empty() {
+            continue;
+        }
+        match cell.parse::<f64>() {
+            Ok(v) if v.is_finite() => values.push((row[si].clone(), v)),
+            _ => bail!(
+                "{}, row {}: {column} is {cell:?}, not a number",
+                path.display(),
+                i + 2
+            ),
+        }
+    }
+    Ok(ReferenceValues {
+        column: column.to_string(),
+        values,
+    })
+}
+
 fn tempfile_path() -> PathBuf {
     std::env::temp_dir().join(format!(
         "semvis-report-predictions-{}.csv",
@@ -102,36 +139,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         (None, _, Some(p)) => Some(read_csv(p)?),
         _ => None,
     };
-    let predictions = match table {
-        None => None,
-        Some((header, rows)) => {
-            let mut measured = Vec::new();
-            if let (Some(col), Some(spec)) = (&args.measured, &args.specimens) {
-                let (h, r) = read_csv(spec)?;
-                let si = h.iter().position(|c| c == "specimen");
-                let mi = h.iter().position(|c| c == col);
-                let (Some(si), Some(mi)) = (si, mi) else {
-                    bail!(
-                        "{}: needs the columns specimen and {col} for --measured",
-                        spec.display()
-                    );
-                };
-                for row in r {
-                    if let Ok(v) = row[mi].trim().parse::<f64>() {
-                        measured.push((row[si].clone(), v));
-                    }
-                }
-            }
-            Some(PredictionTable {
-                header,
-                rows,
-                measured,
-            })
-        }
+    let predictions = table.map(|(header, rows)| PredictionTable { header, rows });
+    let reference = match (&args.measured, &args.specimens) {
+        (Some(column), Some(spec)) => Some(reference_values(spec, column)?),
+        _ => None,
     };
     let opts = ReportOptions {
         title: args.title.clone(),
         predictions,
+        reference,
     };
     let s = write_report(&args.folder, &page, &opts)?;
     eprintln!(

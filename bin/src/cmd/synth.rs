@@ -115,6 +115,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             &spec,
             bits,
             Some(args.pixel_size),
+            semvis::image::micrograph::DatabarStyle::FeiBand,
         )?;
         for p in written {
             println!("{}", p.display());

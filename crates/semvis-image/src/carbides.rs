@@ -372,18 +372,21 @@ pub fn carbide_grey(
     Ok((grey, truth))
 }
 
-/// A carbide micrograph as an uncompressed grey TIFF (8 or 16 bit) as an FEI instrument writes
-/// it: the scanned area, an FEI-like databar below it (`max(rows / 8, 8)` rows) and FEI INI
-/// metadata (tag 34682: `[Image] ResolutionY` = the scanned rows, so `crop auto` removes the bar;
-/// `[Scan] PixelWidth` and the resolution tags = `pixel_size_m` when given; 15 kV, 10 mm), and its
-/// truth (of the scanned area).
+/// A carbide micrograph as an uncompressed grey TIFF (8 or 16 bit) as an FEI or a Zeiss
+/// instrument writes it (`style`): the scanned area, the instrument's databar below it
+/// (`max(rows / 8, 8)` rows) and its metadata, and the truth (of the scanned area). FEI: INI text
+/// in tag 34682 (`[Image] ResolutionY` = the scanned rows, so `crop auto` removes the bar by the
+/// metadata; `[Scan] PixelWidth` = `pixel_size_m`); Zeiss: CZ_SEM records in tag 34118
+/// ([`crate::micrograph::zeiss_metadata`]; `crop auto` finds the data zone by its frame), only
+/// with a pixel size. Both 15 kV, 10 mm; the resolution tags carry `pixel_size_m` when given.
 pub fn carbide_tiff(
     spec: &CarbideSpec,
     bits: crate::micrograph::BitDepth,
     pixel_size_m: Option<f64>,
+    style: crate::micrograph::DatabarStyle,
 ) -> Result<(Vec<u8>, CarbideTruth), ImageError> {
     use crate::micrograph::{
-        draw_databar, fei_metadata, grey_tiff_bytes_tagged, BitDepth, DatabarStyle,
+        draw_databar, fei_metadata, grey_tiff_bytes_tagged, zeiss_metadata, BitDepth, DatabarStyle,
     };
     let sixteen = bits == BitDepth::Sixteen;
     let (grey, truth) = carbide_grey(spec, sixteen)?;
@@ -393,11 +396,26 @@ pub fn carbide_tiff(
         .slice_mut(ndarray::s![..spec.rows, ..])
         .assign(&grey);
     let full = if sixteen { u16::MAX } else { 255 };
-    draw_databar(&mut written, spec.rows, DatabarStyle::FeiBand, full);
-    let meta = fei_metadata(spec.cols, spec.rows, pixel_size_m, 15_000.0, 0.01);
-    let tags = [(crate::tiffmeta::TAG_FEI_HELIOS, meta.as_str())];
+    draw_databar(&mut written, spec.rows, style, full);
+    let (kv, wd) = (15_000.0, 0.01);
+    let tag = match (style, pixel_size_m) {
+        (DatabarStyle::FeiBand, p) => (
+            crate::tiffmeta::TAG_FEI_HELIOS,
+            fei_metadata(spec.cols, spec.rows, p, kv, wd),
+        ),
+        (DatabarStyle::ZeissBox, Some(p)) => (
+            crate::tiffmeta::TAG_ZEISS,
+            zeiss_metadata(spec.cols, spec.rows, p, kv, wd),
+        ),
+        (DatabarStyle::ZeissBox, None) => {
+            return Err(ImageError::Encode {
+                path: "<synthetic micrograph>".into(),
+                detail: "Zeiss metadata needs a pixel size".into(),
+            })
+        }
+    };
     Ok((
-        grey_tiff_bytes_tagged(&written, bits, pixel_size_m, &tags)?,
+        grey_tiff_bytes_tagged(&written, bits, pixel_size_m, &[(tag.0, tag.1.as_str())])?,
         truth,
     ))
 }

@@ -193,8 +193,9 @@ pub fn grey_tiff_bytes(
     grey_tiff_bytes_tagged(grey, bits, pixel_size_m, &[])
 }
 
-/// [`grey_tiff_bytes`] with extra ASCII tags `(tag number, text)`, e.g. a vendor's metadata
-/// (FEI's INI text in tag 34682, [`fei_metadata`]).
+/// [`grey_tiff_bytes`] with extra text tags `(tag number, text)`, e.g. a vendor's metadata
+/// (FEI's INI text in tag 34682, [`fei_metadata`]): ASCII text as an ASCII tag, other text as
+/// Latin-1 bytes (BYTE tag), as Zeiss writes the `µm` of its CZ_SEM records.
 pub fn grey_tiff_bytes_tagged(
     grey: &Array2<u16>,
     bits: BitDepth,
@@ -216,11 +217,7 @@ pub fn grey_tiff_bytes_tagged(
             if let Some(r) = px_per_cm {
                 img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
             }
-            for &(tag, text) in ascii_tags {
-                img.encoder()
-                    .write_tag(tiff::tags::Tag::Unknown(tag), text)
-                    .map_err(terr)?;
-            }
+            write_text_tags(img.encoder(), ascii_tags).map_err(terr)?;
             img.write_data(&data).map_err(terr)?;
         }
         BitDepth::Sixteen => {
@@ -231,15 +228,32 @@ pub fn grey_tiff_bytes_tagged(
             if let Some(r) = px_per_cm {
                 img.resolution(tiff::tags::ResolutionUnit::Centimeter, rational(r));
             }
-            for &(tag, text) in ascii_tags {
-                img.encoder()
-                    .write_tag(tiff::tags::Tag::Unknown(tag), text)
-                    .map_err(terr)?;
-            }
+            write_text_tags(img.encoder(), ascii_tags).map_err(terr)?;
             img.write_data(&data).map_err(terr)?;
         }
     }
     Ok(out.into_inner())
+}
+
+/// Writes each `(tag, text)` as [`grey_tiff_bytes_tagged`] says.
+fn write_text_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+    dir: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
+    tags: &[(u16, &str)],
+) -> tiff::TiffResult<()> {
+    for &(tag, text) in tags {
+        let tag = tiff::tags::Tag::Unknown(tag);
+        if text.is_ascii() {
+            dir.write_tag(tag, text)?;
+        } else {
+            // Latin-1: characters above U+00FF have no byte; a '?' stands for them.
+            let latin1: Vec<u8> = text
+                .chars()
+                .map(|c| u8::try_from(u32::from(c)).unwrap_or(b'?'))
+                .collect();
+            dir.write_tag(tag, &latin1[..])?;
+        }
+    }
+    Ok(())
 }
 
 /// FEI / Thermo Fisher INI metadata (the text of TIFF tag 34682) for a `cols x rows` scan with
@@ -271,6 +285,32 @@ pub fn fei_metadata(
          [Scan]\r\nPixelWidth={pixel_size_m:e}\r\nPixelHeight={pixel_size_m:e}\r\nHorFieldsize={hfw:e}\r\n\
          [Image]\r\nResolutionX={cols}\r\nResolutionY={rows}\r\n",
         hfw = pixel_size_m * cols as f64
+    )
+}
+
+/// Zeiss CZ_SEM metadata (the text of TIFF tag 34118, as SmartSEM writes its records) for a
+/// `cols x rows` scan with square pixels of `pixel_size_m` metres: `Width` and `Height` of the
+/// scanned area (the reader's pixel size is `Width / columns`), `Image Pixel Size`, `EHT`
+/// (kilovolts), `WD` (millimetres), the detector and the date. Zeiss states no scanned rows: the
+/// reader finds the data zone below the image by its frame ([`DatabarStyle::ZeissBox`]).
+pub fn zeiss_metadata(
+    cols: usize,
+    rows: usize,
+    pixel_size_m: f64,
+    beam_voltage_v: f64,
+    working_distance_m: f64,
+) -> String {
+    format!(
+        "0\r\n{pixel_size_m:e}\r\nSem = semvis synthetic\r\n\
+         Width = {w:.4} \u{b5}m\r\nHeight = {h:.4} \u{b5}m\r\n\
+         Image Pixel Size = {p:.4} nm\r\n\
+         EHT = {kv:.2} kV\r\nWD = {wd:.3} mm\r\nDetector = SE2\r\n\
+         Date :16 Dec 2026\r\nTime :10:00:00\r\n",
+        w = pixel_size_m * cols as f64 * 1e6,
+        h = pixel_size_m * rows as f64 * 1e6,
+        p = pixel_size_m * 1e9,
+        kv = beam_voltage_v / 1e3,
+        wd = working_distance_m * 1e3,
     )
 }
 
