@@ -6,6 +6,8 @@
 //!   per-row mean of H, which has no jumps at the row joins but works on short series.
 //! * [`boxcount`]: the box-counting dimension of the binarised micrograph (x3) and differential box
 //!   counting of the grey surface.
+//! * [`texture`]: the ISO 25178-2 areal texture parameters (height, hybrid, spatial) after form
+//!   removal, and the 2D and radial power spectral density.
 //! * [`input`]: reading text series, `.npy` arrays and micrographs; the flat reports of the CLI.
 //!
 //! Every estimator returns its log-log fit (points, slope, R^2) so a plot can show it, and refuses
@@ -72,6 +74,7 @@ pub mod hurst;
 pub mod input;
 mod rs_table;
 pub mod surface;
+pub mod texture;
 
 pub use boxcount::{
     box_dimension, box_dimension_of_mask, differential_box_counting, otsu_threshold, BoxDimension,
@@ -85,3 +88,4 @@ pub use hurst::{
 };
 pub use input::{read_input, FractalSummary, HurstSummary, Input, InputError};
 pub use surface::{surface_hurst, Estimator, Order, SurfaceHurst};
+pub use texture::{psd, texture, Levelling, Psd, RadialPsd, Texture, TextureOptions};
