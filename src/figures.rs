@@ -684,6 +684,124 @@ pub fn loglog_fits(
     })
 }
 
+/// The radial PSD on log-log axes (log10): every ring as a point, the band the slope is fitted
+/// over shaded, the fitted line with its Hurst exponent, and, when `d3` is given, a dashed line
+/// of the slope `-(8 - 2 d3)` a self-affine surface of that fractal dimension would have, through
+/// the fit's centre. `lateral_unit` labels the frequency (`um` or `px`).
+pub fn psd_loglog(
+    psd: &semvis_fractal::RadialPsd,
+    band: (f64, f64),
+    d3: Option<f64>,
+    lateral_unit: &str,
+    path: &Path,
+    title: &str,
+) -> Result<(), FigureError> {
+    let pts: Vec<(f64, f64)> = psd
+        .frequency
+        .iter()
+        .zip(&psd.psd)
+        .filter(|(&f, &p)| f > 0.0 && p > 0.0)
+        .map(|(&f, &p)| (f.log10(), p.log10()))
+        .collect();
+    if pts.len() < 2 {
+        return Err(FigureError::Data {
+            path: path.to_path_buf(),
+            message: "fewer than two rings of the PSD with power".into(),
+        });
+    }
+    let fit = psd.slope(band.0, band.1);
+    let fold = |v: &mut dyn Iterator<Item = f64>| {
+        v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+    };
+    let (x0, x1) = fold(&mut pts.iter().map(|p| p.0));
+    let (y0, y1) = fold(&mut pts.iter().map(|p| p.1));
+    let ((x0, x1), (y0, y1)) = (padded(x0, x1), padded(y0, y1));
+    let unit = if lateral_unit == "um" { "µm" } else { "px" };
+    render_png(path, (800, 600), |root| {
+        let mut b = ChartBuilder::on(root);
+        b.margin(15);
+        b.caption(title, ("sans-serif", 18))
+            .x_label_area_size(45)
+            .y_label_area_size(60);
+        let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
+        chart
+            .configure_mesh()
+            .x_desc(format!("log10 radial frequency (1/{unit})"))
+            .y_desc(format!("log10 PSD (height² {unit}²)"))
+            .draw()
+            .map_err(s)?;
+        let (a, b2) = (band.0.log10(), band.1.log10());
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a.max(x0), y0), (b2.min(x1), y1)],
+                BLACK.mix(0.08).filled(),
+            )))
+            .map_err(s)?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 2, PALETTE[0].filled())))
+            .map_err(s)?
+            .label("radial PSD")
+            .legend(|(x, y)| Circle::new((x, y), 3, PALETTE[0].filled()));
+        if let Some(fit) = &fit {
+            // The fit is of natural logarithms; on log10 axes the slope is the same and the
+            // intercept scales by 1 / ln 10.
+            let line =
+                |x: f64, slope: f64, through: (f64, f64)| through.1 + slope * (x - through.0);
+            let mid = (
+                0.5 * (a + b2),
+                fit.intercept / std::f64::consts::LN_10 + fit.slope * 0.5 * (a + b2),
+            );
+            let hurst = -(fit.slope + 2.0) / 2.0;
+            chart
+                .draw_series(LineSeries::new(
+                    [a, b2].map(|x| (x, line(x, fit.slope, mid))),
+                    PALETTE[1].stroke_width(2),
+                ))
+                .map_err(s)?
+                .label(format!(
+                    "fit: slope {:.3} (H = {:.3}), R² {:.3}",
+                    fit.slope, hurst, fit.r2
+                ))
+                .legend(|(x, y)| {
+                    PathElement::new([(x - 8, y), (x + 8, y)], PALETTE[1].stroke_width(2))
+                });
+            if let Some(d3) = d3 {
+                let slope = -(8.0 - 2.0 * d3);
+                let dashes: Vec<[(f64, f64); 2]> = (0..20)
+                    .map(|i| {
+                        let t0 = x0 + (x1 - x0) * i as f64 / 20.0;
+                        let t1 = t0 + 0.5 * (x1 - x0) / 20.0;
+                        [(t0, line(t0, slope, mid)), (t1, line(t1, slope, mid))]
+                    })
+                    .collect();
+                let colour = PALETTE[2];
+                for d in &dashes {
+                    chart
+                        .draw_series(LineSeries::new(d.iter().copied(), colour.stroke_width(2)))
+                        .map_err(s)?;
+                }
+                chart
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(s)?
+                    .label(format!("slope -(8 - 2 d3) = {slope:.3} of d3 = {d3:.3}"))
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x - 8, y), (x + 8, y)], colour.stroke_width(2))
+                    });
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(s)?;
+        Ok(())
+    })
+}
+
 /// Measured against predicted values, one panel per model (like the article's Fig. 9): a point per
 /// specimen and the line predicted = measured. `held_out` is empty, or holds per model its
 /// out-of-fold predictions, drawn as open circles beside the filled in-sample ones.

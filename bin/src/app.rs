@@ -46,6 +46,8 @@ enum Command {
     Hurst(cmd::hurst::Args),
     /// Box-counting dimension of a binarised micrograph (x3) and differential box counting.
     Fractal(cmd::fractal::Args),
+    /// Surface texture (ISO 25178-2: Sa, Sq, ..., Sdr, Sal, Str, Std) and the power spectral density.
+    Surface(cmd::surface::Args),
     /// Area fraction (ASTM E1245), point count (E562) and particles of a phase, e.g. carbides.
     Phase(cmd::phase::Args),
     /// Visibility network of a height field: exact 3D (any node set) or image visibility graphs IVG_8/IVG_4.
@@ -140,6 +142,7 @@ pub fn main(run_models: ModelsRunner) -> ExitCode {
         Command::Heightfield(args) => cmd::heightfield::run(args),
         Command::Hurst(args) => cmd::hurst::run(args),
         Command::Fractal(args) => cmd::fractal::run(args),
+        Command::Surface(args) => cmd::surface::run(args),
         Command::Phase(args) => cmd::phase::run(
             args,
             matches

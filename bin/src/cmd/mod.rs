@@ -21,6 +21,7 @@ pub mod predict;
 pub mod reproduce;
 pub mod stats;
 pub mod summary;
+pub mod surface;
 pub mod synth;
 // Run only in `semvis-models` (libtorch); `semvis` parses it and hands it over.
 #[allow(dead_code)]

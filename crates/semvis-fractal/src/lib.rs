@@ -6,7 +6,7 @@
 //!   per-row mean of H, which has no jumps at the row joins but works on short series.
 //! * [`boxcount`]: the box-counting dimension of the binarised micrograph (x3) and differential box
 //!   counting of the grey surface.
-//! * [`texture`]: the ISO 25178-2 areal texture parameters (height, hybrid, spatial) after form
+//! * [`texture`](mod@texture): the ISO 25178-2 areal texture parameters (height, hybrid, spatial) after form
 //!   removal, and the 2D and radial power spectral density.
 //! * [`input`]: reading text series, `.npy` arrays and micrographs; the flat reports of the CLI.
 //!
@@ -88,4 +88,7 @@ pub use hurst::{
 };
 pub use input::{read_input, FractalSummary, HurstSummary, Input, InputError};
 pub use surface::{surface_hurst, Estimator, Order, SurfaceHurst};
-pub use texture::{psd, texture, Levelling, Psd, RadialPsd, Texture, TextureOptions};
+pub use texture::{
+    psd, surface_texture, texture, Levelling, Psd, RadialPsd, SurfaceTexture, Texture,
+    TextureOptions,
+};

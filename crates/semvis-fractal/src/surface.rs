@@ -41,7 +41,7 @@ pub enum Order {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Estimator {
-    /// Calibrated rescaled range (the default; the estimator of the article's reference [7]).
+    /// Calibrated rescaled range (the default; the estimator of the article's reference \[7\]).
     #[default]
     Rs,
     /// DFA-1.
