@@ -14,6 +14,7 @@ Tasks (each reads the same input file semvis reads):
   skimage_phase FIELD.npy otsu|multi-otsu:K [uint8|float32]   (scikit-image: threshold, label, regionprops)
   rsciio_metadata FILE.tif PAGE    (RosettaSciIO's TIFF reader: its metadata mapping, the axes, and the
                                    vendor records the comparison's notes cite)
+  surfalize_surface FIELD.npy STEP_UM none|plane|poly:K   (surfalize: ISO 25178-2 texture parameters)
 """
 import json
 import sys
@@ -566,6 +567,47 @@ def rsciio_metadata(path, page="1"):
         metadata=jsonable(md), axes=axes, sources=sources, records=records, warnings=said, compute_s=dt)
 
 
+SURFALIZE_PARAMETERS = ("Sa", "Sq", "Ssk", "Sku", "Sp", "Sv", "Sz", "Sdq", "Sdr", "Sal", "Str")
+
+
+def surfalize_surface(path, step_um, level):
+    """surfalize's texture parameters of a height field (the float32 .npy semvis heightfield wrote,
+    as float64) with the same step in x and y (µm, or 1 for an uncalibrated field): `Surface(data,
+    step, step)`, then `level()` (plane), `detrend_polynomial(K)` (poly:K) or nothing (none, the
+    parameters centre the heights), `roughness_parameters` of Sa..Str and `Std()` (not among them).
+    Timed: from the Surface to the last parameter. Beside them, not timed and not among the compared
+    parameters: Str with on_undefined='bound' (where the ACF does not decay along some direction)
+    and the argmax of `angular_power_spectrum(0.5)` (the angle of power |Z|^2, where Std bins the
+    amplitude |Z|)."""
+    import warnings
+
+    import surfalize
+
+    z = np.load(path).astype(np.float64)
+    step = float(step_um)
+    said = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t = time.perf_counter()
+        surface = surfalize.Surface(z, step, step)
+        if level == "plane":
+            surface = surface.level()
+        elif level.startswith("poly:"):
+            surface = surface.detrend_polynomial(int(level.split(":")[1]))
+        elif level != "none":
+            sys.exit(f"level {level!r}: none, plane or poly:K")
+        res = surface.roughness_parameters(SURFALIZE_PARAMETERS)
+        res["Std"] = surface.Std()
+        dt = time.perf_counter() - t
+        str_bound = surface.Str(on_undefined="bound")
+        angles, power = surface.get_fourier_transform().angular_power_spectrum(0.5)
+        said += [f"{w.category.__name__}: {w.message}" for w in caught]
+    finite = lambda v: float(v) if np.isfinite(v) else None  # NaN as null (JSON has no NaN)
+    out(parameters={k: finite(v) for k, v in res.items()}, str_bound=finite(str_bound),
+        std_power=float(angles[np.argmax(power)]), shape=list(z.shape), step=step, level=level,
+        warnings=said, surfalize=surfalize.__version__, compute_s=dt)
+
+
 def main():
     task, args = sys.argv[1], sys.argv[2:]
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
@@ -573,7 +615,7 @@ def main():
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
            "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree,
            "wbw_vis": wbw_vis, "skimage_phase": skimage_phase,
-           "rsciio_metadata": rsciio_metadata}
+           "rsciio_metadata": rsciio_metadata, "surfalize_surface": surfalize_surface}
     fns[task](*args)
 
 

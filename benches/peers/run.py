@@ -1465,6 +1465,261 @@ def phase_report():
     return lines
 
 
+# ---------------------------------------------------------------- surface texture vs surfalize
+
+# (surfalize's name, semvis' JSON key, how compared): "rel" |semvis - surfalize| / |surfalize|,
+# "abs" the absolute difference (Ssk: near zero), "deg" the difference of two angles mod 180 (Std)
+SURFACE_PARAMS = (("Sa", "sa", "rel"), ("Sq", "sq", "rel"), ("Ssk", "ssk", "abs"), ("Sku", "sku", "rel"),
+                  ("Sp", "sp", "rel"), ("Sv", "sv", "rel"), ("Sz", "sz", "rel"), ("Sdq", "sdq", "rel"),
+                  ("Sdr", "sdr", "rel"), ("Sal", "sal", "rel"), ("Str", "str", "rel"), ("Std", "std", "deg"))
+SURFACE_TOL = 0.01  # relative (Ssk: absolute)
+STD_BIN = 0.5  # degrees: both sides bin the angle floor(theta / 0.5)
+SURFACE_EXTRA_LEVELS = ("none", "poly:2")  # on the largest field, beside plane
+STR_NAN = "NaN (surfalize: ACF does not decay within the field)"
+
+
+def angle_diff(a, b):
+    """The difference of two texture directions (degrees, no sign: mod 180)."""
+    d = abs(a - b) % 180.0
+    return min(d, 180.0 - d)
+
+
+def surface_compare(so, ko):
+    """semvis' parameters (its `surface --json`) against surfalize's (peer.py surfalize_surface),
+    one dict per parameter: the difference, whether it is within the tolerance, and where it is
+    not, whether a documented convention explains it (Str where surfalize is NaN: semvis' value is
+    a bound, compared with surfalize's on_undefined='bound'; Std: semvis bins power |Z|^2,
+    surfalize amplitude |Z|, so semvis is compared with the peak of surfalize's angular power
+    spectrum)."""
+    kp = ko.get("parameters") or {}
+    res = []
+    for name, key, kind in SURFACE_PARAMS:
+        s, p = so.get(key), kp.get(name)
+        d = {"param": name, "kind": kind, "semvis": s, "surfalize": p, "diff": None, "ok": False,
+             "explained": None, "note": ""}
+        if name == "Str" and p is None and s is not None:
+            b = ko.get("str_bound")
+            d["ok"], d["explained"] = True, STR_NAN
+            if b:
+                d["bound_diff"] = abs(s - b) / abs(b)
+                d["note"] = (f"semvis' bound {s:.5g}, surfalize's on_undefined='bound' {b:.5g} "
+                             f"({fmt_pct(d['bound_diff'])})")
+        elif s is None or p is None:
+            d["note"] = f"semvis {s}, surfalize {p}"
+        elif kind == "deg":
+            d["diff"] = angle_diff(s, p)
+            d["ok"] = d["diff"] <= STD_BIN
+            pw = ko.get("std_power")
+            d["note"] = f"semvis {s:g}°, surfalize {p:g}° (its angular power spectrum peaks at {pw:g}°)"
+            if not d["ok"] and pw is not None and angle_diff(s, pw) <= STD_BIN:
+                d["ok"], d["explained"] = True, "power (semvis) against amplitude (surfalize) binned"
+        elif kind == "abs":
+            d["diff"] = abs(s - p)
+            d["ok"] = d["diff"] <= SURFACE_TOL
+        else:
+            d["diff"] = abs(s - p) / abs(p) if p else (0.0 if s == p else math.inf)
+            d["ok"] = d["diff"] <= SURFACE_TOL
+        res.append(d)
+    return res
+
+
+def fmt_pct(x):
+    return "-" if x is None else ("0" if x == 0 else f"{100 * x:.3g} %")
+
+
+def fmt_diff(d):
+    """One parameter's difference as the tables show it."""
+    if d["diff"] is None:
+        return "NaN in surfalize" if d["explained"] else "-"
+    txt = {"rel": fmt_pct, "abs": lambda x: "0" if x == 0 else f"{x:.2g}",
+           "deg": lambda x: f"{x:g}°"}[d["kind"]](d["diff"])
+    return txt if d["ok"] and not d["explained"] else (
+        f"{txt} (explained)" if d["explained"] else f"**{txt}**")
+
+
+def bench_surface(cfg):
+    """semvis surface against surfalize on every page of every shared micrograph with --level
+    plane, and the largest field also with none and poly:2. Both sides get the same heights: semvis
+    reads the TIFF (databar crop as always), surfalize the float32 .npy of `semvis heightfield
+    --save-npy` (written once per page, outside the timing, into a temporary folder removed after)
+    with the pixel size of `heightfield --json` in µm (1 where uncalibrated, semvis' px)."""
+    import tempfile
+
+    print("surface texture (ISO 25178-2) vs surfalize", flush=True)
+    try:
+        from importlib.metadata import version as mv
+        sf_version = mv("surfalize")
+    except Exception as e:  # noqa: BLE001
+        sf_version = None
+        why = f"surfalize is not installed in {sys.executable} ({e}): pip install -r benches/peers/requirements.txt"
+    tmp = tempfile.mkdtemp(prefix="semvis-surface-")
+    try:
+        fields = sem_fields(tmp) if sf_version else []
+        if not fields:
+            msg = f"skipped: no micrographs in {shown(SEM_DIR)} (set SEMVIS_SEM_DIR)" if sf_version else why
+            print(f"  {msg}", flush=True)
+            dummy = {"label": "semvis CLI", "cmd": "", "runs": 0, "wall_s": [], "median_wall_s": None,
+                     "median_compute_s": None, "answer": None, "algorithm": None, "error": msg}
+            row = record("surface", "no micrographs" if sf_version else "no surfalize", dummy, None, None,
+                         (None, msg))
+            row["surface"] = {"skipped": msg}
+            return
+        big = max(fields, key=lambda x: x[4]["width"] * x[4]["height"])
+        cases = [(fld, lev) for fld in fields
+                 for lev in ("plane",) + (SURFACE_EXTRA_LEVELS if fld is big else ())]
+        for (label, f, page, npy, hf), level in cases:
+            z = np.load(npy)
+            pm = hf.get("pixel_size_m")
+            step, unit = (pm * 1e6, "um") if pm else (1.0, "px")
+            shape = f"{z.shape[1]}x{z.shape[0]}"
+            case = f"{label} ({shape}), --level {level}"
+            sem = Side("semvis CLI", [SEMVIS, "surface", f, "--page", page, "--level", level, "--json"],
+                       lambda o: o.get("sa"), compute_key="-")
+            sf = Side(f"surfalize {sf_version}", peer("surfalize_surface", npy, repr(step), level),
+                      lambda o: (o.get("parameters") or {}).get("Sa"))
+            constant = bool(np.ptp(z) == 0)
+            ss, ks = alternate([sem, sf], 1 if constant else cfg["reps"])
+            base = {"file": label, "level": level, "shape": list(z.shape), "step": step, "unit": unit,
+                    "surfalize_version": sf_version, "semvis_wall_s": ss["median_wall_s"],
+                    "surfalize_wall_s": ks["median_wall_s"], "surfalize_compute_s": ks["median_compute_s"]}
+            note = "the peer reads the .npy semvis heightfield wrote, not the TIFF"
+            if constant or (ss["error"] and "constant" in ss["error"]):
+                o = sf.result or {}
+                kp = o.get("parameters") or {}
+                reason = (ss["error"] or "").split("error: ")[-1].split(": ", 1)[-1].strip()
+                ok = bool(constant and ss["error"] and "constant" in ss["error"] and kp.get("Sq") == 0)
+                txt = (f"skipped, constant field {shape} (value {float(z.flat[0]):g}): semvis refuses "
+                       f"({reason!r}); surfalize gives Sq {kp.get('Sq'):g}, Ssk, Sku, Sal and Str NaN"
+                       if ok and all(kp.get(k) is None for k in ("Ssk", "Sku", "Sal", "Str")) else
+                       f"skipped, constant field {shape}: semvis refuses ({reason!r}); surfalize gives "
+                       f"{kp}" if ok else
+                       f"constant {constant}, semvis {ss['error']!r}, surfalize {kp or ks['error']}")
+                row = record("surface", case, ss, ks, None, (ok, txt), note)
+                row["surface"] = dict(base, skipped="constant", reason=reason, ok=ok,
+                                      surfalize_parameters=kp)
+                continue
+            goal = (("ratio", 10, ">= 10x surfalize, whole process")
+                    if (label, level) == (big[0], "plane") else None)
+            if ss["error"] or ks["error"]:
+                row = record("surface", case, ss, ks, goal,
+                             (False, f"failed: semvis {ss['error']!r} surfalize {ks['error']!r}"), note)
+                row["surface"] = dict(base, failed=True)
+                continue
+            so, ko = sem.result, sf.result
+            params = surface_compare(so, ko)
+            causes = []
+            if [so.get("height"), so.get("width")] != list(z.shape) or list(ko.get("shape", [])) != list(z.shape):
+                causes.append(f"shapes: semvis {so.get('width')}x{so.get('height')}, .npy {shape}, "
+                              f"surfalize {ko.get('shape')}")
+            if so.get("lateral_unit") != unit or not math.isclose(so.get("step") or 0, step, rel_tol=1e-9):
+                causes.append(f"lateral step: semvis {so.get('step')} {so.get('lateral_unit')}, "
+                              f"surfalize {step} {unit}")
+            said = so.get("levelling")  # "none", "plane" or {"poly": K}
+            if isinstance(said, dict) and "poly" in said:
+                said = f"poly:{said['poly']}"
+            if said != level:
+                causes.append(f"semvis says levelling {so.get('levelling')!r}")
+            bad = [d for d in params if not d["ok"]]
+            causes += [f"{d['param']} {fmt_diff(d)}" + (f" ({d['note']})" if d["note"] else "") for d in bad]
+            rel = [d for d in params if d["kind"] == "rel" and d["diff"] is not None]
+            worst = max(rel, key=lambda d: d["diff"]) if rel else None
+            ok = not causes
+            expl = [d for d in params if d["explained"]]
+            txt = (f"worst relative difference {worst['param']} {fmt_pct(worst['diff'])}" if worst else "no relative differences")
+            txt += "; " + "; ".join(f"{d['param']} {d['explained']}" + (f": {d['note']}" if d["note"] else "")
+                                    for d in expl) if expl else ""
+            if not ok:
+                txt += "; " + "; ".join(causes)
+            row = record("surface", case, ss, ks, goal, (ok, txt), note)
+            row["surface"] = dict(base, parameters=params, causes=causes, ok=ok,
+                                  worst=None if worst is None else [worst["param"], worst["diff"]],
+                                  semvis=so, surfalize=ko)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def surface_report():
+    """The surface section of RESULTS.md from the rows (so a later --only run keeps it)."""
+    rows = [r for r in ROWS if r["group"] == "surface"]
+    if not rows:
+        return []
+    ver = next((r["surface"].get("surfalize_version") for r in rows
+                if (r.get("surface") or {}).get("surfalize_version")), "?")
+    lines = ["", "## Surface texture (ISO 25178-2) vs surfalize", "",
+             f"`semvis surface FILE [--page P] --level L --json` against surfalize {ver} (`peer.py "
+             "surfalize_surface`: `Surface(z, step, step)`, then `level()` for plane, "
+             "`detrend_polynomial(2)` for poly:2, nothing for none, `roughness_parameters` of Sa..Str "
+             "and `Std()`) on the same heights: semvis reads the TIFF, surfalize the float32 .npy that "
+             "`semvis heightfield --save-npy` wrote of it (the databar-cropped grey levels, as float64), "
+             "with the step of `heightfield --json` (pixel_size_m in µm; 1 where uncalibrated, semvis' "
+             "px). Every page of every shared micrograph with `--level plane`; the largest field also "
+             "with `none` and `poly:2`. Times: medians of whole processes (semvis: start-up, TIFF "
+             "decoding, crop, levelling, every parameter and the PSD; surfalize: Python start-up, "
+             "imports, reading the .npy and the parameters; in brackets its in-process time from the "
+             "Surface to the last parameter). Ratio = surfalize / semvis, whole process.",
+             "",
+             f"Differences: relative, |semvis - surfalize| / |surfalize|, except Ssk (absolute: near "
+             f"zero) and Std (degrees, mod 180); the check: all within {SURFACE_TOL:.0%} (Ssk within "
+             f"{SURFACE_TOL:g}, Std within one {STD_BIN:g}° bin), unless a documented convention "
+             "explains it: Str where surfalize's ACF does not decay along some direction within the "
+             "field (surfalize NaN, semvis a bound, then compared with surfalize's "
+             "`Str(on_undefined='bound')`), Std where semvis bins power |Z|^2 and surfalize amplitude "
+             "|Z| (semvis then compared with the peak of surfalize's `angular_power_spectrum(0.5)`). "
+             "Known conventions within the tolerance: Sal/Str by semvis' 360 rays, bilinear, first "
+             "crossing against surfalize's rays to the edge pixels of the thresholded central region, "
+             "cubic spline, argmin |ACF - 0.2|.", "",
+             "| case | levelling | semvis s | surfalize s (in-process) | ratio | worst parameter difference | notes |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    detail = []
+    for r in rows:
+        d = r.get("surface") or {}
+        if "skipped" in d and "file" not in d:
+            lines.append(f"| - | - | - | - | - | - | {d['skipped']} |")
+            continue
+        case = f"{d['file']} ({d['shape'][1]}x{d['shape'][0]})"
+        sw = fmt_s(d["semvis_wall_s"]) if d.get("semvis_wall_s") else "-"
+        kw = (fmt_s(d["surfalize_wall_s"]) if d.get("surfalize_wall_s") else "-") + (
+            f" ({fmt_s(d['surfalize_compute_s'])})" if d.get("surfalize_compute_s") else "")
+        goal = (f"; goal {r['goal']}: {'met' if r.get('met') else '**not met**'}" if "goal" in r else "")
+        if d.get("skipped"):
+            lines.append(f"| {case} | {d['level']} | refused: constant | {kw} | - | - | skipped: constant "
+                         f"field ({'semvis refuses, surfalize gives Sq 0 and NaN Ssk/Sku/Sal/Str' if d['ok'] else '**check failed**: ' + r.get('check', '')}) |")
+            continue
+        if d.get("failed"):
+            lines.append(f"| {case} | {d['level']} | {sw} | {kw} | - | - | **failed**: {r.get('check', '')}{goal} |")
+            continue
+        ps = {x["param"]: x for x in d["parameters"]}
+        worst = f"{d['worst'][0]} {fmt_pct(d['worst'][1])}" if d.get("worst") else "-"
+        notes = [f"Ssk {fmt_diff(ps['Ssk'])} absolute",
+                 f"Std semvis {ps['Std']['semvis']:g}° / surfalize {ps['Std']['surfalize']:g}°"
+                 + (" (power against amplitude: surfalize's power peak "
+                    f"{d['surfalize'].get('std_power'):g}°)" if ps["Std"]["explained"] else "")]
+        if ps["Str"]["explained"]:
+            notes.append(f"Str {STR_NAN}" + (f"; {ps['Str']['note']}" if ps["Str"]["note"] else ""))
+        notes.append("the peer reads the .npy semvis wrote, not the TIFF")
+        if d["causes"]:
+            notes.append("**beyond the tolerance**: " + "; ".join(d["causes"]))
+        lines.append(f"| {case} | {d['level']} | {sw} | {kw} | {ratio_txt(r.get('ratio'), r)} | {worst} | "
+                     + "; ".join(notes) + goal + " |")
+        detail.append(f"| {case} | {d['level']} | " + " | ".join(fmt_diff(ps[n]) for n, _, _ in SURFACE_PARAMS) + " |")
+    if detail:
+        lines += ["", "Every parameter's difference (relative; Ssk absolute; Std degrees; bold: beyond "
+                  "the tolerance and not explained):", "",
+                  "| case | levelling | " + " | ".join(n for n, _, _ in SURFACE_PARAMS) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in SURFACE_PARAMS) + " |"] + detail
+        vals = [r for r in rows if (r.get("surface") or {}).get("parameters")]
+        lines += ["", "The values (semvis / surfalize; heights in grey levels, lateral lengths in µm, "
+                  "Sdr in percent, Std in degrees):", "",
+                  "| case | levelling | " + " | ".join(n for n, _, _ in SURFACE_PARAMS) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in SURFACE_PARAMS) + " |"]
+        for r in vals:
+            d = r["surface"]
+            lines.append(f"| {d['file']} ({d['shape'][1]}x{d['shape'][0]}) | {d['level']} | " + " | ".join(
+                " / ".join("NaN" if v is None else f"{v:.6g}" for v in (x["semvis"], x["surfalize"]))
+                for x in d["parameters"]) + " |")
+    return lines
+
+
 # ---------------------------------------------------------------- acquisition metadata vs RosettaSciIO
 
 
@@ -2050,7 +2305,7 @@ def fit_and_plot(scaling, out_docs):
 def versions(gdal_py):
     v = {"python": platform.python_version()}
     for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib",
-                "whitebox_workflows", "skimage", "rsciio", "tifffile"):
+                "whitebox_workflows", "skimage", "rsciio", "tifffile", "surfalize"):
         try:
             from importlib.metadata import version as mv
             name = {"sklearn": "scikit-learn", "igraph": "igraph",
@@ -2145,6 +2400,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
         lines += ["", "NVG disagreements with ts2vg, decided by the definition in exact rational "
                   "arithmetic: " + "; ".join(ARBITRATION) + "."]
     lines += phase_report()
+    lines += surface_report()
     lines += metadata_report()
     lines += python_report()
     lines += ["", "## Scaling", ""]
@@ -2251,7 +2507,7 @@ def keep_earlier_groups(groups, scaling):
 # the executables each group runs
 NEEDS = {"startup": [SEMVIS], "vg1d": [LIB], "triads": [SEMVIS, LIB], "hurst": [LIB],
          "models": [LIB_MODELS], "terrain": [LIB], "network": [LIB], "phase": [SEMVIS],
-         "carbide": [SEMVIS],
+         "carbide": [SEMVIS], "surface": [SEMVIS],
          "metadata": [SEMVIS], "scaling": [LIB], "python": [LIB, PYVENV_PY]}
 
 
@@ -2261,7 +2517,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
-    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,carbide,metadata,scaling",
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,carbide,surface,metadata,scaling",
                     help="comma-separated groups to run (python, the package against the "
                     "library, only when named: it needs target/pyvenv, `make test-python`)")
     a = ap.parse_args()
@@ -2332,6 +2588,8 @@ def main():
             bench_phase(cfg)
         elif g == "carbide":
             bench_carbide(cfg)
+        elif g == "surface":
+            bench_surface(cfg)
         elif g == "metadata":
             bench_metadata(cfg)
         elif g == "scaling":

@@ -60,7 +60,7 @@
 //!   order).
 //!
 //! # Finding micrographs
-//! By content, not by extension: the magic bytes of TIFF, PNG, JPEG, BMP and NumPy, as
+//! By content, not by extension: the magic bytes of TIFF, PNG, JPEG, BMP, NumPy, GSF and SDF, as
 //! [`semvis_image::sniff`] (the reader's own sniffer) tells them. Other files are skipped with a
 //! note. Hidden files (name starting with `.`) and the output folder are never inputs;
 //! subfolders are searched only with `recursive`, symbolic links to folders entered only with

@@ -97,6 +97,65 @@ fn resample_level_and_saved_files() {
     );
 }
 
+/// The exports for the surface tools read back by semvis as the same heights and pixel size: a
+/// calibrated micrograph (10 nm in its resolution tags) and an uncalibrated one.
+#[test]
+fn float_tiff_gsf_and_sdf_exports_read_back_exactly() {
+    let dir = tempdir();
+    for (name, calibrated) in [
+        ("fbm_h070_256x192_16bit_feibar.tif", true),
+        ("fbm_h050_256x192_8bit.png", false),
+    ] {
+        let p = micrograph(name);
+        let path = |ext: &str| dir.path().join(format!("{name}.{ext}"));
+        let s = |ext: &str| path(ext).to_str().unwrap().to_string();
+        let mut args = vec!["--json".to_string(), "--save-npy".into(), s("npy")];
+        for ext in ["tiff", "gsf", "sdf"] {
+            args.extend([format!("--save-{ext}"), s(ext)]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let j = json_of(&heightfield(&args, &p));
+        let pixel = j["pixel_size_m"].as_f64();
+        assert_eq!(pixel.is_some(), calibrated, "{name}");
+        let npy = std::fs::read(path("npy")).unwrap();
+        for ext in ["tiff", "gsf", "sdf"] {
+            let again = path(&format!("{ext}.npy"));
+            let back = json_of(&heightfield(
+                &["--json", "--save-npy", again.to_str().unwrap()],
+                &path(ext),
+            ));
+            assert_eq!(back["width"], j["width"], "{name} .{ext}");
+            assert_eq!(
+                back["height"], j["height"],
+                "{name} .{ext}: no databar cropped again"
+            );
+            assert_eq!(
+                std::fs::read(&again).unwrap(),
+                npy,
+                "{name} .{ext}: the same heights"
+            );
+            match pixel {
+                Some(px) => {
+                    let got = back["pixel_size_m"].as_f64().unwrap();
+                    assert!((got - px).abs() < 1e-8 * px, "{name} .{ext}: {got}");
+                    let source = if ext == "tiff" {
+                        "tiff-resolution"
+                    } else {
+                        "file-header"
+                    };
+                    assert_eq!(back["calibration_source"], source);
+                }
+                None => assert!(back["pixel_size_m"].is_null(), "{name} .{ext}"),
+            }
+        }
+        // The float TIFF carries ImageJ's calibration: the unit in its description.
+        let tiff = std::fs::read(path("tiff")).unwrap();
+        let has = |needle: &[u8]| tiff.windows(needle.len()).any(|w| w == needle);
+        assert!(has(b"ImageJ=1.11a\n"));
+        assert_eq!(has(b"unit=micron\n"), pixel.is_some(), "{name}");
+    }
+}
+
 #[test]
 fn crop_options_none_bottom_and_rectangle() {
     let p = micrograph("fbm_h030_256x192_8bit_zeissbar.tif");

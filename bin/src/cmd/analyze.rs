@@ -38,7 +38,7 @@ then writes features.csv and errors.csv.
 
 Exit status: 0 all micrographs succeeded, 2 some failed, 1 usage error.")]
 pub struct Args {
-    /// Micrograph files or folders of them (found by content: TIFF, PNG, JPEG, BMP, NumPy).
+    /// Micrograph files or folders of them (found by content: TIFF, PNG, JPEG, BMP, NumPy, GSF, SDF).
     #[arg(
         required_unless_present_any = ["manifest", "print_options"],
         conflicts_with = "manifest",

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
+    /// Micrograph (TIFF, PNG, JPEG, BMP), a 2D NumPy .npy array, or a .gsf / .sdf height field.
     pub image: PathBuf,
     /// Page of a multi-page TIFF, counted from 1.
     #[arg(long, default_value_t = 1)]
@@ -35,6 +35,15 @@ pub struct Args {
     /// Write the heights as a 16-bit grey PNG (min..max mapped to 0..65535).
     #[arg(long, value_name = "F")]
     pub save_png: Option<PathBuf>,
+    /// Write the heights as a 32-bit float TIFF, calibrated as ImageJ/Fiji and tifffile read it.
+    #[arg(long, value_name = "F")]
+    pub save_tiff: Option<PathBuf>,
+    /// Write the heights as a Gwyddion Simple Field (.gsf; pixel size in XReal/XRes, metres).
+    #[arg(long, value_name = "F")]
+    pub save_gsf: Option<PathBuf>,
+    /// Write the heights as an ISO 25178-71 SDF (binary ISO-1.0, doubles; Xscale in metres).
+    #[arg(long, value_name = "F")]
+    pub save_sdf: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -65,6 +74,9 @@ fn report(f: &HeightField, png_range: Option<(f64, f64)>, args: &Args) -> Value 
         "resample_factor": p.resample_factor,
         "saved_npy": args.save_npy.as_ref().map(|p| p.display().to_string()),
         "saved_png": args.save_png.as_ref().map(|p| p.display().to_string()),
+        "saved_tiff": args.save_tiff.as_ref().map(|p| p.display().to_string()),
+        "saved_gsf": args.save_gsf.as_ref().map(|p| p.display().to_string()),
+        "saved_sdf": args.save_sdf.as_ref().map(|p| p.display().to_string()),
         "png_range": png_range.map(|(a, b)| json!([a, b])),
     });
     map.extend(extra.as_object().expect("an object").clone());
@@ -84,10 +96,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for w in &field.warnings {
         eprintln!("semvis: warning: {}: {w}", args.image.display());
     }
-    if let Some(out) = &args.save_npy {
-        let bytes = export::to_npy_bytes(&field)?;
-        semvis::output::write_atomic(out, &bytes)
-            .with_context(|| format!("{}: cannot write", out.display()))?;
+    let exports: [(&Option<PathBuf>, fn(&HeightField) -> Result<Vec<u8>, _>); 4] = [
+        (&args.save_npy, export::to_npy_bytes),
+        (&args.save_tiff, export::to_float_tiff_bytes),
+        (&args.save_gsf, |f| Ok(export::to_gsf_bytes(f))),
+        (&args.save_sdf, export::to_sdf_bytes),
+    ];
+    for (path, encode) in exports {
+        if let Some(out) = path {
+            let bytes = encode(&field)?;
+            semvis::output::write_atomic(out, &bytes)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+        }
     }
     let mut png_range = None;
     if let Some(out) = &args.save_png {

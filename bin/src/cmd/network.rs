@@ -17,7 +17,7 @@ const LARGE_NODE_SET: usize = 20_000;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
+    /// Micrograph (TIFF, PNG, JPEG, BMP), a 2D NumPy .npy array, or a .gsf / .sdf height field.
     pub image: PathBuf,
     /// Node set: all, lattice:RxC, random:N or extrema (strict local extrema: maxima, then minima).
     #[arg(long, default_value = "all")]

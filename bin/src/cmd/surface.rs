@@ -16,7 +16,7 @@ positive depth), Sz; Sdq (forward differences), Sdr (percent, ISO 25178-2:2021 D
 The radial PSD's slope over the band from four rings to half the Nyquist frequency gives H =
 -(slope + 2) / 2.")]
 pub struct Args {
-    /// Micrograph (TIFF, PNG, JPEG, BMP) or a 2D NumPy .npy array of heights.
+    /// Micrograph (TIFF, PNG, JPEG, BMP), a 2D NumPy .npy array, or a .gsf / .sdf height field.
     pub image: PathBuf,
     /// Form removal: none (heights from their mean), plane, or poly:K (degree K, up to 6).
     #[arg(long, default_value = "plane", value_name = "FORM")]

@@ -52,8 +52,10 @@ pub enum CalibrationSource {
     Tescan,
     /// Hitachi sidecar `.txt` (`[SemImageFile]`).
     Hitachi,
-    /// TIFF XResolution + ResolutionUnit.
+    /// TIFF XResolution + ResolutionUnit, or ImageJ's unit in the ImageDescription.
     TiffResolution,
+    /// The header of a height-field file (GSF `XReal / XRes`, SDF `Xscale`).
+    FileHeader,
     /// Given by the user (`ReadOptions::pixel_size_m`, `--pixel-size`).
     User,
     /// No pixel size: distances are in pixels.
@@ -71,6 +73,7 @@ impl CalibrationSource {
             CalibrationSource::Tescan => "tescan-metadata",
             CalibrationSource::Hitachi => "hitachi-sidecar",
             CalibrationSource::TiffResolution => "tiff-resolution",
+            CalibrationSource::FileHeader => "file-header",
             CalibrationSource::User => "user",
             CalibrationSource::Uncalibrated => "uncalibrated",
         }
@@ -668,10 +671,13 @@ pub(crate) fn hitachi(text: &str, columns: usize) -> Calibration {
 /// TIFF XResolution / ResolutionUnit: pixels per inch (2) or per centimetre (3).
 pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibration> {
     // Only an explicit unit counts: XResolution alone (e.g. a bare 72) says nothing physical.
-    let unit = info.uint(page, tiffmeta::TAG_RES_UNIT)?;
-    let per_m = match unit {
-        2 => 1.0 / 0.0254,
-        3 => 100.0,
+    // ImageJ writes ResolutionUnit 1 (none) and the unit in its ImageDescription (`unit=micron`),
+    // XResolution then counting pixels per that unit.
+    let imagej = imagej_unit(info, page);
+    let (per_m, unit_name) = match (info.uint(page, tiffmeta::TAG_RES_UNIT), imagej) {
+        (Some(2), _) => (1.0 / 0.0254, "inch".to_string()),
+        (Some(3), _) => (100.0, "centimetre".to_string()),
+        (None | Some(1), Some((per_m, name))) => (per_m, format!("{name} (ImageJ)")),
         _ => return None,
     };
     let xres = info.rational(page, tiffmeta::TAG_XRES)?;
@@ -681,10 +687,7 @@ pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibratio
     let mut c = Calibration {
         pixel_size_m: Some(1.0 / (xres * per_m)),
         source: CalibrationSource::TiffResolution,
-        detail: format!(
-            "XResolution = {xres} per {}",
-            if unit == 2 { "inch" } else { "centimetre" }
-        ),
+        detail: format!("XResolution = {xres} per {unit_name}"),
         ..Default::default()
     };
     if let Some(y) = info.rational(page, tiffmeta::TAG_YRES) {
@@ -696,6 +699,30 @@ pub(crate) fn tiff_resolution(info: &TiffInfo, page: usize) -> Option<Calibratio
         }
     }
     Some(c)
+}
+
+/// The length unit of an ImageJ ImageDescription (`ImageJ=...` then `unit=micron`, `um`, `µm`,
+/// `nm`, `mm`, `cm` or `m`): (units per metre, the unit's name).
+fn imagej_unit(info: &TiffInfo, page: usize) -> Option<(f64, String)> {
+    let text = tiffmeta::vendor_text(info.raw(page, tiffmeta::TAG_DESCRIPTION)?);
+    if !text.starts_with("ImageJ=") {
+        return None;
+    }
+    let unit = text
+        .lines()
+        .find_map(|l| l.strip_prefix("unit="))?
+        .trim()
+        // ImageJ escapes the micro sign as \u00B5.
+        .replace("\\u00B5", "µ");
+    let per_m = match unit.as_str() {
+        "micron" | "microns" | "um" | "µm" => 1e6,
+        "nm" => 1e9,
+        "mm" => 1e3,
+        "cm" => 1e2,
+        "m" => 1.0,
+        _ => return None,
+    };
+    Some((per_m, unit))
 }
 
 /// Finds the JEOL or Hitachi sidecar of an image: same stem, extension `.txt` or `.TXT`.
@@ -763,6 +790,7 @@ pub fn parse_vendor_text(
         CalibrationSource::Hitachi => Some(hitachi(text, columns)),
         CalibrationSource::Jeol => Some(jeol(text, columns, rows)),
         CalibrationSource::TiffResolution
+        | CalibrationSource::FileHeader
         | CalibrationSource::User
         | CalibrationSource::Uncalibrated => None,
     }

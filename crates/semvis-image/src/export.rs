@@ -1,4 +1,6 @@
-//! Exports of a height field: `.npy` (f32, exact) and 16-bit grey PNG (rescaled).
+//! Exports of a height field: `.npy` (f32, exact), 16-bit grey PNG (rescaled), 32-bit float TIFF
+//! with ImageJ's calibration (exact), and the surface tools' Gwyddion GSF and ISO 25178-71 SDF
+//! ([`crate::fieldfiles`], exact).
 //!
 //! The functions return bytes; writing them to disk (atomically) is the caller's business.
 
@@ -53,6 +55,44 @@ pub fn to_npy_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
         })?;
     Ok(out)
 }
+
+/// The heights as a 32-bit float grey TIFF (exact), calibrated the way ImageJ and Fiji write and
+/// read it: XResolution and YResolution in pixels per micrometre, ResolutionUnit 1 (none) and an
+/// ImageDescription `ImageJ=1.11a`, `unit=micron` (plus `min=` and `max=`, ImageJ's display
+/// range). tifffile reads the same (`imagej_metadata['unit']`, the resolution tags), and so does
+/// semvis. An uncalibrated field gets neither resolution nor unit.
+pub fn to_float_tiff_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let (h, w) = field.heights.dim();
+    let terr = |e: tiff::TiffError| ImageError::Encode {
+        path: source(field),
+        detail: format!("TIFF: {e}"),
+    };
+    let (lo, hi, _) = field.min_max_mean().unwrap_or((0.0, 0.0, 0.0));
+    let mut description = format!("ImageJ=1.11a\nmin={lo}\nmax={hi}\n");
+    if field.pixel_size_m.is_some() {
+        description.push_str("unit=micron\n");
+    }
+    let data: Vec<f32> = field.heights.iter().copied().collect();
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut enc = TiffEncoder::new(&mut out).map_err(terr)?;
+    let mut img = enc
+        .new_image::<colortype::Gray32Float>(w as u32, h as u32)
+        .map_err(terr)?;
+    img.encoder()
+        .write_tag(tiff::tags::Tag::ImageDescription, description.as_str())
+        .map_err(terr)?;
+    if let Some(p) = field.pixel_size_m {
+        img.resolution(
+            tiff::tags::ResolutionUnit::None,
+            crate::micrograph::rational(1e-6 / p),
+        );
+    }
+    img.write_data(&data).map_err(terr)?;
+    Ok(out.into_inner())
+}
+
+pub use crate::fieldfiles::{to_gsf_bytes, to_sdf_bytes};
 
 /// The heights as a 16-bit grey PNG, mapped linearly from [min, max] to [0, 65535] (rounded);
 /// a constant field becomes all 0. Returns the bytes and the (min, max) used, so that heights can

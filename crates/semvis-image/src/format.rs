@@ -5,10 +5,10 @@ use std::io::Read;
 use std::path::Path;
 
 /// The signatures semvis looks for, in words (for messages about files that have none).
-pub const SIGNATURES: &str = "TIFF, PNG, JPEG, BMP or NumPy";
+pub const SIGNATURES: &str = "TIFF, PNG, JPEG, BMP, NumPy, Gwyddion GSF or ISO 25178-71 SDF";
 
 /// Bytes [`sniff`] needs at most.
-pub const SNIFF_LEN: usize = 16;
+pub const SNIFF_LEN: usize = 26;
 
 /// A file format semvis reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -23,10 +23,14 @@ pub enum Format {
     Bmp,
     /// NumPy `.npy` array.
     Npy,
+    /// Gwyddion Simple Field `.gsf`.
+    Gsf,
+    /// ISO 25178-71 surface data file `.sdf`.
+    Sdf,
 }
 
 impl Format {
-    /// Lower-case name: `tiff`, `png`, `jpeg`, `bmp`, `npy`.
+    /// Lower-case name: `tiff`, `png`, `jpeg`, `bmp`, `npy`, `gsf`, `sdf`.
     pub fn name(self) -> &'static str {
         match self {
             Format::Tiff => "tiff",
@@ -34,6 +38,8 @@ impl Format {
             Format::Jpeg => "jpeg",
             Format::Bmp => "bmp",
             Format::Npy => "npy",
+            Format::Gsf => "gsf",
+            Format::Sdf => "sdf",
         }
     }
 
@@ -46,6 +52,8 @@ impl Format {
             "jpg" | "jpeg" => Some(Format::Jpeg),
             "bmp" => Some(Format::Bmp),
             "npy" => Some(Format::Npy),
+            "gsf" => Some(Format::Gsf),
+            "sdf" => Some(Format::Sdf),
             _ => None,
         }
     }
@@ -69,6 +77,13 @@ pub fn sniff(head: &[u8]) -> Option<Format> {
         Some(Format::Bmp)
     } else if head.starts_with(b"\x93NUMPY") {
         Some(Format::Npy)
+    } else if head.starts_with(crate::fieldfiles::GSF_MAGIC) {
+        Some(Format::Gsf)
+    } else if crate::fieldfiles::SDF_MAGICS
+        .iter()
+        .any(|m| head.starts_with(&m[..]))
+    {
+        Some(Format::Sdf)
     } else {
         None
     }

@@ -27,6 +27,9 @@
 //!   multi-page (page 1 by default, [`ReadOptions::page`] counts from 1).
 //! - PNG, JPEG, BMP through the `image` crate.
 //! - NumPy `.npy` 2D float or integer arrays, taken as heights as they are.
+//! - Gwyddion Simple Field `.gsf` and ISO 25178-71 SDF `.sdf` height fields, calibrated by their
+//!   headers ([`fieldfiles`]); [`export`] writes both, and 32-bit float TIFF with ImageJ's
+//!   calibration (read back through ImageJ's `unit=` in the ImageDescription).
 //!
 //! # Grey levels
 //! Heights are the stored grey values as f32, not rescaled: 0..255 for 8-bit images, 0..65535 for
@@ -54,6 +57,7 @@ pub mod carbides;
 pub mod crop;
 mod error;
 pub mod export;
+pub mod fieldfiles;
 pub mod filters;
 mod format;
 pub mod micrograph;
@@ -216,7 +220,8 @@ impl Default for ReadOptions {
     }
 }
 
-/// Reads a micrograph (TIFF, PNG, JPEG, BMP) or a `.npy` array and lifts it to a calibrated,
+/// Reads a micrograph (TIFF, PNG, JPEG, BMP), a `.npy` array or a `.gsf` / `.sdf` height field and
+/// lifts it to a calibrated,
 /// cropped height field. See the crate docs for the order of operations.
 pub fn read_height_field(path: &Path, options: &ReadOptions) -> Result<HeightField, ImageError> {
     let bytes = read_image_bytes(path, options.max_pixels)?;
@@ -273,9 +278,24 @@ pub fn height_field_from_bytes(
     let page0 = options.page - 1;
     let mut warnings = Vec::new();
     let vendor = calibration::from_metadata(path, dec.tiff.as_ref(), page0, w, h);
-    let mut cal = match vendor {
-        Some(c) => c,
-        None => dec
+    let mut cal = match (vendor, dec.header_pixel_m) {
+        (Some(c), _) => c,
+        (None, Some((x, y))) => calibration::Calibration {
+            pixel_size_m: Some(x),
+            source: CalibrationSource::FileHeader,
+            detail: format!("{} header: {x:e} m per pixel", dec.format),
+            warnings: y
+                .filter(|y| ((y - x) / x).abs() > 1e-6)
+                .map(|y| {
+                    vec![format!(
+                        "the file's pixels are {x:e} m wide and {y:e} m high (not square); the \
+                         width is used"
+                    )]
+                })
+                .unwrap_or_default(),
+            ..Default::default()
+        },
+        (None, None) => dec
             .tiff
             .as_ref()
             .and_then(|t| calibration::tiff_resolution(t, page0))

@@ -172,7 +172,7 @@ pub fn draw_databar(grey: &mut Array2<u16>, first_row: usize, style: DatabarStyl
 }
 
 /// Best rational approximation n/d with both fitting in u32 (d a power of ten).
-fn rational(v: f64) -> tiff::encoder::Rational {
+pub(crate) fn rational(v: f64) -> tiff::encoder::Rational {
     let mut d: u64 = 1;
     while d < 1_000_000_000 && v * (d as f64) * 10.0 < u32::MAX as f64 {
         d *= 10;

@@ -24,6 +24,8 @@ pub(crate) struct Decoded {
     pub page_count: usize,
     /// The TIFF structure, for the metadata readers.
     pub tiff: Option<TiffInfo>,
+    /// The pixel size a height-field file's own header states (GSF, SDF): (x, y) metres.
+    pub header_pixel_m: Option<(f64, Option<f64>)>,
 }
 
 fn luma_int(r: u32, g: u32, b: u32) -> f32 {
@@ -99,6 +101,21 @@ pub(crate) fn decode(
         Some(Format::Npy) => {
             one_page(page)?;
             decode_npy(path, bytes, max_pixels)
+        }
+        Some(kind @ (Format::Gsf | Format::Sdf)) => {
+            one_page(page)?;
+            let f = if kind == Format::Gsf {
+                crate::fieldfiles::read_gsf(path, bytes, max_pixels)?
+            } else {
+                crate::fieldfiles::read_sdf(path, bytes, max_pixels)?
+            };
+            Ok(Decoded {
+                heights: f.heights,
+                format: f.format,
+                page_count: 1,
+                tiff: None,
+                header_pixel_m: f.pixel_size_m.map(|x| (x, f.pixel_height_m)),
+            })
         }
         Some(kind @ (Format::Png | Format::Jpeg | Format::Bmp)) => {
             one_page(page)?;
@@ -365,6 +382,7 @@ fn decode_tiff(
         format,
         page_count,
         tiff: Some(info),
+        header_pixel_m: None,
     })
 }
 
@@ -439,6 +457,7 @@ fn decode_with_image_crate(
         format: format!("{format:?} {kind}"),
         page_count: 1,
         tiff: None,
+        header_pixel_m: None,
     })
 }
 
@@ -798,5 +817,6 @@ fn decode_npy(path: &Path, bytes: &[u8], max_pixels: u64) -> Result<Decoded, Ima
         format: format!("NumPy {}", hdr.descr),
         page_count: 1,
         tiff: None,
+        header_pixel_m: None,
     })
 }

@@ -36,6 +36,7 @@ pub(crate) const TAG_PHOTOMETRIC: u16 = 262;
 pub(crate) const TAG_STRIP_OFFSETS: u16 = 273;
 pub(crate) const TAG_SAMPLES: u16 = 277;
 pub(crate) const TAG_STRIP_BYTES: u16 = 279;
+pub(crate) const TAG_DESCRIPTION: u16 = 270;
 pub(crate) const TAG_XRES: u16 = 282;
 pub(crate) const TAG_YRES: u16 = 283;
 pub(crate) const TAG_RES_UNIT: u16 = 296;
