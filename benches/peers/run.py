@@ -1488,9 +1488,8 @@ def surface_compare(so, ko):
     """semvis' parameters (its `surface --json`) against surfalize's (peer.py surfalize_surface),
     one dict per parameter: the difference, whether it is within the tolerance, and where it is
     not, whether a documented convention explains it (Str where surfalize is NaN: semvis' value is
-    a bound, compared with surfalize's on_undefined='bound'; Std: semvis bins power |Z|^2,
-    surfalize amplitude |Z|, so semvis is compared with the peak of surfalize's angular power
-    spectrum)."""
+    a bound, compared with surfalize's on_undefined='bound'). Std: both bin the amplitude |Z|
+    in half-degree bins."""
     kp = ko.get("parameters") or {}
     res = []
     for name, key, kind in SURFACE_PARAMS:
@@ -1509,10 +1508,7 @@ def surface_compare(so, ko):
         elif kind == "deg":
             d["diff"] = angle_diff(s, p)
             d["ok"] = d["diff"] <= STD_BIN
-            pw = ko.get("std_power")
-            d["note"] = f"semvis {s:g}°, surfalize {p:g}° (its angular power spectrum peaks at {pw:g}°)"
-            if not d["ok"] and pw is not None and angle_diff(s, pw) <= STD_BIN:
-                d["ok"], d["explained"] = True, "power (semvis) against amplitude (surfalize) binned"
+            d["note"] = f"semvis {s:g}°, surfalize {p:g}°"
         elif kind == "abs":
             d["diff"] = abs(s - p)
             d["ok"] = d["diff"] <= SURFACE_TOL
@@ -1614,9 +1610,7 @@ def bench_surface(cfg):
             if so.get("lateral_unit") != unit or not math.isclose(so.get("step") or 0, step, rel_tol=1e-9):
                 causes.append(f"lateral step: semvis {so.get('step')} {so.get('lateral_unit')}, "
                               f"surfalize {step} {unit}")
-            said = so.get("levelling")  # "none", "plane" or {"poly": K}
-            if isinstance(said, dict) and "poly" in said:
-                said = f"poly:{said['poly']}"
+            said = so.get("levelling")  # "none", "plane" or "poly:K"
             if said != level:
                 causes.append(f"semvis says levelling {so.get('levelling')!r}")
             bad = [d for d in params if not d["ok"]]
@@ -1663,8 +1657,7 @@ def surface_report():
              f"{SURFACE_TOL:g}, Std within one {STD_BIN:g}° bin), unless a documented convention "
              "explains it: Str where surfalize's ACF does not decay along some direction within the "
              "field (surfalize NaN, semvis a bound, then compared with surfalize's "
-             "`Str(on_undefined='bound')`), Std where semvis bins power |Z|^2 and surfalize amplitude "
-             "|Z| (semvis then compared with the peak of surfalize's `angular_power_spectrum(0.5)`). "
+             "`Str(on_undefined='bound')`); Std: both bin the amplitude |Z| in half-degree bins. "
              "Known conventions within the tolerance: Sal/Str by semvis' 360 rays, bilinear, first "
              "crossing against surfalize's rays to the edge pixels of the thresholded central region, "
              "cubic spline, argmin |ACF - 0.2|.", "",
@@ -1691,9 +1684,7 @@ def surface_report():
         ps = {x["param"]: x for x in d["parameters"]}
         worst = f"{d['worst'][0]} {fmt_pct(d['worst'][1])}" if d.get("worst") else "-"
         notes = [f"Ssk {fmt_diff(ps['Ssk'])} absolute",
-                 f"Std semvis {ps['Std']['semvis']:g}° / surfalize {ps['Std']['surfalize']:g}°"
-                 + (" (power against amplitude: surfalize's power peak "
-                    f"{d['surfalize'].get('std_power'):g}°)" if ps["Std"]["explained"] else "")]
+                 f"Std semvis {ps['Std']['semvis']:g}° / surfalize {ps['Std']['surfalize']:g}°"]
         if ps["Str"]["explained"]:
             notes.append(f"Str {STR_NAN}" + (f"; {ps['Str']['note']}" if ps["Str"]["note"] else ""))
         notes.append("the peer reads the .npy semvis wrote, not the TIFF")

@@ -12,7 +12,8 @@ use std::process::ExitCode;
 Heights are the field's values (grey levels of a micrograph); lateral lengths are in µm when the
 pixel size is known (metadata or --pixel-size), else in pixels. Sa, Sq, Ssk, Sku, Sp, Sv (a
 positive depth), Sz; Sdq (forward differences), Sdr (percent, ISO 25178-2:2021 D.15); Sal and Str
-(autocorrelation threshold 0.2), Std (degrees, the dominant wave vector counter-clockwise from x).
+(autocorrelation threshold 0.2), Std (degrees: the peak of the angular amplitude spectrum, the
+dominant wave vector counter-clockwise from x; the lay runs perpendicular to it).
 The radial PSD's slope over the band from four rings to half the Nyquist frequency gives H =
 -(slope + 2) / 2.")]
 pub struct Args {
@@ -59,12 +60,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for w in &field.warnings {
         eprintln!("semvis: warning: {name}: {w}");
     }
-    let t0 = std::time::Instant::now();
     let t = surface_texture(&field.heights, field.pixel_size_m, args.level)
         .with_context(|| name.clone())?;
-    eprintln!("all {:?}", t0.elapsed());
     if let Some(out) = &args.psd {
-        semvis::output::write_atomic(out, t.radial_psd.csv(t.lateral_unit).as_bytes())
+        semvis::output::write_atomic(out, t.radial_psd.csv(&t.lateral_unit).as_bytes())
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     if let Some(out) = &args.figure {
@@ -72,7 +71,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             &t.radial_psd,
             (t.psd_band[0], t.psd_band[1]),
             None,
-            t.lateral_unit,
+            &t.lateral_unit,
             out,
             &format!(
                 "{} radial PSD ({} levelling)",

@@ -22,8 +22,8 @@
 //!
 //! These are surfalize's conventions (0.19), except two: where `f` does not fall to `s` along a
 //! ray within the field (a lay longer than the field), that ray's length counts as its decay
-//! distance, so `Str` is a bound (surfalize reports NaN), and `Std` bins the power `|Z|^2`
-//! (surfalize the amplitude `|Z|`; the two peak in the same bin on a textured surface).
+//! distance, so `Str` is a bound (surfalize reports NaN; its `on_undefined='bound'` is the same
+//! bound). `Std` bins the amplitude `|Z|`, as surfalize does.
 //! surfalize applies no form removal unless asked (its `level()` is `plane` here).
 //!
 //! The PSD ([`Psd`]): `P(fx, fy) = |Z(fx, fy)|^2 dx dy / (nx ny)` with `Z` the discrete Fourier
@@ -42,7 +42,7 @@ use crate::error::FractalError;
 use ndarray::Array2;
 use rayon::prelude::*;
 use rustfft::{num_complex::Complex, FftPlanner};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The autocorrelation level whose first crossing defines `Sal` and `Str` (ISO 25178-2's default).
 pub const ACF_THRESHOLD: f64 = 0.2;
@@ -50,7 +50,7 @@ pub const ACF_THRESHOLD: f64 = 0.2;
 /// Rays of the autocorrelation searched for `Sal` and `Str` (over 180 degrees).
 const ACF_RAYS: usize = 360;
 
-/// Bins of the angular power spectrum for `Std` (over 180 degrees).
+/// Bins of the angular amplitude spectrum for `Std` (over 180 degrees).
 const ANGULAR_BINS: usize = 360;
 
 /// Rows per block of the parallel sums: fixed blocks summed in order keep every result
@@ -70,9 +70,9 @@ fn add_into<T: Copy + std::ops::AddAssign>(a: &mut [T], b: &[T]) {
     a.iter_mut().zip(b).for_each(|(x, &y)| *x += y);
 }
 
-/// The form removed before the parameters: the reference surface heights are measured from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "lowercase")]
+/// The form removed before the parameters: the reference surface heights are measured from
+/// (serialised as its name: `none`, `plane`, `poly:K`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Levelling {
     /// No form removed: heights are measured from their mean.
     None,
@@ -119,6 +119,19 @@ impl std::fmt::Display for Levelling {
             Levelling::Plane => f.write_str("plane"),
             Levelling::Poly(k) => write!(f, "poly:{k}"),
         }
+    }
+}
+
+impl Serialize for Levelling {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Levelling {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
     }
 }
 
@@ -276,7 +289,7 @@ impl Default for TextureOptions {
 
 /// The ISO 25178-2 parameters of a height field (see the module documentation for the
 /// definitions and units).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Texture {
     /// Arithmetic mean height, height unit.
     pub sa: f64,
@@ -323,7 +336,7 @@ pub struct Psd {
 }
 
 /// The PSD averaged over rings of the frequency plane.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct RadialPsd {
     /// Mean radial frequency of each ring's samples, 1 / lateral unit (rings without samples
     /// are left out).
@@ -615,7 +628,7 @@ pub fn levelled(z: &Array2<f32>, levelling: Levelling) -> Result<Array2<f64>, Fr
 
 /// The ISO 25178-2 parameters of `z` (see the module documentation).
 ///
-/// `Std`: the power spectrum `|Z|^2` (without the zero frequency) is summed over 360 angular bins
+/// `Std`: the amplitude spectrum `|Z|` (without the zero frequency) is summed over 360 angular bins
 /// of half a degree by the direction of each frequency, `atan2(-fy, fx)` (y up, so angles are
 /// counter-clockwise on the image); `Std` is the lower edge of the bin of the largest sum, in [0,
 /// 180): the direction of the dominant wave vector, the lay running perpendicular to it. Heights
@@ -790,7 +803,9 @@ fn texture_direction(spectrum: &PaddedSpectrum, dx: f64, dy: f64) -> f64 {
                 .rem_euclid(std::f32::consts::PI);
             let b = ((angle / std::f32::consts::PI * ANGULAR_BINS as f32) as usize)
                 .min(ANGULAR_BINS - 1);
-            bins[b] += w * p;
+            // The amplitude |Z|, as ISO 25178-2:2021 defines the angular spectrum (and surfalize
+            // sums it); the power |Z|^2 would let one strong peak outweigh a broad texture.
+            bins[b] += w * p.sqrt();
         },
         |a, b| add_into(a, &b),
     );
@@ -887,14 +902,14 @@ impl RadialPsd {
 
 /// The texture of a height field with its lateral scale: what `semvis surface` prints and
 /// `analyze` records.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceTexture {
     /// The ISO 25178-2 parameters.
     #[serde(flatten)]
     pub texture: Texture,
     /// The lateral unit of `Sal`, `Sdq` and the PSD: `um` when the pixel size is known, else
     /// `px`.
-    pub lateral_unit: &'static str,
+    pub lateral_unit: String,
     /// The sampling step in that unit.
     pub step: f64,
     /// The band of radial frequencies of the PSD's slope ([`psd_band`]), 1 / lateral unit.
@@ -905,7 +920,7 @@ pub struct SurfaceTexture {
     /// The Hurst exponent of that slope, `-(slope + 2) / 2` (self-affine surfaces: `P ~
     /// f^-(2H + 2)`).
     pub psd_hurst: Option<f64>,
-    /// The radial PSD (not serialised: `--psd` writes it as CSV).
+    /// The radial PSD (not serialised: `--psd` writes it as CSV; empty when read back).
     #[serde(skip)]
     pub radial_psd: RadialPsd,
 }
@@ -925,8 +940,8 @@ pub fn surface_texture(
     levelling: Levelling,
 ) -> Result<SurfaceTexture, FractalError> {
     let (step, lateral_unit) = match pixel_size_m {
-        Some(p) => (p * 1e6, "um"),
-        None => (1.0, "px"),
+        Some(p) => (p * 1e6, "um".to_string()),
+        None => (1.0, "px".to_string()),
     };
     let (texture, radial) = texture_and_radial_psd(
         heights,
