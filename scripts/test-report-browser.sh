@@ -25,8 +25,8 @@ run_browser dom --dump-dom "file://$page#selftest" >"$tmp/dom.html"
 result=$(grep -o '<pre id="selftest-result">[^<]*' "$tmp/dom.html" | sed 's/.*>//' || true)
 echo "test-report: $result"
 # One row per image, sorted both ways by a click on a header, and every image of the page loaded
-# (a thumbnail and four figures per image): no failed request.
-expected="selftest rows=$images sorted=yes images=$((5 * images)) broken=0"
+# (a thumbnail and five figures per image): no failed request.
+expected="selftest rows=$images sorted=yes images=$((6 * images)) broken=0"
 [ "$result" = "$expected" ] || { echo "test-report: expected '$expected'" >&2; exit 1; }
 # Console errors and failed requests show in the log as CONSOLE messages and net errors.
 if grep -E 'CONSOLE.*(Uncaught|Error|Failed to load)|net::ERR_' "$tmp/console-dom.log"; then

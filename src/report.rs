@@ -390,11 +390,15 @@ pub fn report_html(
                 specimen_of.get(&r.file).as_deref(),
                 &result.image.acquisition,
             ));
+            row.extend(crate::pipeline::record::texture_cells(
+                result.texture.as_ref(),
+            ));
             row
         })
         .collect();
     let mut columns: Vec<&str> = FEATURE_COLUMNS[1..].to_vec();
     columns.extend(crate::pipeline::GROUP_COLUMNS);
+    columns.extend(crate::pipeline::TEXTURE_COLUMNS);
     let histograms: Vec<(&str, Vec<f64>)> = columns
         .iter()
         .enumerate()
@@ -614,6 +618,8 @@ fn figure_caption(name: &str) -> &'static str {
         "the visibility network of a lattice of nodes over the image"
     } else if name.ends_with(".hurst.png") {
         "Hurst log-log fits (R/S, DFA)"
+    } else if name.ends_with(".psd.png") {
+        "the radial power spectral density, its fitted slope and the slope of d3 (dashed)"
     } else if name.ends_with(".phase.png") {
         "the phase as counted: particles outlined (red; blue where they touch the border)"
     } else {
@@ -843,6 +849,10 @@ differential box counting.</li>\
 <li><b>area fraction</b>: the phase brighter than the threshold (ASTM E1245; Otsu's, after the \
 protocol's background correction, denoising, hole filling, minimum area and split), with the E562 \
 point fraction and 8-connected particles.</li>\
+<li><b>Surface texture</b> (ISO 25178-2, after the batch's form removal): Sa, Sq, Ssk, Sku, Sp, Sv, \
+Sz in grey levels; Sdq, Sdr (percent of developed area); Sal (µm when calibrated), Str and Std \
+(degrees) from the autocorrelation and the angular spectrum; the radial PSD's slope and its Hurst \
+exponent, -(slope + 2) / 2.</li>\
 <li><b>Predictions</b>: multiple regression, a neural network, genetic programming and their hybrid, \
 trained on the article's Table 3; intervals from cross-validated errors; the domain from the training \
 ranges and the leverage.</li></ul>";

@@ -8,7 +8,7 @@ use super::manifest::{Manifest, ShardSpec};
 use super::options::{hex, parameter_hash, AnalyzeOptions, OptionError};
 use super::record::{
     stage_versions, ImageRecord, InputId, Stage, StageError, ARTICLE_COLUMNS, FEATURE_COLUMNS,
-    GROUP_COLUMNS,
+    GROUP_COLUMNS, TEXTURE_COLUMNS,
 };
 use super::stages::{analyze_bytes_reusing, OutputPlace};
 use semvis_stats::protocol::{sidecar_path, Protocol};
@@ -729,9 +729,9 @@ fn csv_bytes(headers: &[&str], rows: &[Vec<String>]) -> Vec<u8> {
 /// One image's row of the tables: its features (with the article's names of them), or why it has
 /// none.
 pub(crate) enum TableRow {
-    /// The file name and the features' cells, the [`GROUP_COLUMNS`] cells, and the article
-    /// columns' cells.
-    Features(Vec<String>, Vec<String>, Vec<String>),
+    /// The file name and the features' cells, the [`GROUP_COLUMNS`] cells, the article
+    /// columns' cells and the [`TEXTURE_COLUMNS`] cells.
+    Features(Vec<String>, Vec<String>, Vec<String>, Vec<String>),
     /// `file, stage, message`.
     Error([String; 3]),
 }
@@ -756,6 +756,7 @@ pub(crate) fn table_row(
                 row,
                 super::record::group_cells(specimen.as_deref(), &r.image.acquisition),
                 r.features.article_cells(),
+                super::record::texture_cells(r.texture.as_ref()),
             )
         }
         Some(ImageRecord { error: Some(e), .. }) => TableRow::Error([
@@ -789,11 +790,12 @@ pub(crate) fn write_rows(
     let mut errors = Vec::new();
     for row in rows {
         match row {
-            TableRow::Features(mut cells, group, article_cells) => {
+            TableRow::Features(mut cells, group, article_cells, texture) => {
                 cells.extend(group);
                 if article {
                     cells.extend(article_cells);
                 }
+                cells.extend(texture);
                 features.push(cells);
             }
             TableRow::Error(e) => errors.push(e.to_vec()),
@@ -815,6 +817,7 @@ pub(crate) fn write_rows(
     if article {
         header.extend(ARTICLE_COLUMNS.iter().map(|(name, _)| *name));
     }
+    header.extend(TEXTURE_COLUMNS);
     w(&fp, csv_bytes(&header, &features))?;
     w(&ep, csv_bytes(&["file", "stage", "message"], &errors))?;
     if let Some(name) = &tables.specimens {

@@ -113,7 +113,7 @@ pub use predict::{predictions_csv, PREDICTION_COLUMNS};
 pub use record::{
     stage_versions, Features, FractalInfo, ImageInfo, ImageRecord, ImageResult, InputId,
     NetworkInfo, Stage, StageError, Timings, ARTICLE_COLUMNS, FEATURE_COLUMNS, GROUP_COLUMNS,
-    STAGE_VERSIONS,
+    STAGE_VERSIONS, TEXTURE_COLUMNS,
 };
 pub use specimens::{
     field_particles, specimen_diameters, specimen_particle_summaries, specimen_phase_summaries,

@@ -79,26 +79,32 @@ pub struct AnalyzeOptions {
     /// Separate touching phase particles (`none`, `watershed`). Default none.
     #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
     pub split: Split,
-    /// The stages to run (`read,phase,network,measures,fractal,figures`); the others' columns
+    /// The stages to run (`read,phase,network,measures,fractal,texture,figures`); the others' columns
     /// stay empty. Default all (not written into the JSON then, so earlier results keep their
     /// hash).
     #[serde(default, with = "as_text", skip_serializing_if = "is_default")]
     pub stages: StageSet,
+    /// The form removed before the surface texture (`none`, `plane`, `poly:K`). Default plane
+    /// (not written into the JSON then).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub texture_level: semvis_fractal::Levelling,
 }
 
 /// A set of the per-image stages of `analyze --stages`: read (always), phase (area fraction,
 /// point count, particles), network (the visibility network and its graph measures), measures
-/// (the extreme number, with the network), fractal (Hurst exponents, box counting) and figures.
+/// (the extreme number, with the network), fractal (Hurst exponents, box counting), texture
+/// (ISO 25178-2 surface texture and the PSD) and figures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StageSet(u8);
 
 impl StageSet {
     /// The stages' names, in pipeline order; bit `i` of the set is `NAMES[i]`.
-    pub const NAMES: [&'static str; 6] =
-        ["read", "phase", "network", "measures", "fractal", "figures"];
+    pub const NAMES: [&'static str; 7] = [
+        "read", "phase", "network", "measures", "fractal", "texture", "figures",
+    ];
 
     /// Every stage.
-    pub const ALL: StageSet = StageSet(0b11_1111);
+    pub const ALL: StageSet = StageSet(0b111_1111);
 
     /// Whether the set holds the stage `name` (one of [`StageSet::NAMES`]).
     pub fn has(self, name: &str) -> bool {
@@ -133,9 +139,16 @@ impl StageSet {
 
 impl StageSet {
     /// Read and the stages that ran (figures counted as run: they add files, not columns).
-    pub fn of(phase: bool, network: bool, measures: bool, fractal: bool) -> Self {
+    pub fn of(phase: bool, network: bool, measures: bool, fractal: bool, texture: bool) -> Self {
         let bit = |on: bool, i: u8| if on { 1u8 << i } else { 0 };
-        StageSet(1 | bit(phase, 1) | bit(network, 2) | bit(measures, 3) | bit(fractal, 4) | 1 << 5)
+        StageSet(
+            1 | bit(phase, 1)
+                | bit(network, 2)
+                | bit(measures, 3)
+                | bit(fractal, 4)
+                | bit(texture, 5)
+                | 1 << 6,
+        )
     }
 
     /// Whether this is every stage.
@@ -288,6 +301,7 @@ impl Default for AnalyzeOptions {
             min_area: MinArea::Px(0),
             split: Split::None,
             stages: StageSet::ALL,
+            texture_level: semvis_fractal::Levelling::Plane,
         }
     }
 }
@@ -397,7 +411,7 @@ impl AnalyzeOptions {
 
 /// The options' names, as in the result JSON and [`AnalyzeOptions::layered`] (the command
 /// line's flags with `_` for `-`; `pixel_size_m` is `--pixel-size`, `hurst_as` is `--as`).
-pub const OPTION_NAMES: [&str; 22] = [
+pub const OPTION_NAMES: [&str; 23] = [
     "nodes",
     "resample",
     "crop",
@@ -420,6 +434,7 @@ pub const OPTION_NAMES: [&str; 22] = [
     "min_area",
     "split",
     "stages",
+    "texture_level",
 ];
 
 impl AnalyzeOptions {
@@ -430,7 +445,7 @@ impl AnalyzeOptions {
         let Value::Object(mut m) = serde_json::to_value(self).expect("options serialise") else {
             unreachable!("options serialise to an object")
         };
-        let fill: [(&str, Value); 7] = [
+        let fill: [(&str, Value); 8] = [
             ("hurst_max_window", self.hurst_max_window.to_string().into()),
             ("background", self.background.to_string().into()),
             ("denoise", self.denoise.to_string().into()),
@@ -438,6 +453,7 @@ impl AnalyzeOptions {
             ("min_area", min_area_json::value(&self.min_area)),
             ("split", self.split.to_string().into()),
             ("stages", self.stages.to_string().into()),
+            ("texture_level", self.texture_level.to_string().into()),
         ];
         for (k, v) in fill {
             m.entry(k).or_insert(v);
@@ -1079,8 +1095,17 @@ mod stage_set_tests {
         assert!(s.has("read") && s.has("phase") && s.has("fractal"));
         assert!(!s.has("network") && !s.has("figures"));
         assert_eq!("all".parse::<StageSet>().unwrap(), StageSet::ALL);
-        let every = "read,phase,network,measures,fractal,figures";
+        let every = "read,phase,network,measures,fractal,texture,figures";
         assert_eq!(every.parse::<StageSet>().unwrap(), StageSet::ALL);
+        // The six stages of the releases before the texture stage are not all any more.
+        let six: StageSet = "read,phase,network,measures,fractal,figures"
+            .parse()
+            .unwrap();
+        assert_eq!(
+            six.to_string(),
+            "read,phase,network,measures,fractal,figures"
+        );
+        assert!(!six.has("texture"));
         assert_eq!(StageSet::ALL.to_string(), "all");
         assert!(s.is_subset(StageSet::ALL) && !StageSet::ALL.is_subset(s));
         assert!("read,mesh".parse::<StageSet>().is_err());

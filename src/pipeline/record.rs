@@ -21,6 +21,8 @@ pub enum Stage {
     Measures,
     /// Hurst exponents and box counting.
     Fractal,
+    /// Surface texture: the ISO 25178-2 parameters and the PSD's slope.
+    Texture,
     /// Drawing the figures or writing the edge list.
     Figures,
     /// Writing the image's output files (its result file, figures, edge list): a name too long
@@ -36,6 +38,7 @@ impl Stage {
             Stage::Network => "network",
             Stage::Measures => "measures",
             Stage::Fractal => "fractal",
+            Stage::Texture => "texture",
             Stage::Figures => "figures",
             Stage::Write => "write",
         }
@@ -46,12 +49,13 @@ impl Stage {
 /// result only when its stages' versions are these (and its semvis version and commit this
 /// build's). Raise a stage's number whenever a change makes it compute a different number for
 /// the same input and options, so that a release build also recomputes.
-pub const STAGE_VERSIONS: [(Stage, u32); 5] = [
+pub const STAGE_VERSIONS: [(Stage, u32); 6] = [
     (Stage::Read, 1),
     (Stage::Network, 1),
     // 2: Otsu's class means from the pixels' grey levels.
     (Stage::Measures, 2),
     (Stage::Fractal, 2),
+    (Stage::Texture, 1),
     (Stage::Figures, 1),
 ];
 
@@ -113,6 +117,9 @@ pub struct Timings {
     pub measures_s: f64,
     /// Fractal estimators, s.
     pub fractal_s: f64,
+    /// Surface texture, s.
+    #[serde(default)]
+    pub texture_s: f64,
     /// Figures and edge list, s.
     pub figures_s: f64,
     /// All of it, s.
@@ -396,6 +403,54 @@ pub const FEATURE_COLUMNS: [&str; 30] = [
     "mean_particle_area_um2",
 ];
 
+/// The last columns of `features.csv` (after the group and article columns): the surface
+/// texture of the full-resolution field (ISO 25178-2, `semvis_fractal::texture`) after the
+/// batch's `texture_level` form removal. Heights in grey levels; `sal` in µm when the image is
+/// calibrated, else pixels (`sdq` per µm or per pixel likewise); `sdr` in percent, `std` in
+/// degrees; `psd_slope` the radial PSD's log-log slope and `psd_hurst` = -(slope + 2) / 2. Empty
+/// when the texture stage did not run.
+pub const TEXTURE_COLUMNS: [&str; 14] = [
+    "sa",
+    "sq",
+    "ssk",
+    "sku",
+    "sp",
+    "sv",
+    "sz",
+    "sdq",
+    "sdr",
+    "sal",
+    "str",
+    "std",
+    "psd_slope",
+    "psd_hurst",
+];
+
+/// The cells of [`TEXTURE_COLUMNS`] (empty when the stage did not run or a value is undefined).
+pub fn texture_cells(t: Option<&semvis_fractal::SurfaceTexture>) -> Vec<String> {
+    let Some(t) = t else {
+        return vec![String::new(); TEXTURE_COLUMNS.len()];
+    };
+    let x = &t.texture;
+    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    vec![
+        x.sa.to_string(),
+        x.sq.to_string(),
+        x.ssk.to_string(),
+        x.sku.to_string(),
+        x.sp.to_string(),
+        x.sv.to_string(),
+        x.sz.to_string(),
+        x.sdq.to_string(),
+        x.sdr.to_string(),
+        x.sal.to_string(),
+        x.str.to_string(),
+        x.std.to_string(),
+        opt(t.psd_slope),
+        opt(t.psd_hurst),
+    ]
+}
+
 /// The columns of `features.csv` after [`FEATURE_COLUMNS`]: the image's specimen (by the
 /// batch's `--specimen-from` rule; empty when the rule places it nowhere) and how it was
 /// acquired, as its metadata states (empty when it does not).
@@ -465,12 +520,14 @@ impl Features {
         extrema: Option<ExtremeNumber>,
         fractal: Option<&FractalInfo>,
         phase: Option<&PhaseReport>,
+        texture: bool,
     ) -> Self {
         let ran = StageSet::of(
             phase.is_some(),
             network.is_some(),
             extrema.is_some(),
             fractal.is_some(),
+            texture,
         );
         let m = network.map(|n| n.measures.clone()).unwrap_or_default();
         let triads = |t: &str| {
@@ -581,6 +638,10 @@ pub struct ImageResult {
     /// Area fraction, E562 point count and particles (absent in results of earlier versions).
     #[serde(default)]
     pub phase: Option<PhaseReport>,
+    /// Surface texture (ISO 25178-2) and the PSD's slope (`None` when the texture stage did not
+    /// run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture: Option<semvis_fractal::SurfaceTexture>,
     /// Figure files written (names in the output folder).
     pub figures: Vec<String>,
     /// Edge-list file written, if any.

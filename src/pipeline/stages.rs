@@ -198,6 +198,26 @@ fn run_stages(
     };
     timings.fractal_s = t.elapsed().as_secs_f64();
 
+    stage.set(Stage::Texture);
+    let t = Instant::now();
+    let texture = if !stages.has("texture") {
+        None
+    } else if let Some(earlier) = previous
+        .filter(|_| !figures)
+        .and_then(|p| p.texture.clone())
+    {
+        // With figures the PSD is drawn, which a result file does not hold: measured again.
+        reused.push("texture".into());
+        Some(earlier)
+    } else {
+        Some(
+            single
+                .install(|| texture_stage(&field, options))
+                .map_err(at(Stage::Texture))?,
+        )
+    };
+    timings.texture_s = t.elapsed().as_secs_f64();
+
     // After the fractal stage, which names a blank (constant) image first; its time counts to the
     // measures.
     stage.set(Stage::Measures);
@@ -247,6 +267,27 @@ fn run_stages(
             )?;
         }
     }
+    if let (true, Some(place), Some(t)) = (figures, out, &texture) {
+        let name = format!("{}.psd.png", place.stem);
+        let title = format!(
+            "{}: radial PSD ({} levelling)",
+            file_name(path),
+            t.texture.levelling
+        );
+        figures::psd_loglog(
+            &t.radial_psd,
+            (t.psd_band[0], t.psd_band[1]),
+            fractal.as_ref().map(|f| f.d3),
+            &t.lateral_unit,
+            &place.dir.join(&name),
+            &title,
+        )
+        .map_err(|e| match e {
+            figures::FigureError::Write { path, cause } => StageError::write(&path, &cause),
+            other => StageError::new(Stage::Figures, path, other),
+        })?;
+        figure_files.push(name);
+    }
     timings.figures_s = t.elapsed().as_secs_f64();
     timings.total_s = t_all.elapsed().as_secs_f64();
 
@@ -256,6 +297,7 @@ fn run_stages(
         extrema,
         fractal.as_ref(),
         phase.as_ref(),
+        texture.is_some(),
     );
     Ok(ImageResult {
         image_seed: seed,
@@ -264,12 +306,23 @@ fn run_stages(
         fractal,
         features,
         phase,
+        texture,
         figures: figure_files,
         edge_list,
         particles_file,
         timings,
         reused_stages: reused,
     })
+}
+
+/// Texture: the ISO 25178-2 parameters and the radial PSD of the full-resolution field after the
+/// batch's form removal (`texture_level`), lengths in µm when calibrated.
+pub fn texture_stage(
+    field: &HeightField,
+    options: &AnalyzeOptions,
+) -> Result<semvis_fractal::SurfaceTexture, String> {
+    semvis_fractal::surface_texture(&field.heights, field.pixel_size_m, options.texture_level)
+        .map_err(|e| format!("surface texture: {e}"))
 }
 
 /// Read: decodes, calibrates and crops the micrograph at full resolution (optionally levelled).

@@ -351,9 +351,9 @@ fn figures_and_edge_lists_are_written_and_listed() {
         .iter()
         .map(|v| v.as_str().unwrap().to_string())
         .collect();
-    // Surface, network, Hurst fits and the phase overlay.
+    // Surface, network, Hurst fits, the phase overlay and the texture's PSD.
     let kinds: Vec<&str> = figs.iter().map(|f| f.rsplit('.').nth(1).unwrap()).collect();
-    assert_eq!(kinds, ["surface", "network", "hurst", "phase"]);
+    assert_eq!(kinds, ["surface", "network", "hurst", "phase", "psd"]);
     for f in &figs {
         let b = std::fs::read(out.join(f)).unwrap();
         assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{f}");
@@ -1506,4 +1506,82 @@ fn train_table3(model: &Path) {
         s(model),
     ]);
     assert!(train.status.success(), "{}", stderr(&train));
+}
+
+/// The texture stage: its columns close features.csv and equal `semvis surface` of the same
+/// image and form removal; run alone it leaves the other stages' columns empty, and a later full
+/// run takes it from the result files; its form removal is part of the parameter hash.
+#[test]
+fn the_texture_stage_is_semvis_surface_per_image_and_reused_by_a_later_run() {
+    let tmp = tempdir();
+    let input = tmp.path().join("in");
+    let names = synth(&input, 96, 64);
+    let out = tmp.path().join("out");
+    let o = analyze(&[&input], &out, &["--stages", "read,texture"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let header = std::fs::read_to_string(out.join("features.csv")).unwrap();
+    let header: Vec<&str> = header.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header[header.len() - 14..],
+        semvis::pipeline::TEXTURE_COLUMNS
+    );
+    let (_, rows) = features(&out);
+    for name in &names {
+        let row = &rows[name];
+        assert!(
+            row["hurst_rs"].is_empty() && row["area_fraction"].is_empty(),
+            "{name}"
+        );
+        let direct = json_of_run(&["surface", s(&input.join(name)), "--json"]);
+        for (column, key) in [("sa", "sa"), ("sq", "sq"), ("sdr", "sdr"), ("sal", "sal")] {
+            let want = direct[key].as_f64().unwrap();
+            assert_eq!(num(row, column), want, "{name} {column}");
+        }
+        assert_eq!(
+            row["std"],
+            direct["std"].as_f64().unwrap().to_string(),
+            "{name}"
+        );
+    }
+    // All stages after it: the texture is taken, not measured again; the table is the one a
+    // full run from nothing writes.
+    let o = analyze(&[&input], &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let record = json_file(&out.join(format!("{}.json", names[0])));
+    let reused: Vec<&str> = record["result"]["reused_stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(reused, ["texture"]);
+    let fresh = tmp.path().join("fresh");
+    assert!(analyze(&[&input], &fresh, &[]).status.success());
+    let table = |dir: &Path| std::fs::read_to_string(dir.join("features.csv")).unwrap();
+    assert_eq!(table(&out), table(&fresh));
+    // Another form removal is another parameter set, and other numbers.
+    let none = tmp.path().join("none");
+    assert!(analyze(&[&input], &none, &["--texture-level", "none"])
+        .status
+        .success());
+    let hash =
+        |dir: &Path| json_file(&dir.join(format!("{}.json", names[0])))["parameter_hash"].clone();
+    assert_ne!(hash(&none), hash(&fresh));
+    let (_, levelled) = features(&fresh);
+    let (_, unlevelled) = features(&none);
+    assert!(names
+        .iter()
+        .any(|n| levelled[n]["sq"] != unlevelled[n]["sq"]));
+    assert!(
+        analyze(&[&input], &none, &["--texture-level", "cone"])
+            .status
+            .code()
+            == Some(1)
+    );
+}
+
+fn json_of_run(args: &[&str]) -> serde_json::Value {
+    let o = run(args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
 }

@@ -367,8 +367,8 @@ fn hostile_file_names_cannot_script_or_break_the_report_in_chromium() {
         log.failed_requests
     );
     let c = &log.check;
-    // Six images, each a thumbnail and four figures.
-    assert_eq!(c["images"], json!(30), "{c}");
+    // Six images, each a thumbnail and five figures.
+    assert_eq!(c["images"], json!(36), "{c}");
     assert_eq!(c["broken"], json!([]), "{c}");
     assert_eq!(c["links"], json!(6), "{c}");
     assert_eq!(c["missed"], json!([]), "{c}");

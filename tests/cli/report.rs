@@ -83,9 +83,9 @@ fn the_report_holds_every_image_failure_and_skip_and_nothing_external() {
             }
         }
     }
-    // A thumbnail per image and the three figures.
+    // A thumbnail per image and its five figures.
     let imgs = tags("img");
-    assert_eq!(imgs.len(), 5 * good.len());
+    assert_eq!(imgs.len(), 6 * good.len());
     // The failed file with its stage, the skipped ones.
     let text = html.replace("&quot;", "\"");
     assert!(
@@ -264,9 +264,9 @@ fn hostile_file_names_put_no_attribute_or_script_into_the_report() {
     let count = |name: &str| tags.iter().filter(|(t, _)| t == name).count();
     assert_eq!(count("script"), 1);
     assert_eq!(count("style"), 1);
-    // Six images: a thumbnail and four figures each; each figure's src is percent-encoded and
+    // Six images: a thumbnail and five figures each; each figure's src is percent-encoded and
     // names a file beside the page, decoded.
-    assert_eq!(count("img"), 30);
+    assert_eq!(count("img"), 36);
     let mut figures = 0;
     for (_, attrs) in tags.iter().filter(|(t, _)| t == "img") {
         let src = &attrs.iter().find(|(k, _)| k == "src").expect("src").1;
@@ -283,7 +283,7 @@ fn hostile_file_names_put_no_attribute_or_script_into_the_report() {
         let file = out_dir.join(std::ffi::OsStr::from_bytes(&bytes));
         assert!(file.is_file(), "{src} -> {}", file.display());
     }
-    assert_eq!(figures, 24);
+    assert_eq!(figures, 30);
     // The names are shown as text, escaped: the markup-like one is text, not a tag.
     assert!(html.contains("&lt;img src=x onerror=alert(2)&gt;.tif"));
     assert!(html.contains("a' onerror='alert(1)' x='.tif"));

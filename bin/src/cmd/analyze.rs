@@ -160,12 +160,16 @@ pub struct Args {
     #[arg(long, default_value_t = AnalyzeOptions::default().split, value_name = "SPEC")]
     pub split: Split,
     /// The per-image stages to run, comma-separated: read (always), phase, network, measures
-    /// (the extreme number; needs network), fractal, figures (needs network, fractal, phase), or
-    /// all. The others' columns stay empty in features.csv; the set is part of the parameter
+    /// (the extreme number; needs network), fractal, texture (ISO 25178-2 surface texture and
+    /// the PSD), figures (needs network, fractal, phase), or all. The others' columns stay empty in features.csv; the set is part of the parameter
     /// hash, and a later run with more stages takes the stages already done from the result
     /// files.
     #[arg(long, default_value_t = AnalyzeOptions::default().stages, value_name = "LIST")]
     pub stages: StageSet,
+    /// The texture stage's form removal before the ISO 25178-2 parameters: none (heights from
+    /// their mean), plane or poly:K (degree K up to 6).
+    #[arg(long, default_value_t = AnalyzeOptions::default().texture_level, value_name = "FORM")]
+    pub texture_level: semvis::fractal::Levelling,
     /// How images are grouped into specimens (features.csv's specimen column, specimens.csv, the
     /// report, predict --features): prefix (the file name up to the first _ - . or space),
     /// regex:PATTERN (its named group `specimen`, matched against the name relative to the
@@ -199,7 +203,7 @@ fn usage(e: &OptionError) -> String {
 
 /// The arguments of [`Args`] that are analyze options, with their names in
 /// [`semvis::pipeline::OPTION_NAMES`].
-const OPTION_ARGS: [(&str, &str); 22] = [
+const OPTION_ARGS: [(&str, &str); 23] = [
     ("nodes", "nodes"),
     ("resample", "resample"),
     ("crop", "crop"),
@@ -222,6 +226,7 @@ const OPTION_ARGS: [(&str, &str); 22] = [
     ("min_area", "min_area"),
     ("split", "split"),
     ("stages", "stages"),
+    ("texture_level", "texture_level"),
 ];
 
 impl Args {
@@ -278,6 +283,7 @@ impl Args {
             min_area: self.min_area,
             split: self.split,
             stages: self.stages,
+            texture_level: self.texture_level,
         }
     }
 }

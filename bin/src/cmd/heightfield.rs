@@ -96,7 +96,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for w in &field.warnings {
         eprintln!("semvis: warning: {}: {w}", args.image.display());
     }
-    let exports: [(&Option<PathBuf>, fn(&HeightField) -> Result<Vec<u8>, _>); 4] = [
+    type Encoder = fn(&HeightField) -> Result<Vec<u8>, semvis::image::ImageError>;
+    let exports: [(&Option<PathBuf>, Encoder); 4] = [
         (&args.save_npy, export::to_npy_bytes),
         (&args.save_tiff, export::to_float_tiff_bytes),
         (&args.save_gsf, |f| Ok(export::to_gsf_bytes(f))),

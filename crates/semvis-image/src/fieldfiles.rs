@@ -66,7 +66,7 @@ pub fn to_gsf_bytes(field: &HeightField) -> Vec<u8> {
     let mut out = header.into_bytes();
     // At least one NUL, up to a multiple of 4 bytes.
     out.push(0);
-    while out.len() % 4 != 0 {
+    while !out.len().is_multiple_of(4) {
         out.push(0);
     }
     out.reserve(rows * cols * 4);
