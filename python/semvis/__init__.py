@@ -32,6 +32,8 @@ __all__ = [
     "triad_census",
     "hurst",
     "box_counting",
+    "phase",
+    "surface",
     "analyze",
     "predict",
     "DEFAULT_MAX_PIXELS",
@@ -233,6 +235,25 @@ def box_counting(image: Any, threshold: Optional[float] = None, invert: bool = F
     """Box-counting dimension of the binarised image (x3; Otsu's threshold unless given) and
     differential box counting (``semvis fractal --json``)."""
     return json.loads(_native.box_counting(_heights_of(image), threshold, invert))
+
+
+def surface(field: Any, level: str = "plane", pixel_size_m: Optional[float] = None) -> dict:
+    """The surface texture of a height field (a path, read as ``read_micrograph`` reads it; a
+    ``HeightField``; or a 2D array) as ``semvis surface --json``: the ISO 25178-2 parameters
+    ``sa, sq, ssk, sku, sp, sv, sz`` (height unit: grey levels of a micrograph), ``sdq``,
+    ``sdr`` (percent), ``sal`` (µm when the pixel size is known, else pixels), ``str``, ``std``
+    (degrees), after the form removal ``level`` (``none``, ``plane``, ``poly:K``), with
+    ``psd_slope`` and ``psd_hurst``; plus ``psd``, the radial power spectral density as arrays
+    ``frequency`` (1 / lateral unit), ``psd`` (height^2 x lateral unit^2) and ``samples`` (per
+    ring). ``pixel_size_m`` overrides the calibration."""
+    if isinstance(field, (str, os.PathLike)):
+        field = read_micrograph(field, pixel_size_m=pixel_size_m)
+    if pixel_size_m is None and isinstance(field, HeightField):
+        pixel_size_m = field.pixel_size_m
+    report, frequency, psd, samples = _native.surface(_heights_of(field), pixel_size_m, level)
+    result = json.loads(report)
+    result["psd"] = {"frequency": frequency, "psd": psd, "samples": samples}
+    return result
 
 
 def phase(

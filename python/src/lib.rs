@@ -325,6 +325,39 @@ fn box_counting(
     Ok(json(&s))
 }
 
+/// The surface texture of a height field (the JSON of `semvis surface --json`) and its radial
+/// PSD as (frequency, psd, samples) arrays.
+#[pyfunction]
+#[pyo3(signature = (z, pixel_size_m=None, level="plane"))]
+#[allow(clippy::type_complexity)]
+fn surface<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray2<'_, f32>,
+    pixel_size_m: Option<f64>,
+    level: &str,
+) -> PyResult<(
+    String,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<u64>>,
+)> {
+    let levelling: semvis::fractal::Levelling = level
+        .parse()
+        .map_err(|e: semvis::fractal::FractalError| PyValueError::new_err(e.to_string()))?;
+    let z = z.as_array().to_owned();
+    let t = py
+        .detach(|| semvis::fractal::surface_texture(&z, pixel_size_m, levelling))
+        .map_err(value_error)?;
+    let r = &t.radial_psd;
+    let samples: Vec<u64> = r.samples.iter().map(|&n| n as u64).collect();
+    Ok((
+        json(&t),
+        PyArray1::from_slice(py, &r.frequency),
+        PyArray1::from_slice(py, &r.psd),
+        PyArray1::from_vec(py, samples),
+    ))
+}
+
 /// The phase analysis of a grey field (the JSON of `semvis phase --json`) and its particle table
 /// (the CSV of `semvis phase --particles`, file column `name`).
 #[pyfunction]
@@ -490,6 +523,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hurst_series, m)?)?;
     m.add_function(wrap_pyfunction!(hurst_surface, m)?)?;
     m.add_function(wrap_pyfunction!(box_counting, m)?)?;
+    m.add_function(wrap_pyfunction!(surface, m)?)?;
     m.add_function(wrap_pyfunction!(phase, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(preset_options, m)?)?;

@@ -227,6 +227,35 @@ def test_hurst_and_box_counting_equal_the_cli(tmp_path):
         semvis.box_counting(np.ones((32, 32)))
 
 
+def test_surface_equals_the_cli_and_its_psd_integrates_to_sq_squared(tmp_path):
+    path = MICROGRAPHS / "fbm_h070_256x192_16bit_feibar.tif"
+    got = semvis.surface(path)
+    psd = got.pop("psd")
+    want = cli_json("surface", str(path), "--json")
+    for key in ("file", "width", "height", "pixel_size_m"):
+        want.pop(key)
+    assert got == want
+    # The radial PSD as the CLI writes it, and Parseval: sum of ring means x samples x df^2 is
+    # Sq^2 (square pixels of `step` lateral units on a 256 x 192 field).
+    csv = tmp_path / "psd.csv"
+    cli("surface", str(path), "--psd", str(csv))
+    table = pd.read_csv(csv)
+    assert np.array_equal(table.iloc[:, 0].to_numpy(), psd["frequency"])
+    assert np.array_equal(table["samples"].to_numpy(), psd["samples"])
+    step = got["step"]
+    df2 = (1 / (256 * step)) * (1 / (192 * step))
+    total = float(np.sum(psd["psd"] * psd["samples"]) * df2)
+    assert abs(total - got["sq"] ** 2) < 1e-9 * total
+    # An array: lengths in pixels; another form removal; a bad one is a ValueError.
+    m = semvis.read_micrograph(path)
+    raw = semvis.surface(m.heights, level="none")
+    assert raw["lateral_unit"] == "px" and raw["levelling"] == "none"
+    with pytest.raises(ValueError, match="levelling"):
+        semvis.surface(m.heights, level="tilt")
+    with pytest.raises(ValueError, match="constant"):
+        semvis.surface(np.ones((16, 16), dtype=np.float32))
+
+
 def test_phase_equals_the_cli_with_its_particle_table(tmp_path):
     cli("synth", str(tmp_path), "--carbides", "0.1", "--seed", "4")
     image = tmp_path / "carbides_0.1_s4.tif"
