@@ -9,6 +9,7 @@
 //! no partial file.
 
 use ndarray::Array2;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use semvis_fractal::LogLogFit;
@@ -630,18 +631,7 @@ pub fn loglog_fits(
     let (x0, x1) = padded(fold(&all_x).0, fold(&all_x).1);
     let (y0, y1) = padded(fold(&all_y).0, fold(&all_y).1);
     render_png(path, (800, 600), |root| {
-        let mut b = ChartBuilder::on(root);
-        b.margin(15);
-        b.caption(title, ("sans-serif", 18))
-            .x_label_area_size(45)
-            .y_label_area_size(60);
-        let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .draw()
-            .map_err(s)?;
+        let mut chart = loglog_chart(root, title, (x0, x1), (y0, y1), (x_label, y_label))?;
         if let Some((a, b2)) = fit_range {
             // The scales the fits use, as a light band behind the points.
             chart
@@ -684,6 +674,30 @@ pub fn loglog_fits(
     })
 }
 
+/// The chart of the log-log figures: a title, the axes' ranges and labels, the mesh.
+fn loglog_chart<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (x_label, y_label): (&str, &str),
+) -> Result<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String>
+{
+    let mut b = ChartBuilder::on(root);
+    b.margin(15);
+    b.caption(title, ("sans-serif", 18))
+        .x_label_area_size(45)
+        .y_label_area_size(60);
+    let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()
+        .map_err(s)?;
+    Ok(chart)
+}
+
 /// The radial PSD on log-log axes (log10): every ring as a point, the band the slope is fitted
 /// over shaded, the fitted line with its Hurst exponent, and, when `d3` is given, a dashed line
 /// of the slope `-(8 - 2 d3)` a self-affine surface of that fractal dimension would have, through
@@ -719,19 +733,12 @@ pub fn psd_loglog(
     let (y0, y1) = fold(&mut pts.iter().map(|p| p.1));
     let ((x0, x1), (y0, y1)) = (padded(x0, x1), padded(y0, y1));
     let unit = if lateral_unit == "um" { "µm" } else { "px" };
+    let labels = (
+        format!("log10 radial frequency (1/{unit})"),
+        format!("log10 PSD (height² {unit}²)"),
+    );
     render_png(path, (800, 600), |root| {
-        let mut b = ChartBuilder::on(root);
-        b.margin(15);
-        b.caption(title, ("sans-serif", 18))
-            .x_label_area_size(45)
-            .y_label_area_size(60);
-        let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(s)?;
-        chart
-            .configure_mesh()
-            .x_desc(format!("log10 radial frequency (1/{unit})"))
-            .y_desc(format!("log10 PSD (height² {unit}²)"))
-            .draw()
-            .map_err(s)?;
+        let mut chart = loglog_chart(root, title, (x0, x1), (y0, y1), (&labels.0, &labels.1))?;
         let (a, b2) = (band.0.log10(), band.1.log10());
         chart
             .draw_series(std::iter::once(Rectangle::new(

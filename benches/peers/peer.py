@@ -15,6 +15,9 @@ Tasks (each reads the same input file semvis reads):
   rsciio_metadata FILE.tif PAGE    (RosettaSciIO's TIFF reader: its metadata mapping, the axes, and the
                                    vendor records the comparison's notes cite)
   surfalize_surface FIELD.npy STEP_UM none|plane|poly:K   (surfalize: ISO 25178-2 texture parameters)
+  read_export tiff|gsf|sdf|surfalize-sdf FILE REF.npy   (a height-field export of `semvis heightfield`
+                                   read by tifffile, gsffile, sdfio or surfalize: shape, pixel size,
+                                   heights against the float32 .npy of the same run)
 """
 import json
 import sys
@@ -608,6 +611,121 @@ def surfalize_surface(path, step_um, level):
         warnings=said, surfalize=surfalize.__version__, compute_s=dt)
 
 
+# what a length unit a reader reports is in metres (ImageJ's "micron" and its spellings, GSF's "m")
+UNIT_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "micron": 1e-6, "microns": 1e-6, "um": 1e-6, "\u00b5m": 1e-6,
+          "\u03bcm": 1e-6, "nm": 1e-9}
+
+
+def read_export(kind, path, ref_path):
+    """One export of `semvis heightfield` read by an independent reader, against the float32 heights
+    of the same run's .npy (`ref_path`, read with NumPy):
+      tiff           tifffile: `imread` for the heights; the calibration from
+                     `TiffFile.imagej_metadata['unit']` and the first page's XResolution/YResolution
+                     (pixels per unit, a rational): pixel = 1 / (n / d) unit.
+      gsf            gsffile: `read_gsf` -> (data, md); pixel = md['XReal'] / columns in md['XYUnits']
+                     (none: unitless, Gwyddion's default).
+      sdf            sdfio: `read` -> SdfFile; `data` is the coded values x Zscale ("metres" as the
+                     format has it), `header.x_scale` metres.
+      surfalize-sdf  surfalize: `Surface.load` (its own SDF reader): data x Zscale x 10^6 (its m -> µm
+                     factor, `surfalize.file.sdf.CONVERSION_FACTOR`), step_x in µm.
+    The heights are compared exactly: the reader's array against the reference put through the
+    reader's own stated scaling in the same order of operations (none for tiff and gsf; x Zscale for
+    sdf; x Zscale x 10^6 for surfalize), so any difference is a difference of the file, not of
+    rounding. `max_abs_dz` is in grey levels (surfalize's divided back by its factor). Timed
+    (`compute_s`): the read call alone (after the imports); for tifffile, `imread` and opening the
+    TiffFile for its tags."""
+    ref = np.load(ref_path)
+    cal = {}
+    if kind == "tiff":
+        import tifffile
+
+        reader, version = "tifffile", tifffile.__version__
+        t = time.perf_counter()
+        z = tifffile.imread(path)
+        with tifffile.TiffFile(path) as tf:
+            dt = time.perf_counter() - t
+            page = tf.pages[0]
+            ij = tf.imagej_metadata or {}
+            unit = ij.get("unit")
+            tags = page.tags
+            xr = tags["XResolution"].value if "XResolution" in tags else None
+            yr = tags["YResolution"].value if "YResolution" in tags else None
+            ru = tags["ResolutionUnit"].value if "ResolutionUnit" in tags else None
+            cal = {"imagej_unit": unit, "XResolution": list(xr) if xr else None,
+                   "YResolution": list(yr) if yr else None,
+                   "ResolutionUnit": None if ru is None else int(ru),
+                   "imagej_min": ij.get("min"), "imagej_max": ij.get("max"),
+                   "byteorder": tf.byteorder, "sampleformat": int(page.sampleformat),
+                   "bitspersample": int(page.bitspersample)}
+        per = UNIT_M.get(unit) if unit else None
+        step = lambda r: (r[1] / r[0]) * per if (r and r[0] and per) else None  # noqa: E731
+        px, py = step(xr), step(yr)
+        factor = 1.0
+        expect = ref
+    elif kind == "gsf":
+        import gsffile
+
+        reader, version = "gsffile", gsffile.__version__
+        t = time.perf_counter()
+        z, md = gsffile.read_gsf(path)
+        dt = time.perf_counter() - t
+        unit = md.get("XYUnits")
+        cal = {k: md.get(k) for k in ("XReal", "YReal", "XYUnits", "ZUnits", "Title")}
+        per = UNIT_M.get(unit) if unit else None
+        px = md["XReal"] / z.shape[1] * per if (per and "XReal" in md) else None
+        py = md["YReal"] / z.shape[0] * per if (per and "YReal" in md) else None
+        cal["step_unitless"] = None if per else [md.get("XReal", 1.0) / z.shape[1],
+                                                 md.get("YReal", 1.0) / z.shape[0]]
+        factor = 1.0
+        expect = ref
+    elif kind == "sdf":
+        import sdfio
+
+        reader, version = "sdfio", sdfio.__version__
+        t = time.perf_counter()
+        f = sdfio.read(path)
+        dt = time.perf_counter() - t
+        z, h = f.data, f.header
+        unit = "m"  # the format's: Xscale, Yscale in metres, always
+        cal = {"revision": str(h.revision), "format": h.format.name, "data_type": h.data_type.name,
+               "x_scale": h.x_scale, "y_scale": h.y_scale, "z_scale": h.z_scale,
+               "z_resolution": h.z_resolution, "manufacturer_id": h.manufacturer_id,
+               "create_date": None if h.create_date is None else h.create_date.isoformat(),
+               "trailer_bytes": len(f.trailer)}
+        px, py = h.x_scale, h.y_scale
+        factor = 1.0
+        expect = ref.astype(np.float64) * h.z_scale
+    elif kind == "surfalize-sdf":
+        import surfalize
+        from surfalize.file.sdf import CONVERSION_FACTOR
+
+        reader, version = "surfalize", surfalize.__version__
+        t = time.perf_counter()
+        s = surfalize.Surface.load(path)
+        dt = time.perf_counter() - t
+        z = np.asarray(s.data)
+        md = s.metadata or {}
+        unit = "m"  # surfalize takes Xscale as metres and gives µm
+        cal = {"step_x_um": s.step_x, "step_y_um": s.step_y, "Zscale": md.get("Zscale"),
+               "DataType": md.get("DataType"), "conversion_factor": CONVERSION_FACTOR}
+        px, py = s.step_x * 1e-6, s.step_y * 1e-6
+        factor = float(CONVERSION_FACTOR)
+        expect = ref.astype(np.float64) * md.get("Zscale", 1.0) * CONVERSION_FACTOR
+    else:
+        sys.exit(f"kind {kind!r}: tiff, gsf, sdf or surfalize-sdf")
+    same_shape = list(z.shape) == list(ref.shape)
+    if same_shape:
+        d = np.abs(z.astype(np.float64) - expect.astype(np.float64))
+        nan = int(np.isnan(z).sum())
+        max_dz = float(np.nanmax(d)) / factor if d.size and np.isfinite(d).any() else 0.0
+        exact = bool(np.array_equal(z, expect, equal_nan=True))
+    else:
+        nan, max_dz, exact = None, None, False
+    out(reader=reader, version=version, kind=kind, shape=list(z.shape), dtype=str(z.dtype),
+        ref_shape=list(ref.shape), unit=unit, pixel_x_m=px, pixel_y_m=py, calibration=cal,
+        exact=exact, max_abs_dz=max_dz, nan=nan, compute_s=dt)
+
+
 def main():
     task, args = sys.argv[1], sys.argv[2:]
     fns = {"ts2vg": ts2vg_task, "ts2vg_arbitrate": ts2vg_arbitrate, "igraph_triangles": igraph_triangles,
@@ -615,7 +733,8 @@ def main():
            "nolds_dfa": nolds_dfa, "gplearn": gplearn_task, "sk_mr": sk_mr, "sk_nn": sk_nn,
            "numpy_vis": numpy_vis, "gdal_vis": gdal_vis, "gdal_agree": gdal_agree,
            "wbw_vis": wbw_vis, "skimage_phase": skimage_phase,
-           "rsciio_metadata": rsciio_metadata, "surfalize_surface": surfalize_surface}
+           "rsciio_metadata": rsciio_metadata, "surfalize_surface": surfalize_surface,
+           "read_export": read_export}
     fns[task](*args)
 
 

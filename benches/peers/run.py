@@ -1711,6 +1711,259 @@ def surface_report():
     return lines
 
 
+# ---------------------------------------------------------------- height-field exports vs their readers
+
+# (format, peer.py read_export kind, file suffix, reader's package): each export of `semvis
+# heightfield --save-tiff --save-gsf --save-sdf` read by the field's independent readers
+EXPORT_READERS = ((".tif", "tiff", ".tif", "tifffile"), (".gsf", "gsf", ".gsf", "gsffile"),
+                  (".sdf", "sdf", ".sdf", "sdfio"), (".sdf", "surfalize-sdf", ".sdf", "surfalize"))
+EXPORT_PIXEL_RTOL = 1e-8  # the TIFF rationals (u32 / u32) hold a pixel size to ~1e-9 at best
+EXPORT_SYNTH = ROOT / "data" / "micrographs" / "fbm_h050_256x192_8bit.png"  # no pixel size
+
+
+def best_u32_rational(v):
+    """The closest n / d to v with n and d in 1..2^32-1 (continued fractions), and its relative
+    error: what a TIFF RATIONAL can hold of v at best."""
+    from fractions import Fraction
+
+    top = 2**32 - 1
+    f = Fraction(v).limit_denominator(top) if v <= 1 else 1 / Fraction(1 / v).limit_denominator(top)
+    while f.numerator > top or f.denominator > top:  # (v > 1: the numerator bounds it)
+        top //= 2
+        f = Fraction(v).limit_denominator(top) if v <= 1 else 1 / Fraction(1 / v).limit_denominator(top)
+    return f.numerator, f.denominator, abs(f.numerator / f.denominator - v) / v
+
+
+def export_verdict(fmt, o, hf, ref_shape):
+    """One reader's answer (peer.py read_export) against semvis' (its `heightfield --json` and the
+    .npy of the same run): (check_ok, text, details). check_ok: True when the shape is the .npy's,
+    the heights equal exactly and the pixel size (x and y) is semvis' within EXPORT_PIXEL_RTOL, or,
+    where semvis has no pixel size, the reader reports none either; None where the heights are
+    equal but the reader reports a pixel size for an uncalibrated field (recorded: the format
+    cannot say "uncalibrated"); False otherwise."""
+    pm = hf.get("pixel_size_m")
+    shape_ok = (o["shape"] == list(ref_shape) == [hf.get("height"), hf.get("width")])
+    z_ok = bool(o["exact"]) and o.get("max_abs_dz") == 0 and not o.get("nan")
+    cal = o.get("calibration") or {}
+    px, py = o.get("pixel_x_m"), o.get("pixel_y_m")
+    rel = None
+    causes = []
+    if not shape_ok:
+        causes.append(f"shape {o['shape']} (semvis {hf.get('height')}x{hf.get('width')} rows x columns, "
+                      f".npy {list(ref_shape)})")
+    if not z_ok:
+        causes.append(f"heights: max |dz| {o.get('max_abs_dz')} grey levels, {o.get('nan')} NaN")
+    if pm:
+        if px is None or py is None:
+            pix_ok = False
+            causes.append(f"the reader sees no calibration (unit {o.get('unit')!r}, {cal})")
+        else:
+            rel = max(abs(px - pm), abs(py - pm)) / pm
+            pix_ok = rel <= EXPORT_PIXEL_RTOL
+            if not pix_ok:
+                txt = f"pixel size {px:.10g} x {py:.10g} m, relative {rel:.2g} > {EXPORT_PIXEL_RTOL:g}"
+                if o["kind"] == "tiff" and cal.get("XResolution"):
+                    n, d = cal["XResolution"]
+                    bn, bd, berr = best_u32_rational(1e-6 / pm)
+                    txt += (f" (XResolution {n}/{d} px per µm, a power-of-ten denominator; the best "
+                            f"u32 rational {bn}/{bd} holds it to {berr:.2g})")
+                causes.append(txt)
+        pix = (f"{pm:.10g} / {px:.10g} m" if px is not None else f"{pm:.10g} m / none") + (
+            f" (rel. {rel:.1g})" if rel else "")
+        unc = None
+    else:
+        seen = px is not None or py is not None
+        pix_ok = not seen
+        if o["kind"] == "tiff":
+            unc = (f"no unit (XResolution {'/'.join(map(str, cal.get('XResolution') or []))}, "
+                   f"ResolutionUnit {cal.get('ResolutionUnit')})")
+        elif o["kind"] == "gsf":
+            unc = f"no XYUnits (XReal / XRes = {(cal.get('step_unitless') or ['?'])[0]:g}, unitless)"
+        elif o["kind"] == "sdf":
+            unc = f"Xscale = Yscale = {cal.get('x_scale'):g} m (the format's unit is always metres)"
+        else:
+            unc = f"step_x = {cal.get('step_x_um'):g} µm"
+        pix = "none / " + (f"{px:g} m" if seen else "none") + f": {unc}"
+    if causes:
+        ok = False
+    elif not pix_ok:  # heights equal, an uncalibrated field read with a length: the format's limit
+        ok = None
+    else:
+        ok = True
+    verdict = ("equal" if ok else "differs" if ok is False else
+               "heights equal; reader sees a physical pixel for an uncalibrated field")
+    txt = (f"{o['reader']} {o['version']}: shape {'ok' if shape_ok else 'differs'}, max |dz| "
+           f"{o.get('max_abs_dz')}, pixel semvis / reader {pix}"
+           + ("; " + "; ".join(causes) if causes else ""))
+    return ok, txt, {"format": fmt, "reader": f"{o['reader']} {o['version']}", "kind": o["kind"],
+                     "shape_ok": shape_ok, "shape": o["shape"], "dtype": o.get("dtype"),
+                     "heights_exact": z_ok, "max_abs_dz": o.get("max_abs_dz"), "pixel_semvis_m": pm,
+                     "pixel_reader_m": [px, py], "pixel_rel": rel, "pixel_text": pix,
+                     "uncalibrated_as": unc, "verdict": verdict, "causes": causes, "calibration": cal,
+                     "unit": o.get("unit")}
+
+
+def bench_exports(cfg):
+    """semvis heightfield's height-field exports (--save-tiff, --save-gsf, --save-sdf) read back by
+    the field's independent readers (peer.py read_export: tifffile, gsffile, sdfio and surfalize's
+    SDF reader) against the .npy of the same run: every page of every shared micrograph
+    (sem_fields; constant fields too: an export of one is still a field the readers must read)
+    and the uncalibrated synthetic PNG. Heights exact, pixel size within EXPORT_PIXEL_RTOL. The
+    times are whole processes, semvis writing all four files against one reader reading one: not
+    a like-for-like pair, so no ratio."""
+    import tempfile
+
+    print("height-field exports (TIFF, GSF, SDF) vs their readers", flush=True)
+    from importlib.metadata import version as mv
+    missing = []
+    for pkg in ("tifffile", "gsffile", "sdfio", "surfalize"):
+        try:
+            mv(pkg)
+        except Exception:  # noqa: BLE001
+            missing.append(pkg)
+    tmp = Path(tempfile.mkdtemp(prefix="semvis-exports-"))
+    try:
+        if missing:
+            msg = (f"{', '.join(missing)} not installed in {sys.executable}: "
+                   "pip install -r benches/peers/requirements.txt")
+            print(f"  skipped: {msg}", flush=True)
+            dummy = {"label": "semvis CLI", "cmd": "", "runs": 0, "wall_s": [], "median_wall_s": None,
+                     "median_compute_s": None, "answer": None, "algorithm": None, "error": msg}
+            row = record("exports", "readers missing", dummy, None, None, (None, msg))
+            row["exports"] = {"skipped": msg}
+            return
+        fields = sem_fields(tmp)
+        cases = [(label, f, page, hf, bool(np.ptp(np.load(npy)) == 0)) for label, f, page, npy, hf in fields]
+        if not fields:
+            print(f"  no micrographs in {shown(SEM_DIR)} (set SEMVIS_SEM_DIR): the synthetic case only",
+                  flush=True)
+        cases.append((f"{EXPORT_SYNTH.name}, synthetic", EXPORT_SYNTH, 1, {}, False))
+        for i, (label, f, page, _hf, constant) in enumerate(cases):
+            d = tmp / f"case{i}"
+            d.mkdir()
+            out = {k: d / f"field{k}" for k in (".tif", ".gsf", ".sdf", ".npy")}
+            # SDF states lengths in metres: semvis refuses to write an uncalibrated field to it
+            # (sdfio and surfalize would read 1 m pixels); that refusal is the answer checked.
+            _t, probe, _e = run([SEMVIS, "heightfield", f, "--page", page, "--json"])
+            calibrated = bool(probe and probe.get("pixel_size_m"))
+            sdf_args = ["--save-sdf", out[".sdf"]] if calibrated else []
+            written = ".tif .gsf .sdf .npy" if calibrated else ".tif .gsf .npy"
+            w = Side(f"semvis heightfield writing {written}",
+                     [SEMVIS, "heightfield", f, "--page", page, "--save-tiff", out[".tif"], "--save-gsf",
+                      out[".gsf"], *sdf_args, "--save-npy", out[".npy"], "--json"],
+                     lambda o: o.get("pixel_size_m"), compute_key="-")
+            (ws,) = alternate([w], cfg["reps"])
+            hf = w.result
+            shape = f"{hf['width']}x{hf['height']}" if hf else "?"
+            case = f"{label} ({shape}{', constant field' if constant else ''})"
+            if ws["error"]:
+                row = record("exports", case, ws, None, None, (False, f"semvis failed: {ws['error']}"))
+                row["exports"] = {"file": label, "failed": ws["error"]}
+                continue
+            ref = np.load(out[".npy"])
+            readers = [r for r in EXPORT_READERS if calibrated or r[0] != ".sdf"]
+            if not calibrated:
+                p = subprocess.run([str(c) for c in [SEMVIS, "heightfield", f, "--page", page,
+                                                     "--save-sdf", out[".sdf"]]],
+                                   capture_output=True, text=True)
+                refused = p.returncode != 0 and "SDF states lengths in metres" in p.stderr
+                refused = refused and not out[".sdf"].exists()
+                txt = ("semvis refuses to write an uncalibrated field to SDF (lengths in metres), "
+                       "nothing written" if refused else
+                       f"semvis wrote or failed otherwise: exit {p.returncode}, {p.stderr.strip()[:200]}")
+                row = record("exports", f"{case} .sdf / refused", ws, None, None, (refused, txt))
+                row["ratio"] = row["ratio_compute"] = None
+                row["exports"] = {"format": ".sdf", "reader": "semvis (refusal)", "kind": "sdf",
+                                  "verdict": "refused as expected" if refused else "not refused",
+                                  "causes": [] if refused else [txt], "file": label,
+                                  "shape_text": shape, "constant": constant,
+                                  "semvis_pixel_m": None, "calibration_source": hf.get("calibration_source"),
+                                  "semvis_write_s": ws["median_wall_s"], "reader_s": None,
+                                  "reader_compute_s": None}
+            sides = [Side(f"{pkg} reading {fmt}", peer("read_export", kind, out[suf], out[".npy"]),
+                          lambda o: o.get("max_abs_dz"))
+                     for fmt, kind, suf, pkg in readers]
+            res = alternate(sides, cfg["reps"])
+            for (fmt, kind, suf, pkg), side, rs in zip(readers, sides, res):
+                if rs["error"]:
+                    ok, txt, det = False, f"{pkg} failed: {rs['error']}", {
+                        "format": fmt, "reader": pkg, "kind": kind, "verdict": "reader failed",
+                        "causes": [rs["error"]]}
+                else:
+                    ok, txt, det = export_verdict(fmt, side.result, hf, ref.shape)
+                row = record("exports", f"{case} {fmt} / {pkg}", ws, rs, None, (ok, txt),
+                             "times: whole process, semvis writing all four files vs the reader "
+                             "reading one (no ratio)")
+                row["ratio"] = row["ratio_compute"] = None  # not a like-for-like pair
+                row["exports"] = dict(det, file=label, shape_text=shape, constant=constant,
+                                      semvis_pixel_m=hf.get("pixel_size_m"),
+                                      calibration_source=hf.get("calibration_source"),
+                                      semvis_write_s=ws["median_wall_s"], reader_s=rs["median_wall_s"],
+                                      reader_compute_s=rs["median_compute_s"])
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def exports_report():
+    """The exports section of RESULTS.md from the rows (so a later --only run keeps it)."""
+    rows = [r for r in ROWS if r["group"] == "exports"]
+    if not rows:
+        return []
+    vers = {}
+    for r in rows:
+        e = r.get("exports") or {}
+        if e.get("reader") and " " in e["reader"]:
+            vers.setdefault(e["kind"], e["reader"])
+    lines = ["", "## Height-field exports vs their readers", "",
+             "`semvis heightfield FILE [--page P] --save-tiff F.tif --save-gsf F.gsf --save-sdf F.sdf "
+             "--save-npy F.npy --json`, each file then read by an independent reader (`peer.py "
+             "read_export KIND FILE F.npy`): the TIFF by "
+             f"{vers.get('tiff', 'tifffile')} (`imread`; `imagej_metadata['unit']` and the page's "
+             "XResolution/YResolution, pixels per unit: pixel = d / n unit), the GSF by "
+             f"{vers.get('gsf', 'gsffile')} (`read_gsf`: XReal / XRes in XYUnits), the SDF by "
+             f"{vers.get('sdf', 'sdfio')} (`read`: data = coded values x Zscale, `header.x_scale` in "
+             f"metres) and by {vers.get('surfalize-sdf', 'surfalize')}'s own reader (`Surface.load`: "
+             "data x Zscale x 10^6 and step_x in µm, converted back). Every page of every shared "
+             "micrograph (constant, blank fields too: their exports are fields like any other, and "
+             "they carry calibrations the others do not), and the uncalibrated synthetic "
+             f"`{shown(EXPORT_SYNTH)}`.", "",
+             "Checks: the shape is the .npy's (rows x columns = semvis' height x width); the heights "
+             "equal the float32 .npy of the same run **exactly** (max |dz| = 0: float32 in the TIFF "
+             "and the GSF, doubles in the SDF hold float32 exactly, Zscale is 1; surfalize's heights "
+             "are compared against the .npy put through its own stated m -> µm factor, in its order "
+             "of operations, so exact too); the pixel size, x and y, semvis' `pixel_size_m` within "
+             f"{EXPORT_PIXEL_RTOL:g} relative (the TIFF's u32 rationals bound it; GSF writes XReal "
+             "in shortest round-trip form, SDF a double). Uncalibrated fields: what each reader "
+             "reports is recorded; equal means the reader sees no length unit either. SDF (ISO 25178-71) "
+             "has no uncalibrated state, its Xscale is metres (sdfio and surfalize would read a 1 m "
+             "pixel): semvis refuses to write an uncalibrated field to SDF, and that refusal (non-zero "
+             "exit, the message, no file) is the row checked. Constant (blank) fields' heights are trivially "
+             "equal: they are there for their calibrations. Times (in "
+             "All rows): whole processes, semvis writing all four files against the reader reading "
+             "one; not a like-for-like pair, so no ratio.", "",
+             "| case | format | reader | shape ok | pixel size semvis / reader | max \\|dz\\| | verdict |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    counts = {}
+    for r in rows:
+        e = r.get("exports") or {}
+        if "skipped" in e:
+            lines.append(f"| - | - | - | - | - | - | skipped: {e['skipped']} |")
+            continue
+        case = f"{e['file']} ({e.get('shape_text', '?')}{', constant' if e.get('constant') else ''})"
+        if "failed" in e:
+            lines.append(f"| {case} | - | - | - | - | - | **semvis failed**: {e['failed']} |")
+            continue
+        v = e["verdict"]
+        counts[v] = counts.get(v, 0) + 1
+        vt = (v if v in ("equal", "refused as expected") else f"**{v}**" + (": " + "; ".join(e["causes"]) if e.get("causes") else ""))
+        dz = "-" if e.get("max_abs_dz") is None else ("0 (exact)" if e.get("heights_exact") else f"**{e['max_abs_dz']:g}**")
+        lines.append(f"| {case} | {e['format']} | {e['reader']} | "
+                     f"{'-' if 'shape_ok' not in e else ('yes' if e['shape_ok'] else '**no**')} | "
+                     f"{e.get('pixel_text', '-')} | {dz} | {vt} |")
+    lines += ["", "Verdicts: " + ", ".join(f"{n} {k}" for k, n in counts.items()) + "."]
+    return lines
+
+
 # ---------------------------------------------------------------- acquisition metadata vs RosettaSciIO
 
 
@@ -2296,7 +2549,7 @@ def fit_and_plot(scaling, out_docs):
 def versions(gdal_py):
     v = {"python": platform.python_version()}
     for mod in ("numpy", "ts2vg", "igraph", "networkx", "nolds", "gplearn", "sklearn", "matplotlib",
-                "whitebox_workflows", "skimage", "rsciio", "tifffile", "surfalize"):
+                "whitebox_workflows", "skimage", "rsciio", "tifffile", "surfalize", "gsffile", "sdfio"):
         try:
             from importlib.metadata import version as mv
             name = {"sklearn": "scikit-learn", "igraph": "igraph",
@@ -2392,6 +2645,7 @@ def write_report(cfg, mach, vers, scaling, gdal_note, total_s):
                   "arithmetic: " + "; ".join(ARBITRATION) + "."]
     lines += phase_report()
     lines += surface_report()
+    lines += exports_report()
     lines += metadata_report()
     lines += python_report()
     lines += ["", "## Scaling", ""]
@@ -2498,7 +2752,7 @@ def keep_earlier_groups(groups, scaling):
 # the executables each group runs
 NEEDS = {"startup": [SEMVIS], "vg1d": [LIB], "triads": [SEMVIS, LIB], "hurst": [LIB],
          "models": [LIB_MODELS], "terrain": [LIB], "network": [LIB], "phase": [SEMVIS],
-         "carbide": [SEMVIS], "surface": [SEMVIS],
+         "carbide": [SEMVIS], "surface": [SEMVIS], "exports": [SEMVIS],
          "metadata": [SEMVIS], "scaling": [LIB], "python": [LIB, PYVENV_PY]}
 
 
@@ -2508,7 +2762,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, 1 repetition (smoke test)")
     ap.add_argument("--reps", type=int, default=None, help="repetitions per side (default 3)")
-    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,carbide,surface,metadata,scaling",
+    ap.add_argument("--only", default="startup,vg1d,triads,hurst,models,terrain,network,phase,carbide,surface,exports,metadata,scaling",
                     help="comma-separated groups to run (python, the package against the "
                     "library, only when named: it needs target/pyvenv, `make test-python`)")
     a = ap.parse_args()
@@ -2581,6 +2835,8 @@ def main():
             bench_carbide(cfg)
         elif g == "surface":
             bench_surface(cfg)
+        elif g == "exports":
+            bench_exports(cfg)
         elif g == "metadata":
             bench_metadata(cfg)
         elif g == "scaling":

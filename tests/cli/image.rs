@@ -98,7 +98,8 @@ fn resample_level_and_saved_files() {
 }
 
 /// The exports for the surface tools read back by semvis as the same heights and pixel size: a
-/// calibrated micrograph (10 nm in its resolution tags) and an uncalibrated one.
+/// calibrated micrograph (10 nm in its resolution tags) and an uncalibrated one, which SDF
+/// (lengths in metres, no "no unit") refuses.
 #[test]
 fn float_tiff_gsf_and_sdf_exports_read_back_exactly() {
     let dir = tempdir();
@@ -109,8 +110,13 @@ fn float_tiff_gsf_and_sdf_exports_read_back_exactly() {
         let p = micrograph(name);
         let path = |ext: &str| dir.path().join(format!("{name}.{ext}"));
         let s = |ext: &str| path(ext).to_str().unwrap().to_string();
+        let formats: &[&str] = if calibrated {
+            &["tiff", "gsf", "sdf"]
+        } else {
+            &["tiff", "gsf"]
+        };
         let mut args = vec!["--json".to_string(), "--save-npy".into(), s("npy")];
-        for ext in ["tiff", "gsf", "sdf"] {
+        for ext in formats {
             args.extend([format!("--save-{ext}"), s(ext)]);
         }
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -118,7 +124,14 @@ fn float_tiff_gsf_and_sdf_exports_read_back_exactly() {
         let pixel = j["pixel_size_m"].as_f64();
         assert_eq!(pixel.is_some(), calibrated, "{name}");
         let npy = std::fs::read(path("npy")).unwrap();
-        for ext in ["tiff", "gsf", "sdf"] {
+        if !calibrated {
+            let o = heightfield(&["--save-sdf", &s("sdf")], &p);
+            assert!(!o.status.success());
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(err.contains("SDF states lengths in metres"), "{err}");
+            assert!(!path("sdf").exists(), "nothing half-written");
+        }
+        for ext in formats {
             let again = path(&format!("{ext}.npy"));
             let back = json_of(&heightfield(
                 &["--json", "--save-npy", again.to_str().unwrap()],
@@ -138,7 +151,7 @@ fn float_tiff_gsf_and_sdf_exports_read_back_exactly() {
                 Some(px) => {
                     let got = back["pixel_size_m"].as_f64().unwrap();
                     assert!((got - px).abs() < 1e-8 * px, "{name} .{ext}: {got}");
-                    let source = if ext == "tiff" {
+                    let source = if *ext == "tiff" {
                         "tiff-resolution"
                     } else {
                         "file-header"

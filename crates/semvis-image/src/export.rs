@@ -7,7 +7,8 @@
 use crate::{HeightField, ImageError};
 use std::path::PathBuf;
 
-fn source(field: &HeightField) -> PathBuf {
+/// The field's file for messages (or a placeholder for a field made in memory).
+pub(crate) fn source(field: &HeightField) -> PathBuf {
     field
         .provenance
         .file
@@ -60,7 +61,8 @@ pub fn to_npy_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
 /// read it: XResolution and YResolution in pixels per micrometre, ResolutionUnit 1 (none) and an
 /// ImageDescription `ImageJ=1.11a`, `unit=micron` (plus `min=` and `max=`, ImageJ's display
 /// range). tifffile reads the same (`imagej_metadata['unit']`, the resolution tags), and so does
-/// semvis. An uncalibrated field gets neither resolution nor unit.
+/// semvis. An uncalibrated field gets no unit (the encoder's default resolution 1/1 with
+/// ResolutionUnit none, which says nothing physical).
 pub fn to_float_tiff_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
     use tiff::encoder::{colortype, TiffEncoder};
     let (h, w) = field.heights.dim();

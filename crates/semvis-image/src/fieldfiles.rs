@@ -17,13 +17,15 @@
 //! Heights are written as they are, in the field's unit (grey levels for a micrograph): GSF says
 //! so with an empty `ZUnits`; SDF has no unit field (its z is metres by the standard), so
 //! `Zscale` is 1 and a reader shows grey levels as metres. The pixel size goes in `XReal / XRes`
-//! (GSF, metres) and `Xscale` (SDF, metres); an uncalibrated field is written with a pixel of 1
-//! (GSF: without `XYUnits`; SDF: `Xscale = 1`, which semvis reads back as uncalibrated).
+//! (GSF, metres) and `Xscale` (SDF, metres). An uncalibrated field is written to GSF with a pixel
+//! of 1 and no `XYUnits` (unitless, as Gwyddion and gsffile read it); SDF has no way to say
+//! "no unit" (sdfio and surfalize would read 1 m pixels), so [`to_sdf_bytes`] refuses it.
 
 use crate::error::ImageError;
+use crate::export::source;
 use crate::HeightField;
 use ndarray::Array2;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The first line of a GSF file.
 pub const GSF_MAGIC: &[u8] = b"Gwyddion Simple Field 1.0\n";
@@ -39,14 +41,6 @@ pub(crate) struct FieldFile {
     /// Metres per pixel along y, for the non-square warning.
     pub pixel_height_m: Option<f64>,
     pub format: String,
-}
-
-fn source(field: &HeightField) -> PathBuf {
-    field
-        .provenance
-        .file
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("<height field>"))
 }
 
 /// The field as a Gwyddion Simple Field file (see the module documentation).
@@ -77,16 +71,24 @@ pub fn to_gsf_bytes(field: &HeightField) -> Vec<u8> {
 }
 
 /// The field as a binary ISO 25178-71 SDF file, ISO-1.0 with doubles (see the module
-/// documentation); an error for a side over 65,535 pixels (ISO-1.0's u16 sizes).
+/// documentation); an error for a field without a pixel size (SDF lengths are metres) or a side
+/// over 65,535 pixels (ISO-1.0's u16 sizes).
 pub fn to_sdf_bytes(field: &HeightField) -> Result<Vec<u8>, ImageError> {
     let (rows, cols) = field.heights.dim();
+    let Some(step) = field.pixel_size_m else {
+        return Err(ImageError::Encode {
+            path: source(field),
+            detail: "SDF states lengths in metres and the field has no pixel size; give one \
+                     (--pixel-size M) or export to .gsf, which can say \"no unit\""
+                .into(),
+        });
+    };
     let (Ok(points), Ok(profiles)) = (u16::try_from(cols), u16::try_from(rows)) else {
         return Err(ImageError::Encode {
             path: source(field),
             detail: format!("SDF ISO-1.0 holds at most 65535 x 65535 points, not {cols} x {rows}"),
         });
     };
-    let step = field.pixel_size_m.unwrap_or(1.0);
     let mut out = b"bISO-1.0".to_vec();
     out.extend_from_slice(b"semvis    ");
     // No date is known for a derived field: the standard's unset date.
@@ -336,8 +338,7 @@ fn ascii(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
-/// The field of an SDF's values; a scale of exactly 1 m per pixel reads as uncalibrated (what
-/// [`to_sdf_bytes`] writes for a field without a pixel size).
+/// The field of an SDF's values, calibrated by its scales (metres per pixel).
 fn field_file(
     path: &Path,
     rows: u64,
@@ -354,11 +355,10 @@ fn field_file(
         )
     })?;
     finite(path, &heights)?;
-    let physical = |s: f64| positive(s).filter(|&s| s != 1.0);
     Ok(FieldFile {
         heights,
-        pixel_size_m: physical(xscale),
-        pixel_height_m: physical(yscale),
+        pixel_size_m: positive(xscale),
+        pixel_height_m: positive(yscale),
         format,
     })
 }

@@ -171,15 +171,42 @@ pub fn draw_databar(grey: &mut Array2<u16>, first_row: usize, style: DatabarStyl
     }
 }
 
-/// Best rational approximation n/d with both fitting in u32 (d a power of ten).
+/// The closest fraction n/d to `v` >= 0 with both in u32: the last convergent of `v`'s
+/// continued fraction (or its best semiconvergent) that fits. A power-of-ten denominator would
+/// keep only 7 digits of small values (0.0038 pixels per micrometre, an overview image).
 pub(crate) fn rational(v: f64) -> tiff::encoder::Rational {
-    let mut d: u64 = 1;
-    while d < 1_000_000_000 && v * (d as f64) * 10.0 < u32::MAX as f64 {
-        d *= 10;
+    let max = u32::MAX as f64;
+    if !(v.is_finite() && v > 0.0) {
+        return tiff::encoder::Rational { n: 0, d: 1 };
+    }
+    if v >= max {
+        return tiff::encoder::Rational { n: u32::MAX, d: 1 };
+    }
+    // Convergents h/k of [a0; a1, a2, ...].
+    let (mut h0, mut h1, mut k0, mut k1) = (0.0f64, 1.0f64, 1.0f64, 0.0f64);
+    let mut x = v;
+    for _ in 0..64 {
+        let a = x.floor();
+        let (h2, k2) = (a * h1 + h0, a * k1 + k0);
+        if h2 > max || k2 > max {
+            // The largest semiconvergent that fits, if it is closer than h1/k1.
+            let t = ((max - h0) / h1).min((max - k0) / k1).floor();
+            let (hs, ks) = (t * h1 + h0, t * k1 + k0);
+            if ks > 0.0 && (hs / ks - v).abs() < (h1 / k1 - v).abs() {
+                (h1, k1) = (hs, ks);
+            }
+            break;
+        }
+        (h0, h1, k0, k1) = (h1, h2, k1, k2);
+        let frac = x - a;
+        if frac < 1e-15 || (h1 / k1 - v).abs() <= f64::EPSILON * v {
+            break;
+        }
+        x = 1.0 / frac;
     }
     tiff::encoder::Rational {
-        n: (v * d as f64).round() as u32,
-        d: d as u32,
+        n: h1 as u32,
+        d: k1 as u32,
     }
 }
 
@@ -554,9 +581,26 @@ mod tests {
 
     #[test]
     fn rational_is_close() {
-        for v in [1e6, 1.7167e6, 3.3, 123456.789] {
+        // Pixels per centimetre and per micrometre, from a 10 nm pixel to a 264 µm navcam pixel.
+        for v in [
+            1e6,
+            1.7167e6,
+            3.3,
+            123456.789,
+            0.0037882517,
+            100.0,
+            81.14,
+            1e-5,
+        ] {
             let r = rational(v);
-            assert!(((r.n as f64 / r.d as f64) - v).abs() / v < 1e-8, "{v}");
+            assert!(
+                ((r.n as f64 / r.d as f64) - v).abs() / v < 1e-12,
+                "{v}: {}/{}",
+                r.n,
+                r.d
+            );
         }
+        let third = rational(1.0 / 3.0);
+        assert_eq!((third.n, third.d), (1, 3));
     }
 }
