@@ -37,35 +37,43 @@ pub fn gaussian(z: &Array2<f32>, sigma: f64) -> Array2<f32> {
     if h == 0 || w == 0 || sigma.is_nan() || sigma <= 0.0 {
         return z.clone();
     }
+    use rayon::prelude::*;
     let k = kernel(sigma);
     let r = (k.len() / 2) as isize;
-    // Rows: each row padded by reflection once, then a straight dot product per pixel.
-    let mut rows = Array2::<f64>::zeros((h, w));
-    let mut padded = vec![0.0f64; w + 2 * r as usize];
-    for y in 0..h {
-        for (i, p) in padded.iter_mut().enumerate() {
-            *p = z[[y, reflect(i as isize - r, w)]] as f64;
-        }
-        for (x, out) in rows.row_mut(y).iter_mut().enumerate() {
-            *out = k.iter().zip(&padded[x..]).map(|(a, b)| a * b).sum();
-        }
-    }
-    // Columns: whole rows at a time, so the inner loop runs along memory.
-    let mut out = Array2::<f32>::zeros((h, w));
-    let mut acc = vec![0.0f64; w];
-    for y in 0..h {
-        acc.fill(0.0);
-        for (j, kj) in k.iter().enumerate() {
-            let src = rows.row(reflect(y as isize + j as isize - r, h));
-            for (a, s) in acc.iter_mut().zip(src.iter()) {
-                *a += kj * s;
+    let z = z.as_standard_layout();
+    let src = z.as_slice().expect("standard layout");
+    // Rows: each row padded by reflection once, then a straight dot product per pixel. Rows in
+    // parallel: each output is computed as on one thread, so the result does not depend on it.
+    let mut rows = vec![0.0f64; h * w];
+    rows.par_chunks_mut(w).zip(src.par_chunks(w)).for_each_init(
+        || vec![0.0f64; w + 2 * r as usize],
+        |padded, (out, row)| {
+            for (i, p) in padded.iter_mut().enumerate() {
+                *p = row[reflect(i as isize - r, w)] as f64;
             }
-        }
-        for (o, a) in out.row_mut(y).iter_mut().zip(&acc) {
-            *o = *a as f32;
-        }
-    }
-    out
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = k.iter().zip(&padded[x..]).map(|(a, b)| a * b).sum();
+            }
+        },
+    );
+    // Columns: whole rows at a time, so the inner loop runs along memory.
+    let mut out = vec![0.0f32; h * w];
+    out.par_chunks_mut(w).enumerate().for_each_init(
+        || vec![0.0f64; w],
+        |acc, (y, o)| {
+            acc.fill(0.0);
+            for (j, kj) in k.iter().enumerate() {
+                let yy = reflect(y as isize + j as isize - r, h);
+                for (a, s) in acc.iter_mut().zip(&rows[yy * w..(yy + 1) * w]) {
+                    *a += kj * s;
+                }
+            }
+            for (o, a) in o.iter_mut().zip(acc.iter()) {
+                *o = *a as f32;
+            }
+        },
+    );
+    Array2::from_shape_vec((h, w), out).expect("the image's size")
 }
 
 /// Median filter of `z` over the (2r + 1) x (2r + 1) square around each pixel, edges reflected

@@ -785,12 +785,24 @@ pub fn fragility_warnings(
     area_fraction: f64,
     particle_areas: &[usize],
 ) -> Vec<String> {
+    use rayon::prelude::*;
     let mut warnings = Vec::new();
-    let (lo, hi) = z
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v as f64), b.max(v as f64))
-        });
+    let z = z.as_standard_layout();
+    let pixels = z.as_slice().expect("standard layout");
+    // Chunks in parallel: extremes and integer counts, the same whatever the threads.
+    const CHUNK: usize = 1 << 16;
+    let (lo, hi) = pixels
+        .par_chunks(CHUNK)
+        .map(|c| {
+            c.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v as f64), b.max(v as f64))
+                })
+        })
+        .reduce(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
     let t = if invert {
         thresholds.first()
     } else {
@@ -800,20 +812,32 @@ pub fn fragility_warnings(
         let step = (hi - lo) / FRAGILITY_BINS as f64;
         let bin = |v: f64| (((v - lo) / step) as usize).min(FRAGILITY_BINS - 1);
         // One pass: the histogram and the phase at one bin either side of the threshold.
-        let mut hist = vec![0usize; FRAGILITY_BINS];
         let (below, above) = (t - step, t + step);
-        let (mut at_below, mut at_above) = (0usize, 0usize);
-        for &v in z.iter() {
-            let v = v as f64;
-            hist[bin(v)] += 1;
-            if invert {
-                at_below += usize::from(v <= below);
-                at_above += usize::from(v <= above);
-            } else {
-                at_below += usize::from(v > below);
-                at_above += usize::from(v > above);
-            }
-        }
+        let (hist, at_below, at_above) = pixels
+            .par_chunks(CHUNK)
+            .map(|c| {
+                let mut hist = vec![0usize; FRAGILITY_BINS];
+                let (mut at_below, mut at_above) = (0usize, 0usize);
+                for &v in c {
+                    let v = v as f64;
+                    hist[bin(v)] += 1;
+                    if invert {
+                        at_below += usize::from(v <= below);
+                        at_above += usize::from(v <= above);
+                    } else {
+                        at_below += usize::from(v > below);
+                        at_above += usize::from(v > above);
+                    }
+                }
+                (hist, at_below, at_above)
+            })
+            .reduce(
+                || (vec![0usize; FRAGILITY_BINS], 0, 0),
+                |mut a, b| {
+                    a.0.iter_mut().zip(&b.0).for_each(|(x, y)| *x += y);
+                    (a.0, a.1 + b.1, a.2 + b.2)
+                },
+            );
         let peak = *hist.iter().max().unwrap_or(&1) as f64;
         // Populated on both sides: a threshold at the edge of an empty gap (where Otsu puts it
         // between separated classes) is in a valley, however full its own bin.
