@@ -32,6 +32,37 @@ pub mod triads;
 pub mod validate;
 pub mod vg1d;
 
+/// How a one-image command reads its micrograph (flattened into `phase` and `surface`): the page,
+/// the databar crop, a pixel size overriding the metadata, the pixel limit.
+#[derive(clap::Args, Clone, Copy)]
+pub struct ReadArgs {
+    /// Page of a multi-page TIFF, counted from 1.
+    #[arg(long, default_value_t = 1)]
+    pub page: usize,
+    /// Databar removal: auto (metadata, else detection), none, bottom:PX, or x,y,w,h to keep.
+    #[arg(long, default_value = "auto")]
+    pub crop: semvis::image::CropSpec,
+    /// Pixel size in metres; overrides the file's metadata.
+    #[arg(long, value_name = "M")]
+    pub pixel_size: Option<f64>,
+    /// Refuse images declaring more pixels than this.
+    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+}
+
+impl ReadArgs {
+    /// The reader's options (full resolution, not levelled).
+    pub fn options(&self) -> semvis::image::ReadOptions {
+        semvis::image::ReadOptions {
+            page: self.page,
+            crop: self.crop,
+            max_pixels: self.max_pixels,
+            pixel_size_m: self.pixel_size,
+            ..semvis::image::ReadOptions::default()
+        }
+    }
+}
+
 /// How an input table was written, when the detection should not decide (flattened into every
 /// command that reads a CSV table).
 #[derive(clap::Args, Clone, Copy, Default)]

@@ -2,7 +2,7 @@
 //! statistics of a phase of a micrograph (see `semvis::measures::phase`).
 
 use anyhow::{Context, Result};
-use semvis::image::{read_height_field, CropSpec, ReadOptions};
+use semvis::image::read_height_field;
 use semvis::measures::phase::{
     phase_analysis, phase_analysis_with_particles, Background, Denoise, MinArea, PhaseOptions,
     PhaseThreshold, Preprocess, Split,
@@ -28,18 +28,8 @@ pub struct Args {
     /// E562 point grid, RxC (default: as E562 suggests for the measured fraction).
     #[arg(long, value_name = "RxC", value_parser = parse_grid)]
     pub grid: Option<(usize, usize)>,
-    /// Page of a multi-page TIFF, counted from 1.
-    #[arg(long, default_value_t = 1)]
-    pub page: usize,
-    /// Databar removal: auto, none, bottom:PX or x,y,w,h.
-    #[arg(long, default_value = "auto")]
-    pub crop: CropSpec,
-    /// Pixel size in metres; overrides the file's metadata.
-    #[arg(long, value_name = "M")]
-    pub pixel_size: Option<f64>,
-    /// Refuse images declaring more pixels than this.
-    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
-    pub max_pixels: u64,
+    #[command(flatten)]
+    pub read: super::ReadArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -113,14 +103,7 @@ fn preprocess(args: &Args, matches: &clap::ArgMatches) -> Result<Preprocess> {
 }
 
 pub fn run(args: Args, matches: &clap::ArgMatches) -> Result<ExitCode> {
-    let read = ReadOptions {
-        page: args.page,
-        crop: args.crop,
-        max_pixels: args.max_pixels,
-        pixel_size_m: args.pixel_size,
-        ..ReadOptions::default()
-    };
-    let field = read_height_field(&args.image, &read)?;
+    let field = read_height_field(&args.image, &args.read.options())?;
     let name = args.image.display().to_string();
     for w in &field.warnings {
         eprintln!("semvis: warning: {name}: {w}");

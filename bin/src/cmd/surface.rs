@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use semvis::fractal::texture::{surface_texture, Levelling, SurfaceTexture};
-use semvis::image::{read_height_field, CropSpec, ReadOptions};
+use semvis::image::read_height_field;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -22,18 +22,8 @@ pub struct Args {
     /// Form removal: none (heights from their mean), plane, or poly:K (degree K, up to 6).
     #[arg(long, default_value = "plane", value_name = "FORM")]
     pub level: Levelling,
-    /// Page of a multi-page TIFF, counted from 1.
-    #[arg(long, default_value_t = 1)]
-    pub page: usize,
-    /// Databar removal: auto (metadata, else detection), none, bottom:PX, or x,y,w,h to keep.
-    #[arg(long, default_value = "auto")]
-    pub crop: CropSpec,
-    /// Pixel size in metres; overrides the file's metadata.
-    #[arg(long, value_name = "M")]
-    pub pixel_size: Option<f64>,
-    /// Refuse images declaring more pixels than this.
-    #[arg(long, value_name = "N", default_value_t = semvis::image::DEFAULT_MAX_PIXELS)]
-    pub max_pixels: u64,
+    #[command(flatten)]
+    pub read: super::ReadArgs,
     /// Write the radial PSD as CSV (frequency, PSD, samples per ring).
     #[arg(long, value_name = "FILE.csv")]
     pub psd: Option<PathBuf>,
@@ -47,16 +37,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode> {
     let name = args.image.display().to_string();
-    let field = read_height_field(
-        &args.image,
-        &ReadOptions {
-            page: args.page,
-            crop: args.crop,
-            max_pixels: args.max_pixels,
-            pixel_size_m: args.pixel_size,
-            ..ReadOptions::default()
-        },
-    )?;
+    let field = read_height_field(&args.image, &args.read.options())?;
     for w in &field.warnings {
         eprintln!("semvis: warning: {name}: {w}");
     }

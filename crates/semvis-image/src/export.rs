@@ -7,7 +7,7 @@
 use crate::{HeightField, ImageError};
 use std::path::PathBuf;
 
-/// The field's file for messages (or a placeholder for a field made in memory).
+/// The field's file for messages (`<height field>` for a field made in memory).
 pub(crate) fn source(field: &HeightField) -> PathBuf {
     field
         .provenance
