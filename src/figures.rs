@@ -776,12 +776,15 @@ pub fn psd_loglog(
                 });
             if let Some(d3) = d3 {
                 let slope = -(8.0 - 2.0 * d3);
+                // Dashes within the plot only (plotters would pin the others to its edge).
+                let inside = |p: &(f64, f64)| (y0..=y1).contains(&p.1);
                 let dashes: Vec<[(f64, f64); 2]> = (0..20)
                     .map(|i| {
                         let t0 = x0 + (x1 - x0) * i as f64 / 20.0;
                         let t1 = t0 + 0.5 * (x1 - x0) / 20.0;
                         [(t0, line(t0, slope, mid)), (t1, line(t1, slope, mid))]
                     })
+                    .filter(|d| d.iter().all(inside))
                     .collect();
                 let colour = PALETTE[2];
                 for d in &dashes {
