@@ -175,6 +175,28 @@ fn positive(v: f64) -> Option<f64> {
     (v.is_finite() && v > 0.0).then_some(v)
 }
 
+/// The `Key = value` lines of a text header (`format` names it in the error for any other
+/// line), keys and values trimmed.
+fn key_values(
+    path: &Path,
+    format: &str,
+    header: &str,
+) -> Result<std::collections::HashMap<String, String>, ImageError> {
+    header
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|line| {
+            let (k, v) = line.split_once('=').ok_or_else(|| {
+                bad(
+                    path,
+                    format!("{format} header line {line:?} is not `Key = value`"),
+                )
+            })?;
+            Ok((k.trim().to_string(), v.trim().to_string()))
+        })
+        .collect()
+}
+
 /// Reads a GSF file (see the module documentation).
 pub(crate) fn read_gsf(
     path: &Path,
@@ -187,16 +209,7 @@ pub(crate) fn read_gsf(
         .ok_or_else(|| truncated(path, "the GSF header has no terminating NUL byte"))?;
     let header = std::str::from_utf8(&bytes[GSF_MAGIC.len()..end])
         .map_err(|_| bad(path, "the GSF header is not UTF-8 text"))?;
-    let mut keys = std::collections::HashMap::new();
-    for line in header.lines().filter(|l| !l.trim().is_empty()) {
-        let (k, v) = line.split_once('=').ok_or_else(|| {
-            bad(
-                path,
-                format!("GSF header line {line:?} is not `Key = value`"),
-            )
-        })?;
-        keys.insert(k.trim().to_string(), v.trim().to_string());
-    }
+    let keys = key_values(path, "GSF", header)?;
     let int = |k: &str| -> Result<u64, ImageError> {
         keys.get(k)
             .ok_or_else(|| bad(path, format!("the GSF header has no {k}")))?
@@ -369,16 +382,7 @@ fn read_sdf_ascii(path: &Path, bytes: &[u8], max_pixels: u64) -> Result<FieldFil
     let (Some(header), Some(data)) = (parts.next(), parts.next()) else {
         return Err(truncated(path, "the ASCII SDF has no `*` after its header"));
     };
-    let mut keys = std::collections::HashMap::new();
-    for line in header.lines().filter(|l| !l.trim().is_empty()) {
-        let (k, v) = line.split_once('=').ok_or_else(|| {
-            bad(
-                path,
-                format!("SDF header line {line:?} is not `Key = value`"),
-            )
-        })?;
-        keys.insert(k.trim().to_string(), v.trim().to_string());
-    }
+    let keys = key_values(path, "SDF", header)?;
     let get = |k: &str| -> Result<&str, ImageError> {
         keys.get(k)
             .map(|v| v.as_str())
