@@ -68,6 +68,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 mod lanes;
+mod near;
 mod sweep;
 
 pub use lanes::Simd;
@@ -539,6 +540,20 @@ impl End {
     }
 }
 
+/// The position of `(r, c)` on the Z-order (Morton) curve: bits of row and column interleaved.
+fn z_order((r, c): Node) -> u64 {
+    let spread = |v: u32| {
+        let mut x = v as u64;
+        x = (x | x << 16) & 0x0000_ffff_0000_ffff;
+        x = (x | x << 8) & 0x00ff_00ff_00ff_00ff;
+        x = (x | x << 4) & 0x0f0f_0f0f_0f0f_0f0f;
+        x = (x | x << 2) & 0x3333_3333_3333_3333;
+        x = (x | x << 1) & 0x5555_5555_5555_5555;
+        x
+    };
+    spread(r) << 1 | spread(c)
+}
+
 /// A height field prepared for line-of-sight tests: the field, its transpose, their max-pyramids and
 /// the arithmetic strategy proven exact for its values. Build once, test many pairs.
 #[derive(Debug, Clone)]
@@ -710,17 +725,49 @@ impl Terrain {
     ) -> u64 {
         let n = nodes.len();
         let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
+        // The near-end tables cost ~60 us a node to build: worth it once each node has thousands
+        // of pairs to settle.
+        let near = (n >= near::MIN_NODES).then(|| near::Horizons::new(lean, nodes));
+        let table = lanes::NodeTable::new(&ends, lean);
+        // Blocks of sources close together on the field (Z order) meet tiles of targets: the
+        // directions from a target to the sources of a block are nearly one, so its near-end
+        // word for all of them is mostly one cache line, loaded once per block and tile.
+        const BLOCK: usize = 256;
+        const TILE: usize = 256;
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        order.sort_by_key(|&u| z_order(nodes[u as usize]));
         let walked = AtomicU64::new(0);
-        (0..n.div_ceil(2)).into_par_iter().for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(segs, buf, open), p| {
-                let w = n - 1 - p;
+        order.par_chunks(BLOCK).for_each_init(
+            || {
+                let cands: Vec<Vec<u32>> = (0..BLOCK).map(|_| Vec::new()).collect();
+                (cands, lanes::Scratch::default(), Vec::new())
+            },
+            |(cands, scratch, buf), sources| {
                 let mut walks = 0u64;
-                // One node when the pair meets in the middle (no allocation per task).
-                for &u in &[p, w][..if w == p { 1 } else { 2 }] {
-                    walks += lanes::source(
-                        self, lean, nodes, &ends, u, criterion, simd, segs, buf, open,
-                    );
+                cands.iter_mut().for_each(Vec::clear);
+                let first = sources.iter().min().map_or(n, |&u| u as usize + 1);
+                for t0 in (first..n).step_by(TILE) {
+                    let t1 = (t0 + TILE).min(n);
+                    for (&u, cand) in sources.iter().zip(cands.iter_mut()) {
+                        let u = u as usize;
+                        let targets = t0.max(u + 1)..t1.max(u + 1);
+                        lanes::candidates_at(
+                            simd,
+                            &table,
+                            near.as_ref(),
+                            nodes,
+                            &ends,
+                            u,
+                            targets,
+                            criterion,
+                            cand,
+                        );
+                    }
+                }
+                for (&u, cand) in sources.iter().zip(cands.iter()) {
+                    walks += cand.len() as u64;
+                    let u = u as usize;
+                    lanes::decide(lean, nodes, u, cand, criterion, simd, scratch, buf);
                     found(u, buf);
                 }
                 walked.fetch_add(walks, Ordering::Relaxed);

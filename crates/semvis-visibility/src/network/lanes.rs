@@ -21,6 +21,7 @@
 //! (property tests in `tests/lanes.rs`). No pyramid and no probes: long visible walks on smooth
 //! fields cost more strips than the pairwise walk's skips (see `PROFILE.md`).
 
+use super::near::{self, Horizons};
 use super::{End, Terrain};
 use crate::exact::Plain;
 use crate::nodes::Node;
@@ -107,6 +108,8 @@ pub(super) struct Lean {
     cols: usize,
     /// Whether `i32` arithmetic is exact for every pair (`2 max(Z) max(rows, cols) < 2^31`).
     i32_exact: bool,
+    /// The highest height.
+    max_z: i64,
 }
 
 impl Lean {
@@ -132,7 +135,36 @@ impl Lean {
             rows: t.rows,
             cols: t.cols,
             i32_exact: 2 * max_z * span < (1i64 << 31),
+            max_z,
         })
+    }
+
+    /// The height at `(r, c)`, or `None` outside the field.
+    #[inline(always)]
+    pub(super) fn height(&self, r: i64, c: i64) -> Option<i64> {
+        if !(0..self.rows as i64).contains(&r) || !(0..self.cols as i64).contains(&c) {
+            return None;
+        }
+        let i = r as usize * self.cols + c as usize;
+        Some(match &self.z {
+            Heights::U8(z) => z[i] as i64,
+            Heights::U16(z) => z[i] as i64,
+        })
+    }
+
+    /// The field (row-major) as `i32`, with its rows and columns.
+    pub(super) fn field_i32(&self) -> (Vec<i32>, usize, usize) {
+        let n = self.rows * self.cols;
+        let z = match &self.z {
+            Heights::U8(z) => z[..n].iter().map(|&v| v as i32).collect(),
+            Heights::U16(z) => z[..n].iter().map(|&v| v as i32).collect(),
+        };
+        (z, self.rows, self.cols)
+    }
+
+    /// The highest height.
+    pub(super) fn max_z(&self) -> i64 {
+        self.max_z
     }
 
     /// Whether the AVX2 lanes may run on this field.
@@ -162,21 +194,6 @@ pub(super) struct LaneSeg {
     qb: i32,
     fb: i32,
     pb: i32,
-    /// Strips the lean walk tests before it hands the pair to the pairwise walk (its pyramid
-    /// skips long clear stretches): `d` when the segment is short enough to walk whole.
-    budget: i32,
-}
-
-/// Strips the lean walk tests from each end before a pair still open is handed to the pairwise
-/// walk: blocked pairs mostly block near an end (on the Zeiss 1k extrema 78 % within 15 steps of
-/// the nearer end), and long visible pairs walk faster with the pyramid's skips.
-pub const LEAN_STRIPS_PER_END: i32 = 128;
-
-impl LaneSeg {
-    /// Whether the lean walk tests every strip (else it may hand the pair on).
-    fn whole(&self) -> bool {
-        self.budget == self.d
-    }
 }
 
 impl LaneSeg {
@@ -242,7 +259,6 @@ impl LaneSeg {
             qb: qb as i32,
             fb: fb as i32,
             pb: (offset + (ra + sy * qb) * width + ca + sx * (d - 1)) as i32,
-            budget: (d as i32).min(2 * LEAN_STRIPS_PER_END),
         })
     }
 }
@@ -279,27 +295,24 @@ fn strip<T: Height>(z: &[T], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bo
     (false, q1, f1, pc)
 }
 
-/// The portable lean walk of one pair: alternating ends until every strip is tested, or the
-/// budget of strips is spent (`None`: still open).
-pub(super) fn sees_scalar<T: Height>(z: &[T], s: &LaneSeg) -> Option<bool> {
+/// The portable lean walk of one pair: alternating ends until a strip blocks (`false`) or every
+/// strip is tested (`true`).
+pub(super) fn sees_scalar<T: Height>(z: &[T], s: &LaneSeg) -> bool {
     let (d, e, sx, rs) = (s.d as i64, s.e as i64, s.sx as i64, s.rs as i64);
     let (mut lo, mut q, mut f, mut p) = (0i64, 0i64, 0i64, s.p0 as i64);
     let (mut hi, mut qb, mut fb, mut pb) = (d - 1, s.qb as i64, s.fb as i64, s.pb as i64);
-    let mut left = s.budget;
-    let open = |lo: i64, hi: i64| if lo > hi { Some(true) } else { None };
     loop {
         let (blocks, q1, f1, p1) = strip(z, s, lo, q, f, p);
         if blocks {
-            return Some(false);
+            return false;
         }
         (q, f, p) = (q1, f1, p1);
         lo += 1;
-        left -= 1;
-        if lo > hi || left == 0 {
-            return open(lo, hi);
+        if lo > hi {
+            return true;
         }
         if strip(z, s, hi, qb, fb, pb).0 {
-            return Some(false);
+            return false;
         }
         // Back one column step: undo `f + e` (and the row step when it wrapped).
         fb -= e;
@@ -310,9 +323,8 @@ pub(super) fn sees_scalar<T: Height>(z: &[T], s: &LaneSeg) -> Option<bool> {
             pb -= rs;
         }
         hi -= 1;
-        left -= 1;
-        if lo > hi || left == 0 {
-            return open(lo, hi);
+        if lo > hi {
+            return true;
         }
     }
 }
@@ -322,77 +334,167 @@ fn r_c_index(cols: usize) -> impl Fn(Node) -> usize {
     move |(r, c)| r as usize * cols + c as usize
 }
 
-/// The portable lean walk of every pair of `segs`: visible `v` to `out`, open ones to `open`.
-fn walk_scalar<T: Height>(
-    z: &[T],
-    segs: &[(u32, LaneSeg)],
-    out: &mut Vec<u32>,
-    open: &mut Vec<u32>,
-) {
+/// The portable lean walk of every pair of `segs`: visible `v` to `out`.
+fn walk_scalar<T: Height>(z: &[T], segs: &[(u32, LaneSeg)], out: &mut Vec<u32>) {
     for (v, s) in segs {
-        match sees_scalar(z, s) {
-            Some(true) => out.push(*v),
-            Some(false) => {}
-            None => open.push(*v),
+        if sees_scalar(z, s) {
+            out.push(*v);
         }
     }
 }
 
-/// Decides the pairs of node `u` with every `v > u` (prefilter, then the lean walk at `simd`);
-/// pushes the visible `v`, ascending, to `out`. `segs` is scratch. Returns the pairs walked.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn source(
-    terrain: &Terrain,
-    lean: &Lean,
+/// Pushes to `cand` the targets `v` of `targets` (all `> u`) that neither certificate settles: the
+/// first crossing from either end (no terrain read), then the near-end horizons of both ends.
+pub(super) fn candidates(
+    near: Option<&Horizons>,
     nodes: &[Node],
     ends: &[End],
     u: usize,
+    targets: std::ops::Range<usize>,
     criterion: Criterion,
-    simd: Simd,
-    segs: &mut Vec<(u32, LaneSeg)>,
-    out: &mut Vec<u32>,
-    open: &mut Vec<u32>,
-) -> u64 {
+    cand: &mut Vec<u32>,
+) {
     let horizontal = criterion == Criterion::Horizontal;
     let a = &ends[u];
-    segs.clear();
-    out.clear();
-    open.clear();
-    for (v, b) in ends.iter().enumerate().skip(u + 1) {
+    let (nu, zu) = (nodes[u], a.z as i64);
+    for v in targets {
+        let b = &ends[v];
         if End::first_crossings_block::<Plain>(a, b, horizontal) {
             continue;
         }
-        match LaneSeg::new(lean, nodes[u], nodes[v], criterion) {
-            Some(s) => segs.push((v as u32, s)),
-            None => out.push(v as u32), // neighbours
+        let Some(near) = near else {
+            cand.push(v as u32);
+            continue;
+        };
+        let zv = b.z as i64;
+        let blocked = Horizons::slots(u, nu, v, nodes[v]).is_some_and(|(su, sv, d)| {
+            // From the lower end toward the higher (horizontal: a level line at the lower
+            // height), and from the higher end down (natural only).
+            let ((sl, zl), (sh, zh)) = if zu <= zv {
+                ((su, zu), (sv, zv))
+            } else {
+                ((sv, zv), (su, zu))
+            };
+            if horizontal {
+                near.blocks(sl, d, zl, zl)
+            } else {
+                near.blocks(sl, d, zl, zh) || near.blocks(sh, d, zh, zl)
+            }
+        });
+        if !blocked {
+            cand.push(v as u32);
         }
     }
-    let walked = (segs.len() + out.len()) as u64;
+}
+
+/// The nodes as the vector prefilter reads them: integer rows, columns and heights, and the
+/// first-crossing heights per octant (`node * 8 + octant`).
+pub(super) struct NodeTable {
+    r: Vec<i32>,
+    c: Vec<i32>,
+    z: Vec<i32>,
+    first: Vec<i32>,
+    /// Whether the vector prefilter may run: every index and product fits `i32`, and the bin of
+    /// `e / d` computed in `f32` is exact (`d < 2^19`).
+    vector: bool,
+}
+
+impl NodeTable {
+    /// The table of `ends` (integer heights: the lanes' fields) over a field of `rows x cols`.
+    pub(super) fn new(ends: &[End], lean: &Lean) -> NodeTable {
+        let span = lean.rows.max(lean.cols);
+        NodeTable {
+            r: ends.iter().map(|e| e.r as i32).collect(),
+            c: ends.iter().map(|e| e.c as i32).collect(),
+            z: ends.iter().map(|e| e.z as i32).collect(),
+            first: ends
+                .iter()
+                .flat_map(|e| e.first.map(|f| f as i32))
+                .collect(),
+            vector: lean.i32_exact
+                && span < 1 << 19
+                && ends.len().saturating_mul(8 * near::BINS) < 1 << 31,
+        }
+    }
+}
+
+/// [`candidates`] at `simd`: the AVX2 prefilter where the CPU and the table allow it.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn candidates_at(
+    simd: Simd,
+    table: &NodeTable,
+    near: Option<&Horizons>,
+    nodes: &[Node],
+    ends: &[End],
+    u: usize,
+    targets: std::ops::Range<usize>,
+    criterion: Criterion,
+    cand: &mut Vec<u32>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if simd == Simd::Avx2 && table.vector {
+        let horizontal = criterion == Criterion::Horizontal;
+        let range = targets.clone();
+        // SAFETY: AVX2 was detected at run time; `table.vector` bounds every index and product.
+        let done = unsafe {
+            match near {
+                Some(h) => avx2::candidates::<true>(table, h.words(), u, range, horizontal, cand),
+                None => avx2::candidates::<false>(table, &[], u, range, horizontal, cand),
+            }
+        };
+        candidates(near, nodes, ends, u, done..targets.end, criterion, cand);
+        return;
+    }
+    let _ = (simd, table);
+    candidates(near, nodes, ends, u, targets, criterion, cand);
+}
+
+/// Scratch of one thread's walks.
+#[derive(Default)]
+pub(super) struct Scratch {
+    segs: Vec<(u32, LaneSeg)>,
+}
+
+/// Walks the pairs of node `u` with the targets `cand` (those [`candidates`] left) at `simd`;
+/// pushes the visible ones, ascending, to `out` (cleared first).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn decide(
+    lean: &Lean,
+    nodes: &[Node],
+    u: usize,
+    cand: &[u32],
+    criterion: Criterion,
+    simd: Simd,
+    scratch: &mut Scratch,
+    out: &mut Vec<u32>,
+) {
+    let segs = &mut scratch.segs;
+    segs.clear();
+    out.clear();
+    for &v in cand {
+        match LaneSeg::new(lean, nodes[u], nodes[v as usize], criterion) {
+            Some(s) => segs.push((v, s)),
+            None => out.push(v), // neighbours
+        }
+    }
     match simd {
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 if lean.i32_exact => {
             // SAFETY: AVX2 was detected at run time (`Simd::detect`), and every index the
             // lanes load is inside `lean.z` (see `avx2::walk`).
             match &lean.z {
-                Heights::U8(z) => unsafe { avx2::walk::<1, 0xff, 8>(z.as_ptr(), segs, out, open) },
+                Heights::U8(z) => unsafe { avx2::walk::<1, 0xff, 8>(z.as_ptr(), segs, out) },
                 Heights::U16(z) => unsafe {
-                    avx2::walk::<2, 0xffff, 16>(z.as_ptr() as *const u8, segs, out, open)
+                    avx2::walk::<2, 0xffff, 16>(z.as_ptr() as *const u8, segs, out)
                 },
             }
         }
         _ => match &lean.z {
-            Heights::U8(z) => walk_scalar(z, segs, out, open),
-            Heights::U16(z) => walk_scalar(z, segs, out, open),
+            Heights::U8(z) => walk_scalar(z, segs, out),
+            Heights::U16(z) => walk_scalar(z, segs, out),
         },
     }
-    // Pairs the budget left open: the pairwise walk (the same tests, with its pyramid).
-    for &v in open.iter() {
-        if terrain.los::<Plain>(nodes[u], nodes[v as usize], criterion) {
-            out.push(v);
-        }
-    }
     out.sort_unstable();
-    walked
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -401,6 +503,193 @@ mod avx2 {
     use std::arch::x86_64::*;
 
     const LANES: usize = 8;
+
+    /// For each mask of surviving lanes, the lane order that packs the survivors first.
+    const PACK: [[i32; LANES]; 256] = {
+        let mut t = [[0i32; LANES]; 256];
+        let mut m = 0;
+        while m < 256 {
+            let (mut k, mut at) = (0, 0);
+            while k < LANES {
+                if m >> k & 1 == 1 {
+                    t[m][at] = k as i32;
+                    at += 1;
+                }
+                k += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+
+    /// The first-crossing prefilter and the near-end horizons of `super::candidates` for source
+    /// `u`, eight targets at a time, over the leading multiple of eight of `targets`; pushes the
+    /// survivors to `cand` and returns where it stopped.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and `t.vector` must hold (indices, products and `f32` bins exact).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn candidates<const NEAR: bool>(
+        t: &super::NodeTable,
+        words: &[i32],
+        u: usize,
+        targets: std::ops::Range<usize>,
+        horizontal: bool,
+        cand: &mut Vec<u32>,
+    ) -> usize {
+        use super::near::{BINS, STEPS};
+        let end = targets.start + (targets.end - targets.start) / LANES * LANES;
+        cand.reserve(end - targets.start + LANES);
+        let (ru, cu, zu) = (
+            _mm256_set1_epi32(t.r[u]),
+            _mm256_set1_epi32(t.c[u]),
+            _mm256_set1_epi32(t.z[u]),
+        );
+        let first_u = _mm256_loadu_si256(t.first.as_ptr().add(8 * u) as *const __m256i);
+        let table_u = _mm256_set1_epi32((u * 8 * BINS) as i32);
+        let (zero, one, four) = (
+            _mm256_setzero_si256(),
+            _mm256_set1_epi32(1),
+            _mm256_set1_epi32(4),
+        );
+        // The word index shifts below are for 32 bins.
+        const _: () = assert!(BINS == 32);
+        let (bins, last_bin, steps) = (
+            _mm256_set1_ps(BINS as f32),
+            _mm256_set1_epi32(BINS as i32 - 1),
+            _mm256_set1_epi32(STEPS as i32),
+        );
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        // The octant of (sx, sy) = signs as 0/1 (negative = 1), as `End::octant`.
+        let octant = |nx: __m256i, ny: __m256i, column_major: __m256i| {
+            let wide = _mm256_add_epi32(_mm256_add_epi32(nx, nx), ny);
+            let tall = _mm256_add_epi32(four, _mm256_add_epi32(_mm256_add_epi32(ny, ny), nx));
+            _mm256_blendv_epi8(tall, wide, column_major)
+        };
+        let mut v0 = targets.start;
+        while v0 < end {
+            let r = _mm256_loadu_si256(t.r.as_ptr().add(v0) as *const __m256i);
+            let c = _mm256_loadu_si256(t.c.as_ptr().add(v0) as *const __m256i);
+            let z = _mm256_loadu_si256(t.z.as_ptr().add(v0) as *const __m256i);
+            let v = _mm256_add_epi32(_mm256_set1_epi32(v0 as i32), lane);
+            let (dx, dy) = (_mm256_sub_epi32(c, cu), _mm256_sub_epi32(r, ru));
+            let (adx, ady) = (_mm256_abs_epi32(dx), _mm256_abs_epi32(dy));
+            let (d, e) = (_mm256_max_epi32(adx, ady), _mm256_min_epi32(adx, ady));
+            let column_major = _mm256_cmpgt_epi32(_mm256_add_epi32(adx, one), ady); // adx >= ady
+            let ou = octant(
+                _mm256_srli_epi32::<31>(dx),
+                _mm256_srli_epi32::<31>(dy),
+                column_major,
+            );
+            let ov = octant(
+                _mm256_and_si256(_mm256_cmpgt_epi32(dx, zero), one),
+                _mm256_and_si256(_mm256_cmpgt_epi32(dy, zero), one),
+                column_major,
+            );
+            let (za, zb) = if horizontal {
+                let m = _mm256_min_epi32(zu, z);
+                (m, m)
+            } else {
+                (zu, z)
+            };
+            // First crossings: h d >= z_near (d - 1) + z_far, from u (first_u) and from v.
+            let d1 = _mm256_sub_epi32(d, one);
+            let fu = _mm256_permutevar8x32_epi32(first_u, ou);
+            let fv = _mm256_i32gather_epi32::<4>(
+                t.first.as_ptr(),
+                _mm256_add_epi32(_mm256_slli_epi32::<3>(v), ov),
+            );
+            let pre_u = _mm256_cmpgt_epi32(
+                _mm256_add_epi32(_mm256_mullo_epi32(za, d1), zb),
+                _mm256_mullo_epi32(fu, d),
+            );
+            let pre_v = _mm256_cmpgt_epi32(
+                _mm256_add_epi32(_mm256_mullo_epi32(zb, d1), za),
+                _mm256_mullo_epi32(fv, d),
+            );
+            // Blocked where either test holds (not greater), for d >= 2.
+            let long = _mm256_cmpgt_epi32(d, one);
+            let pre = _mm256_and_si256(
+                long,
+                _mm256_xor_si256(_mm256_and_si256(pre_u, pre_v), _mm256_set1_epi32(-1)),
+            );
+            if !NEAR {
+                let keep = !_mm256_movemask_ps(_mm256_castsi256_ps(pre)) & 0xff;
+                push_lanes(cand, v, keep);
+                v0 += LANES;
+                continue;
+            }
+            // Near-end horizons, for d > STEPS: bin = floor(e BINS / d), exact in f32 here.
+            let ratio = _mm256_div_ps(
+                _mm256_mul_ps(_mm256_cvtepi32_ps(e), bins),
+                _mm256_cvtepi32_ps(_mm256_max_epi32(d, one)),
+            );
+            let bin = _mm256_min_epi32(_mm256_cvttps_epi32(ratio), last_bin);
+            let at_u = _mm256_add_epi32(table_u, _mm256_add_epi32(_mm256_slli_epi32::<5>(ou), bin));
+            let at_v = _mm256_add_epi32(
+                _mm256_slli_epi32::<8>(v),
+                _mm256_add_epi32(_mm256_slli_epi32::<5>(ov), bin),
+            );
+            let wu = _mm256_i32gather_epi32::<4>(words.as_ptr(), at_u);
+            let wv = _mm256_i32gather_epi32::<4>(words.as_ptr(), at_v);
+            // The lower end's word and height first.
+            let u_low = _mm256_cmpgt_epi32(_mm256_add_epi32(z, one), zu); // zu <= z
+            let (wl, wh) = (
+                _mm256_blendv_epi8(wv, wu, u_low),
+                _mm256_blendv_epi8(wu, wv, u_low),
+            );
+            let (zl, zh) = (_mm256_min_epi32(zu, z), _mm256_max_epi32(zu, z));
+            let (nl, jl) = (
+                _mm256_srai_epi32::<8>(wl),
+                _mm256_and_si256(wl, _mm256_set1_epi32(0xff)),
+            );
+            // (z_far - z_near) j <= num d  <=>  !((z_far - z_near) j > num d)
+            let near_low = if horizontal {
+                _mm256_cmpgt_epi32(_mm256_add_epi32(nl, one), zero) // num >= 0
+            } else {
+                let rise = _mm256_sub_epi32(zh, zl);
+                _mm256_xor_si256(
+                    _mm256_cmpgt_epi32(_mm256_mullo_epi32(rise, jl), _mm256_mullo_epi32(nl, d)),
+                    _mm256_set1_epi32(-1),
+                )
+            };
+            let near_high = if horizontal {
+                zero
+            } else {
+                let (nh, jh) = (
+                    _mm256_srai_epi32::<8>(wh),
+                    _mm256_and_si256(wh, _mm256_set1_epi32(0xff)),
+                );
+                let fall = _mm256_sub_epi32(zl, zh);
+                _mm256_xor_si256(
+                    _mm256_cmpgt_epi32(_mm256_mullo_epi32(fall, jh), _mm256_mullo_epi32(nh, d)),
+                    _mm256_set1_epi32(-1),
+                )
+            };
+            let near = _mm256_and_si256(
+                _mm256_cmpgt_epi32(d, steps),
+                _mm256_or_si256(near_low, near_high),
+            );
+            let blocked = _mm256_or_si256(pre, near);
+            let keep = !_mm256_movemask_ps(_mm256_castsi256_ps(blocked)) & 0xff;
+            push_lanes(cand, v, keep);
+            v0 += LANES;
+        }
+        end
+    }
+
+    /// Appends the lanes of `v` set in `keep` (8 bits) to `cand`, whose capacity has room for 8
+    /// more.
+    #[inline(always)]
+    unsafe fn push_lanes(cand: &mut Vec<u32>, v: __m256i, keep: i32) {
+        let order = _mm256_loadu_si256(PACK[keep as usize].as_ptr() as *const __m256i);
+        let len = cand.len();
+        _mm256_storeu_si256(
+            cand.as_mut_ptr().add(len) as *mut __m256i,
+            _mm256_permutevar8x32_epi32(v, order),
+        );
+        cand.set_len(len + keep.count_ones() as usize);
+    }
 
     /// Lane state in memory between runs of vector steps: two cursors (current `c*`, other `o*`)
     /// and their directions, the segment's constants, the strips left to test.
@@ -435,7 +724,7 @@ mod avx2 {
                 (s.d - 1, s.qb, s.fb, s.pb, -1);
             (self.d[k], self.e[k], self.sx[k], self.rs[k]) = (s.d, s.e, s.sx, s.rs);
             (self.za[k], self.zb[k]) = (s.za, s.zb);
-            self.left[k] = s.budget;
+            self.left[k] = s.d;
             self.active[k] = -1;
         }
 
@@ -460,8 +749,7 @@ mod avx2 {
         _mm256_store_si256(a.as_mut_ptr() as *mut __m256i, v)
     }
 
-    /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out` and
-    /// those the budget leaves open to `open`. Heights are `SCALE` bytes (`BITS` bits) wide at
+    /// Walks every pair of `segs` eight at a time, pushing the visible ones' `v` to `out`. Heights are `SCALE` bytes (`BITS` bits) wide at
     /// `base`, read as 32-bit words masked by `MASK`.
     ///
     /// # Safety
@@ -474,17 +762,16 @@ mod avx2 {
         base: *const u8,
         segs: &[(u32, LaneSeg)],
         out: &mut Vec<u32>,
-        open: &mut Vec<u32>,
     ) {
         let base = base as *const i32;
         let mask = _mm256_set1_epi32(MASK);
         let mut st_ = State::default();
-        let mut owner = [(u32::MAX, false); LANES];
+        let mut owner = [u32::MAX; LANES];
         let mut next = 0usize;
         for (k, who) in owner.iter_mut().enumerate() {
             if next < segs.len() {
                 st_.fill(k, &segs[next].1);
-                *who = (segs[next].0, segs[next].1.whole());
+                *who = segs[next].0;
                 next += 1;
             } else {
                 st_.idle(k);
@@ -605,17 +892,12 @@ mod avx2 {
                     continue;
                 }
                 if b[k] == 0 {
-                    // Every strip passed, or only the budget's: visible, or still open.
-                    let (v, whole) = owner[k];
-                    if whole {
-                        out.push(v);
-                    } else {
-                        open.push(v);
-                    }
+                    // Every strip passed: visible.
+                    out.push(owner[k]);
                 }
                 if next < segs.len() {
                     st_.fill(k, &segs[next].1);
-                    owner[k] = (segs[next].0, segs[next].1.whole());
+                    owner[k] = segs[next].0;
                     next += 1;
                 } else {
                     st_.idle(k);
