@@ -72,6 +72,9 @@ mod near;
 mod sweep;
 
 pub use lanes::Simd;
+/// Node sets at least this large get the lanes' near-end horizons (a second exact certificate of
+/// blocking, per node and direction; see `PROFILE.md`).
+pub use near::MIN_NODES as NEAR_MIN_NODES;
 
 /// How the network's pairs are decided. Every algorithm gives the same, exact, network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

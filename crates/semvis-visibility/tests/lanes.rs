@@ -13,7 +13,7 @@ use ndarray::Array2;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use semvis_visibility::network::{Algorithm, Simd, Terrain};
+use semvis_visibility::network::{Algorithm, Simd, Terrain, NEAR_MIN_NODES};
 use semvis_visibility::nodes::{self, Node};
 use semvis_visibility::Criterion::{self, Horizontal, Natural};
 
@@ -44,8 +44,13 @@ fn assert_same(z: &Array2<f32>, n: &[Node], c: Criterion) -> Vec<Option<Simd>> {
         };
         assert_eq!(s.algorithm, expected);
         assert_eq!(s.pairs, pstats.pairs);
-        // The same prefilter: the same pairs walked.
-        assert_eq!(s.pairs_walked, pstats.pairs_walked, "{simd:?}");
+        // The same prefilter: the same pairs walked; large node sets also have the near-end
+        // horizons, which settle more.
+        if n.len() < NEAR_MIN_NODES || s.simd.is_none() {
+            assert_eq!(s.pairs_walked, pstats.pairs_walked, "{simd:?}");
+        } else {
+            assert!(s.pairs_walked < pstats.pairs_walked, "{simd:?}");
+        }
         let what = format!(
             "{:?} field, {} nodes, {c:?}, {simd:?}: lanes",
             z.dim(),
@@ -118,6 +123,32 @@ fn larger_and_thin_fields_agree() {
     let z = field(FieldKind::Fbm, 50, 64, 5).mapv(|v| (v * 40.0 + 1000.0).round());
     for c in [Natural, Horizontal] {
         assert_same(&z, &nodes::all(50, 64).unwrap(), c);
+    }
+}
+
+/// Node sets large enough for the near-end horizons, on fields wide enough for them (segments of
+/// more than 32 steps): the same edges, counts and fewer pairs walked, both criteria, every level.
+#[test]
+fn near_end_horizons_keep_the_edges() {
+    for (kind, rows, cols, seed) in [
+        (FieldKind::Iid8, 64, 130, 1),
+        (FieldKind::Fbm, 70, 120, 2),
+        (FieldKind::Iid16, 40, 210, 3),
+        (FieldKind::Terraced, 90, 92, 4),
+    ] {
+        let mut z = field(kind, rows, cols, seed);
+        if let FieldKind::Fbm = kind {
+            // Quantised to 8 bits, as a micrograph: the lanes need integer heights.
+            let (lo, hi) = z
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+            z.mapv_inplace(|v| ((v - lo) / (hi - lo) * 255.0).round());
+        }
+        let n = nodes::all(rows, cols).unwrap();
+        assert!(n.len() >= NEAR_MIN_NODES);
+        for c in [Natural, Horizontal] {
+            assert!(assert_same(&z, &n, c).iter().all(Option::is_some));
+        }
     }
 }
 
@@ -203,5 +234,26 @@ fn real_micrographs_agree_pair_by_pair() {
                 assert_pairs_by_line_of_sight(&g, &t, &pick, c, &format!("{name} {simd:?}"));
             }
         }
+    }
+}
+
+/// Every extremum of the Zeiss 512 micrograph (23,801 nodes: the near-end horizons are on): the
+/// lanes' edges equal the pairwise walk's, at the best level and the portable one.
+#[test]
+fn all_extrema_of_a_micrograph_agree_with_the_pairwise_walk() {
+    let Some(path) = sem("test_tiff_Zeiss_SEM_512pix.tif") else {
+        return;
+    };
+    let f = semvis_image::read_height_field(&path, &semvis_image::ReadOptions::default()).unwrap();
+    let t = Terrain::new(&f.heights).unwrap();
+    let n = nodes::extrema(&f.heights);
+    assert!(n.len() >= NEAR_MIN_NODES);
+    let (pair, _) = t.network_with(&n, Natural, Algorithm::Pairwise).unwrap();
+    for simd in levels() {
+        let (g, s) = t
+            .network_with_simd(&n, Natural, Algorithm::Lanes, Some(simd))
+            .unwrap();
+        assert_eq!(s.simd, Some(simd));
+        assert_same_edges(&pair, &g, &format!("Zeiss 512 extrema, {simd:?}"));
     }
 }

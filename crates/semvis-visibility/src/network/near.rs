@@ -247,3 +247,78 @@ fn sign(bit: usize) -> i64 {
         -1
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exact::Plain;
+    use crate::network::Terrain;
+    use crate::series::Criterion;
+    use ndarray::Array2;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Every pair a table calls blocked is blocked by the exact walk (both criteria), and the
+    /// tables settle many pairs (so the check is not vacuous). Fields: i.i.d. 8- and 16-bit,
+    /// terraces (ties), and a smooth ramp with bumps (long sight lines, blocks far from the ends).
+    #[test]
+    fn every_claim_of_blocking_is_true() {
+        let (rows, cols) = (44, 52);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let fields: Vec<Array2<f32>> = vec![
+            Array2::from_shape_fn((rows, cols), |_| rng.gen_range(0..256) as f32),
+            Array2::from_shape_fn((rows, cols), |_| rng.gen_range(0..65536) as f32),
+            Array2::from_shape_fn((rows, cols), |_| rng.gen_range(0..4) as f32),
+            Array2::from_shape_fn((rows, cols), |(r, c)| {
+                ((r + c) / 3 + (r * c) % 7 + if (r / 5 + c / 5) % 4 == 0 { 9 } else { 0 }) as f32
+            }),
+        ];
+        for z in &fields {
+            let t = Terrain::new(z).unwrap();
+            let lean = Lean::new(&t).unwrap();
+            let nodes = crate::nodes::all(rows, cols).unwrap();
+            let near = Horizons::new(&lean, &nodes);
+            let height = |n: Node| z[[n.0 as usize, n.1 as usize]] as i64;
+            let mut claims = [0usize; 2];
+            for (i, &x) in nodes.iter().enumerate() {
+                for (k, &y) in nodes.iter().enumerate() {
+                    let Some((sx, _, d)) = Horizons::slots(i, x, k, y) else {
+                        continue;
+                    };
+                    let (zx, zy) = (height(x), height(y));
+                    // Natural: from either end; horizontal: from the lower end, level line.
+                    if near.blocks(sx, d, zx, zy) {
+                        claims[0] += 1;
+                        assert!(!t.los::<Plain>(x, y, Criterion::Natural), "{x:?} {y:?}");
+                    }
+                    if zx <= zy && near.blocks(sx, d, zx, zx) {
+                        claims[1] += 1;
+                        assert!(!t.los::<Plain>(x, y, Criterion::Horizontal), "{x:?} {y:?}");
+                    }
+                }
+            }
+            assert!(claims.iter().all(|&c| c > 1000), "{claims:?}");
+        }
+    }
+
+    /// The bound of one bin worked by hand: a node at height 10 on a flat field of 10 with one
+    /// pixel of 30 two columns to its right (octant 0, t in [0, 1/32]): the steepest rise is
+    /// (30 - 10) / 2 at j = 2, since the crossing at step 2 lies at minor offsets [0, 1/16] whose
+    /// lowest terrain is the 30 pixel's interpolation with its lower neighbour: floor(30 - 20/16).
+    #[test]
+    fn a_bound_by_hand() {
+        let mut z = Array2::from_elem((40, 80), 10f32);
+        z[[5, 7]] = 30.0;
+        let t = Terrain::new(&z).unwrap();
+        let lean = Lean::new(&t).unwrap();
+        let near = Horizons::new(&lean, &[(5, 5)]);
+        // Bin 0 of octant 0 (dx > 0, dy >= 0): minor offsets 2 * [0, 1/32] at j = 2, between
+        // rows 5 (30) and 6 (10): lowest 30 - 20 * 2/32 = 28.75 -> 28, rise 18 over 2 steps.
+        let word = near.words()[0];
+        assert_eq!((word >> 8, word & 0xff), (18, 2));
+        // A target 40 columns right at height 10 + 18 * 40 / 2 = 370 is blocked (tie), one at
+        // 371 is not certified.
+        assert!(near.blocks(0, 40, 10, 370));
+        assert!(!near.blocks(0, 40, 10, 371));
+    }
+}
