@@ -97,14 +97,13 @@ fn network_algorithms_agree_and_report_their_pairs() {
                 j["pairs_walked"].as_u64().unwrap(),
             );
             assert_eq!(certified + walked, 36, "{algorithm}");
-            // Every node of a 3x3 field is a node: auto sweeps. The lanes run on its integer
-            // heights and name their vector level.
+            // Integer heights: auto runs the lanes, which name their vector level.
             let ran = match algorithm {
-                "pairwise" | "lanes" => algorithm,
-                _ => "sweep",
+                "pairwise" | "sweep" => algorithm,
+                _ => "lanes",
             };
             assert_eq!(j["algorithm"], ran);
-            assert_eq!(j["simd"].is_string(), algorithm == "lanes", "{j}");
+            assert_eq!(j["simd"].is_string(), ran == "lanes", "{j}");
         }
     }
     // The text output names the split too.

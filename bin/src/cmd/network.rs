@@ -45,9 +45,10 @@ pub struct Args {
     pub graphml: Option<PathBuf>,
     /// How the 3D network decides its pairs: pairwise (one exact line walk per pair), sweep (one
     /// sweep per source over certified bounds, walking only undecided pairs), lanes (the pairwise
-    /// walk lean: integer heights, both ends, 8 pairs per AVX2 vector; SEMVIS_SIMD=scalar forces
-    /// the portable path) or auto (sweep when the nodes cover at least 25 % of the pixels). All
-    /// give the same network.
+    /// walk lean: integer heights, both ends, 8 pairs per AVX2 vector, near-end horizons;
+    /// SEMVIS_SIMD=scalar forces the portable path) or auto (the lanes on 8/16-bit fields; on
+    /// others the sweep when the nodes cover at least 25 % of the pixels, else pairwise). All give
+    /// the same network.
     #[arg(long, default_value = "auto")]
     pub algorithm: Algorithm,
     /// Count degrees and edges only (O(n) memory): no adjacency is kept, so no triadic census.

@@ -49,14 +49,19 @@
 //! next to the one column whose bound reaches it, and only the pairs the bounds leave open are
 //! walked. The argument and the bounds are in the source of the `sweep` module. A source whose
 //! sweep costs more than its walks would (a high node over lower terrain, with few targets) stops
-//! sweeping and walks the rest. [`Algorithm::Auto`] sweeps when the nodes cover at least
-//! [`SWEEP_MIN_DENSITY`] of the pixels; both algorithms give identical networks (property tests
-//! in `tests/sweep.rs`), and the walk stays the oracle.
+//! sweeping and walks the rest. On fields that are not 8/16-bit, [`Algorithm::Auto`] sweeps when
+//! the nodes cover at least [`SWEEP_MIN_DENSITY`] of the pixels; both algorithms give identical
+//! networks (property tests in `tests/sweep.rs`), and the walk stays the oracle.
 //!
-//! The lanes ([`Algorithm::Lanes`], what `Auto` runs below that density) decide the same pairs
-//! with the same prefilter and strip tests in a lean form: 8/16-bit copies of the two views,
-//! integer arithmetic, walks alternating from both ends, eight pairs per AVX2 vector (module
-//! `lanes`; identical networks by `tests/lanes.rs`).
+//! The lanes ([`Algorithm::Lanes`], what `Auto` runs on 8/16-bit fields) decide the same pairs
+//! with the same strip tests in a lean form: 8/16-bit copies of the two views, integer
+//! arithmetic, walks alternating from both ends, eight pairs per AVX2 vector; before any walk, a
+//! vectorised prefilter (the first crossings from both ends) and, for node sets of
+//! [`NEAR_MIN_NODES`] or more, the near-end horizons (module `near`: per node, octant and bin of
+//! directions, an exact integer bound of the steepest rise over the first 32 column crossings,
+//! which settles most blocked pairs without reading the terrain). Sources are taken in blocks close
+//! together on the field against tiles of targets, so a target's horizon word is loaded once per
+//! block. Identical networks by `tests/lanes.rs` and the claim-by-claim check in `near`.
 
 use crate::exact::{plain_is_exact, Cmp, Plain, Robust};
 use crate::graph::{Counts, Csr};
@@ -89,11 +94,12 @@ pub enum Algorithm {
     /// from both ends, eight pairs per AVX2 vector where the CPU has it ([`Simd`]); fields whose
     /// heights are not integers in `0..=65535` are walked pairwise (module `lanes`).
     Lanes,
-    /// [`Algorithm::Sweep`] when the nodes cover at least [`SWEEP_MIN_DENSITY`] of the field's
-    /// pixels, else [`Algorithm::Lanes`] (which walks pairwise on fields that are not 8/16-bit).
-    /// Measured (2 cores, same run): the strict extrema of the Zeiss 512 micrograph 5.4-6.0 s by
-    /// the lanes against 9.3-10.7 s pairwise, of the Zeiss 1k 115 s against 158 s; 6000 random
-    /// nodes over the 1280x960 page about even (1.0-1.3 s each, run to run).
+    /// [`Algorithm::Lanes`] on fields of integer heights in `0..=65535` (8- and 16-bit
+    /// micrographs), whatever the node set; on other fields [`Algorithm::Sweep`] when the nodes
+    /// cover at least [`SWEEP_MIN_DENSITY`] of the pixels, else [`Algorithm::Pairwise`].
+    /// Measured (2 cores, same run, 2026-12-20): the strict extrema of the Zeiss 1k micrograph
+    /// 91 s by the lanes against 241 s pairwise (2.7x); every cell of a 256^2 i.i.d. field 11.6 s
+    /// against 31.8 s by the sweep; see `benches/peers/PROFILE.md`.
     #[default]
     Auto,
 }
@@ -101,9 +107,10 @@ pub enum Algorithm {
 /// Fraction of the field's pixels that the nodes must cover for [`Algorithm::Auto`] to sweep: a
 /// source's sweep reads part of the field whatever the node count, so sparse node sets walk.
 /// Measured (2 cores, 2026-12-16): every cell of 128^2 / 256^2 i.i.d. fields 1.4x / 2.3x faster
-/// by the sweep; the strict extrema (13 % of the pixels) of the Zeiss micrographs about even
-/// (512: 9.2 s vs 10.8 s; 1k: 173 s vs 193 s) and of the smoother 1280x960 multipage Zeiss page
-/// slower (119 s vs 56 s), 6000 random nodes over 1280x960 2.7x slower: so extrema walk.
+/// by the sweep than the pairwise walk; the strict extrema (13 % of the pixels) of the Zeiss
+/// micrographs about even (512: 9.2 s vs 10.8 s; 1k: 173 s vs 193 s) and of the smoother
+/// 1280x960 multipage Zeiss page slower (119 s vs 56 s), 6000 random nodes over 1280x960 2.7x
+/// slower: so sparse sets walk. (Integer fields run the lanes, faster than both.)
 pub const SWEEP_MIN_DENSITY: f64 = 0.25;
 
 impl Algorithm {
@@ -117,9 +124,10 @@ impl Algorithm {
         }
     }
 
-    /// The algorithm `Auto` stands for with `nodes` nodes over a `rows` x `cols` field (before
-    /// the field is seen: the lanes walk pairwise on a field that is not 8/16-bit, and say so in
-    /// [`PairStats::algorithm`]).
+    /// The algorithm `Auto` stands for with `nodes` nodes over a `rows` x `cols` field whose
+    /// heights are not 8/16-bit integers (on those, `Auto` runs [`Algorithm::Lanes`]): the sweep
+    /// for dense node sets, else `Lanes`, which walks such fields pairwise and says so in
+    /// [`PairStats::algorithm`].
     pub fn resolve(self, nodes: usize, rows: usize, cols: usize) -> Algorithm {
         match self {
             Algorithm::Auto => {
@@ -847,10 +855,17 @@ impl Terrain {
         found: &(impl Fn(usize, &[u32]) + Sync),
     ) -> PairStats {
         let n = nodes.len() as u64;
-        let algorithm = algorithm.resolve(nodes.len(), self.rows, self.cols);
         let pairs = n * n.saturating_sub(1) / 2;
+        // Auto runs the lanes on every 8/16-bit field (whatever the density), else resolves.
+        let lean = matches!(algorithm, Algorithm::Auto | Algorithm::Lanes)
+            .then(|| lanes::Lean::new(self))
+            .flatten();
+        let algorithm = match (&lean, algorithm) {
+            (Some(_), _) => Algorithm::Lanes,
+            (None, a) => a.resolve(nodes.len(), self.rows, self.cols),
+        };
         if algorithm == Algorithm::Lanes {
-            if let Some(lean) = lanes::Lean::new(self) {
+            if let Some(lean) = lean {
                 let simd = match simd.unwrap_or_else(Simd::detect) {
                     Simd::Avx2 if lean.lanes_exact() => Simd::Avx2,
                     _ => Simd::Scalar,

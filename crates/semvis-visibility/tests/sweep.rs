@@ -114,30 +114,22 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
-fn auto_sweeps_dense_node_sets_and_runs_the_lanes_on_sparse_ones() {
-    let z = field(FieldKind::Iid8, 100, 100, 1);
-    let t = Terrain::new(&z).unwrap();
+fn auto_runs_the_lanes_on_integer_fields_and_sweeps_dense_float_ones() {
+    let algorithm_of = |z: &Array2<f32>, n: &[Node]| {
+        let t = Terrain::new(z).unwrap();
+        let s = t.counts_with(n, Natural, Algorithm::Auto).unwrap().1;
+        (s.algorithm, s.simd.is_some())
+    };
     let dense = nodes::all(100, 100).unwrap();
     let sparse = nodes::random(100, 100, 50, 1).unwrap();
-    assert_eq!(
-        t.counts_with(&dense, Natural, Algorithm::Auto)
-            .unwrap()
-            .1
-            .algorithm,
-        Algorithm::Sweep
-    );
-    assert_eq!(
-        t.counts_with(&sparse, Natural, Algorithm::Auto)
-            .unwrap()
-            .1
-            .algorithm,
-        Algorithm::Lanes
-    );
-    // A field of non-integer heights: the lanes' pairs walked pairwise, and reported so.
+    // 8-bit heights: the lanes, whatever the density.
+    let z = field(FieldKind::Iid8, 100, 100, 1);
+    assert_eq!(algorithm_of(&z, &dense), (Algorithm::Lanes, true));
+    assert_eq!(algorithm_of(&z, &sparse), (Algorithm::Lanes, true));
+    // Non-integer heights: the sweep for dense node sets, the pairwise walk for sparse ones.
     let float = field(FieldKind::Float, 100, 100, 1);
-    let t = Terrain::new(&float).unwrap();
-    let (_, s) = t.counts_with(&sparse, Natural, Algorithm::Auto).unwrap();
-    assert_eq!((s.algorithm, s.simd), (Algorithm::Pairwise, None));
+    assert_eq!(algorithm_of(&float, &dense), (Algorithm::Sweep, false));
+    assert_eq!(algorithm_of(&float, &sparse), (Algorithm::Pairwise, false));
     assert_eq!("sweep".parse::<Algorithm>().unwrap(), Algorithm::Sweep);
     assert!("fast".parse::<Algorithm>().is_err());
 }

@@ -552,8 +552,10 @@ mod avx2 {
             _mm256_set1_epi32(1),
             _mm256_set1_epi32(4),
         );
-        // The word index shifts below are for 32 bins.
-        const _: () = assert!(BINS == 32);
+        let (per_octant, per_node) = (
+            _mm256_set1_epi32(BINS as i32),
+            _mm256_set1_epi32(8 * BINS as i32),
+        );
         let (bins, last_bin, steps) = (
             _mm256_set1_ps(BINS as f32),
             _mm256_set1_epi32(BINS as i32 - 1),
@@ -625,10 +627,13 @@ mod avx2 {
                 _mm256_cvtepi32_ps(_mm256_max_epi32(d, one)),
             );
             let bin = _mm256_min_epi32(_mm256_cvttps_epi32(ratio), last_bin);
-            let at_u = _mm256_add_epi32(table_u, _mm256_add_epi32(_mm256_slli_epi32::<5>(ou), bin));
+            let at_u = _mm256_add_epi32(
+                table_u,
+                _mm256_add_epi32(_mm256_mullo_epi32(ou, per_octant), bin),
+            );
             let at_v = _mm256_add_epi32(
-                _mm256_slli_epi32::<8>(v),
-                _mm256_add_epi32(_mm256_slli_epi32::<5>(ov), bin),
+                _mm256_mullo_epi32(v, per_node),
+                _mm256_add_epi32(_mm256_mullo_epi32(ov, per_octant), bin),
             );
             let wu = _mm256_i32gather_epi32::<4>(words.as_ptr(), at_u);
             let wv = _mm256_i32gather_epi32::<4>(words.as_ptr(), at_v);
