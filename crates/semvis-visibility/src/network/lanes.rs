@@ -295,6 +295,32 @@ fn strip<T: Height>(z: &[T], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bo
     (false, q1, f1, pc)
 }
 
+/// Segments longer than this get probes (see [`probes_block`]).
+const PROBE_MIN_STEPS: i32 = 64;
+
+/// Whether one of the strips at a half, a quarter and three quarters of a long segment blocks:
+/// pairs left by the near-end certificates are blocked, if at all, far from both ends, and a
+/// probe there settles many of them for the price of three strips instead of a walk of dozens.
+fn probes_block(lean: &Lean, s: &LaneSeg) -> bool {
+    if s.d <= PROBE_MIN_STEPS {
+        return false;
+    }
+    match &lean.z {
+        Heights::U8(z) => probes_block_in(z, s),
+        Heights::U16(z) => probes_block_in(z, s),
+    }
+}
+
+fn probes_block_in<T: Height>(z: &[T], s: &LaneSeg) -> bool {
+    let (d, e) = (s.d as i64, s.e as i64);
+    [d / 2, d / 4, 3 * d / 4].into_iter().any(|i| {
+        // The forward cursor's state at step i: row offset q + f / d = i e / d.
+        let (q, f) = ((i * e) / d, (i * e) % d);
+        let p = s.p0 as i64 + i * s.sx as i64 + q * s.rs as i64;
+        strip(z, s, i, q, f, p).0
+    })
+}
+
 /// The portable lean walk of one pair: alternating ends until a strip blocks (`false`) or every
 /// strip is tested (`true`).
 pub(super) fn sees_scalar<T: Height>(z: &[T], s: &LaneSeg) -> bool {
@@ -473,7 +499,8 @@ pub(super) fn decide(
     out.clear();
     for &v in cand {
         match LaneSeg::new(lean, nodes[u], nodes[v as usize], criterion) {
-            Some(s) => segs.push((v, s)),
+            Some(s) if !probes_block(lean, &s) => segs.push((v, s)),
+            Some(_) => {}
             None => out.push(v), // neighbours
         }
     }
