@@ -90,12 +90,14 @@ pub enum Algorithm {
     /// One sweep per source over certified per-direction bounds, walking only the pairs the
     /// bounds leave undecided (see the [module docs](self#algorithm)).
     Sweep,
-    /// The pairwise walk's pairs and tests in a lean form: integer heights, walks alternating
-    /// from both ends, eight pairs per AVX2 vector where the CPU has it ([`Simd`]); fields whose
-    /// heights are not integers in `0..=65535` are walked pairwise (module `lanes`).
+    /// The pairwise walk's pairs and tests in a lean form: integer heights, a vectorised
+    /// prefilter and near-end horizons, walks alternating from both ends, eight pairs per AVX2
+    /// vector where the CPU has it ([`Simd`]); fields whose heights do not lift exactly to
+    /// integers in `0..=65535` (by an offset and a power-of-two factor) are walked pairwise
+    /// (module `lanes`).
     Lanes,
-    /// [`Algorithm::Lanes`] on fields of integer heights in `0..=65535` (8- and 16-bit
-    /// micrographs), whatever the node set; on other fields [`Algorithm::Sweep`] when the nodes
+    /// [`Algorithm::Lanes`] on fields whose heights are, or lift exactly to, integers in
+    /// `0..=65535` (8- and 16-bit micrographs and their block means), whatever the node set; on other fields [`Algorithm::Sweep`] when the nodes
     /// cover at least [`SWEEP_MIN_DENSITY`] of the pixels, else [`Algorithm::Pairwise`].
     /// Measured (2 cores, same run, 2026-12-20): the strict extrema of the Zeiss 1k micrograph
     /// 91 s by the lanes against 241 s pairwise (2.7x); every cell of a 256^2 i.i.d. field 11.6 s
@@ -735,7 +737,18 @@ impl Terrain {
         found: &(impl Fn(usize, &[u32]) + Sync),
     ) -> u64 {
         let n = nodes.len();
-        let ends: Vec<End> = nodes.iter().map(|&p| self.end(p)).collect();
+        // The ends in the lean copy's heights (lifted: offset and power-of-two scale).
+        let ends: Vec<End> = nodes
+            .iter()
+            .map(|&p| {
+                let e = self.end(p);
+                End {
+                    z: lean.lift(e.z),
+                    first: e.first.map(|f| lean.lift(f as f64) as f32),
+                    ..e
+                }
+            })
+            .collect();
         // The near-end tables cost ~60 us a node to build: worth it once each node has thousands
         // of pairs to settle.
         let near = (n >= near::MIN_NODES).then(|| near::Horizons::new(lean, nodes));

@@ -26,6 +26,17 @@ fn levels() -> Vec<Simd> {
     v
 }
 
+/// Whether some `(z - min) 2^k`, `k <= 16`, makes every height an integer in `0..=65535` (the
+/// lanes' rule for fields that are not already 8/16-bit).
+fn liftable(z: &Array2<f32>) -> bool {
+    let lo = z.iter().fold(f64::MAX, |a, &v| a.min(v as f64));
+    let hi = z.iter().fold(f64::MIN, |a, &v| a.max(v as f64));
+    (0..=16).any(|k| {
+        let s = (1u32 << k) as f64;
+        (hi - lo) * s <= 65535.0 && z.iter().all(|&v| ((v as f64 - lo) * s).fract() == 0.0)
+    })
+}
+
 /// Lanes at every level equal the pairwise walk: edges, counts, pairs walked. Returns the levels
 /// the lanes reported.
 fn assert_same(z: &Array2<f32>, n: &[Node], c: Criterion) -> Vec<Option<Simd>> {
@@ -82,8 +93,9 @@ proptest! {
         let n = node_set(which, &z, seed);
         let c = if horizontal { Horizontal } else { Natural };
         let reported = assert_same(&z, &n, c);
-        // Integer fields run the lanes; the others the pairwise walk (no level).
-        let integer = !matches!(kind, FieldKind::Float | FieldKind::Fbm);
+        // Integer fields (and any whose heights lift to 16-bit integers) run the lanes; the
+        // others the pairwise walk (no level).
+        let integer = !matches!(kind, FieldKind::Float | FieldKind::Fbm) || liftable(&z);
         for r in reported {
             prop_assert_eq!(r.is_some(), integer);
         }
@@ -150,6 +162,24 @@ fn near_end_horizons_keep_the_edges() {
             assert!(assert_same(&z, &n, c).iter().all(Option::is_some));
         }
     }
+}
+
+/// Heights that are not 8/16-bit integers but lift to them exactly: negative, and in steps of
+/// 1/64 (what a 2048-pixel side block-averaged to 1280 gives). The lanes run on the lifted copy
+/// and give the pairwise walk's edges; a step of 1/3 does not lift (the pairwise walk runs).
+#[test]
+fn lifted_heights_run_the_lanes() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let z = Array2::from_shape_fn((40, 48), |_| rng.gen_range(-6400i32..9000) as f32 / 64.0);
+    let n = nodes::random(40, 48, 600, 2).unwrap();
+    for c in [Natural, Horizontal] {
+        assert!(assert_same(&z, &n, c).iter().all(Option::is_some));
+    }
+    let thirds = z.mapv(|v| (v * 64.0).round() / 3.0);
+    assert!(!liftable(&thirds));
+    assert!(assert_same(&thirds, &n, Natural)
+        .iter()
+        .all(Option::is_none));
 }
 
 #[test]

@@ -1,25 +1,32 @@
 //! The lean, lane-parallel exact walk ([`Algorithm::Lanes`](super::Algorithm::Lanes)).
 //!
-//! Same pairs, same prefilter, same strip tests as the pairwise walk, in a leaner form:
+//! Same pairs and the same strip tests as the pairwise walk, in a leaner form:
 //!
-//! - the field and its transpose as `i32` heights, one array (the transpose after the field), when
-//!   every height is an integer in `0..=65535` (8- and 16-bit micrographs); other fields are
-//!   walked by the pairwise walk;
+//! - the field and its transpose as 8- or 16-bit heights, one array (the transpose after the
+//!   field), when the heights are integers in `0..=65535` or lift to them exactly by an offset and
+//!   a power-of-two factor (`Lean::new`: block means of micrographs do); other fields are walked
+//!   by the pairwise walk;
 //! - every strip test `Z0 w0 + Z1 w1 >= Za wa + Zb wb` in integers: `i64` in the portable path
 //!   (exact for any such field: products below `2^16 * 2^24`), `i32` in the AVX2 lanes when
 //!   `2 max(Z) max(rows, cols) < 2^31` (so every 8-bit field, and 16-bit fields up to 16,383
 //!   pixels a side), else the portable path;
+//! - before any walk, per source and eight targets at a time (AVX2; the same tests scalar
+//!   elsewhere): the first-crossing prefilter from both ends and, for node sets of
+//!   [`NEAR_MIN_NODES`](super::NEAR_MIN_NODES) or more, the near-end horizons of both ends
+//!   (module `near`); survivors are packed into the source's candidate list;
+//! - segments of more than 64 steps first test three probe strips (half, quarters);
 //! - each walk alternates ends: a cursor from the lower end and one from the higher end, one strip
 //!   each in turn, until every strip of the segment is tested (blocking is found near either end
 //!   early, and a visible pair costs its length once);
 //! - AVX2: eight pairs at a time, one per 32-bit lane, each lane's two cursors swapped every
 //!   step; a decided lane is refilled from the queue of the source's surviving pairs. The pixel
-//!   loads are gathers (on Zen 3 no slower than eight scalar loads).
+//!   loads are gathers.
 //!
-//! Only the order of the tests differs from the pairwise walk; each test and its tie rule (a
-//! crossing at exactly the segment's height blocks) are the same, so the edge set is identical
-//! (property tests in `tests/lanes.rs`). No pyramid and no probes: long visible walks on smooth
-//! fields cost more strips than the pairwise walk's skips (see `PROFILE.md`).
+//! Only the order of the tests differs from the pairwise walk, and the certificates claim
+//! "blocked" only where a strip test would; each test and its tie rule (a crossing at exactly the
+//! segment's height blocks) are the same, so the edge set is identical (property tests in
+//! `tests/lanes.rs`). No pyramid: long visible walks cost their length in lean strips, which on
+//! the Zeiss 1k extrema is cheaper than the pyramid walk's skips (see `PROFILE.md`).
 
 use super::near::{self, Horizons};
 use super::{End, Terrain};
@@ -110,23 +117,39 @@ pub(super) struct Lean {
     i32_exact: bool,
     /// The highest height.
     max_z: i64,
+    /// The copy's heights are `(z - offset) * scale` of the terrain's (`scale` a power of two):
+    /// exact, and visibility is unchanged by adding a constant and by a positive factor.
+    offset: f64,
+    scale: f64,
 }
 
 impl Lean {
-    /// The integer copy of `t`'s views, or `None` when a height is not an integer in
-    /// `0..=65535`.
+    /// The integer copy of `t`'s views, or `None` when no `(z - min) * 2^k`, `k <= 16`, makes
+    /// every height an integer in `0..=65535` (so 8- and 16-bit micrographs, and their block means
+    /// over whole pixels or fractions of a power of two, e.g. a 2048-pixel side resampled to
+    /// 1280: multiples of 1/64).
     pub(super) fn new(t: &Terrain) -> Option<Lean> {
-        let fits = |v: f32| v.fract() == 0.0 && (0.0..=65535.0).contains(&v);
         let field = &t.views[0].z;
-        if !field.iter().all(|&v| fits(v)) {
-            return None;
-        }
+        let (lo, hi) = field.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| {
+            (a.min(v as f64), b.max(v as f64))
+        });
+        let lo = if field.is_empty() { 0.0 } else { lo };
+        // Integer fields in range keep their heights (offset 0), as 8/16-bit images are.
+        let offset = if lo >= 0.0 && hi <= 65535.0 { 0.0 } else { lo };
+        let scale = (0..=16).map(|k| (1u32 << k) as f64).find(|&scale| {
+            (hi - offset) * scale <= 65535.0
+                && field
+                    .iter()
+                    .all(|&v| ((v as f64 - offset) * scale).fract() == 0.0)
+        })?;
+        // The lifted heights; `max_z` bounds them all.
+        let lift = |v: f32| ((v as f64 - offset) * scale) as u32;
         let both = field.iter().chain(t.views[1].z.iter());
-        let max_z = field.iter().fold(0.0f32, |a, &b| a.max(b)) as i64;
+        let max_z = field.iter().map(|&v| lift(v)).max().unwrap_or(0) as i64;
         let z = if max_z <= 255 {
-            Heights::U8(both.map(|&v| v as u8).chain([0; 4]).collect())
+            Heights::U8(both.map(|&v| lift(v) as u8).chain([0; 4]).collect())
         } else {
-            Heights::U16(both.map(|&v| v as u16).chain([0; 4]).collect())
+            Heights::U16(both.map(|&v| lift(v) as u16).chain([0; 4]).collect())
         };
         let span = t.rows.max(t.cols) as i64;
         Some(Lean {
@@ -136,7 +159,14 @@ impl Lean {
             cols: t.cols,
             i32_exact: 2 * max_z * span < (1i64 << 31),
             max_z,
+            offset,
+            scale,
         })
+    }
+
+    /// A height of the terrain as the copy holds it (exact for the terrain's own heights).
+    pub(super) fn lift(&self, v: f64) -> f64 {
+        (v - self.offset) * self.scale
     }
 
     /// The height at `(r, c)`, or `None` outside the field.
