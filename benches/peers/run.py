@@ -666,7 +666,8 @@ def bench_terrain(cfg, gdal_py):
         pw = Side("semvis lib, pairwise walk", lib("network", f, "all", 0, "-", "pairwise"),
                   lambda o: o["edges"], max_runs=1, timeout=cfg["gdal_timeout"])
         pws = alternate([pw], 1)[0]
-        record("terrain", f"all cells of {s}x{s} i.i.d.: auto (sweep) vs the pairwise walk", main, pws,
+        record("terrain", f"all cells of {s}x{s} i.i.d.: auto ({main.get('algorithm') or 'auto'}) "
+               "vs the pairwise walk", main, pws,
                None, (pws["answer"] == e if pws["answer"] is not None else None,
                       f"edges auto {e}, pairwise {pws['answer']}"), note=pws["error"] or "")
         if npy is not None:

@@ -328,7 +328,8 @@ fn strip<T: Height>(z: &[T], s: &LaneSeg, i: i64, q: i64, f: i64, p: i64) -> (bo
 /// Segments longer than this get probes (see [`probes_block`]).
 const PROBE_MIN_STEPS: i32 = 64;
 
-/// Whether one of the strips at a half, a quarter and three quarters of a long segment blocks:
+/// Whether one of the strips at a half, a quarter and three quarters (and the odd eighths over
+/// 256 steps, sixteenths over 1024) of a long segment blocks:
 /// pairs left by the near-end certificates are blocked, if at all, far from both ends, and a
 /// probe there settles many of them for the price of three strips instead of a walk of dozens.
 fn probes_block(lean: &Lean, s: &LaneSeg) -> bool {
@@ -343,12 +344,22 @@ fn probes_block(lean: &Lean, s: &LaneSeg) -> bool {
 
 fn probes_block_in<T: Height>(z: &[T], s: &LaneSeg) -> bool {
     let (d, e) = (s.d as i64, s.e as i64);
-    [d / 2, d / 4, 3 * d / 4].into_iter().any(|i| {
-        // The forward cursor's state at step i: row offset q + f / d = i e / d.
-        let (q, f) = ((i * e) / d, (i * e) % d);
-        let p = s.p0 as i64 + i * s.sx as i64 + q * s.rs as i64;
-        strip(z, s, i, q, f, p).0
-    })
+    // Eighths as well on segments over 256 steps, sixteenths over 1024.
+    let probes = match d / PROBE_MIN_STEPS as i64 {
+        0..=3 => 3,
+        4..=15 => 7,
+        _ => 15,
+    };
+    [8, 4, 12, 2, 6, 10, 14, 1, 3, 5, 7, 9, 11, 13, 15][..probes]
+        .iter()
+        .any(|&k| {
+            let i = k * d / 16;
+            // The forward cursor's state at step i: row offset q + f / d = i e / d.
+            let q = (i * e) / d;
+            let f = i * e - q * d;
+            let p = s.p0 as i64 + i * s.sx as i64 + q * s.rs as i64;
+            strip(z, s, i, q, f, p).0
+        })
 }
 
 /// The portable lean walk of one pair: alternating ends until a strip blocks (`false`) or every
