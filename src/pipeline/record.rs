@@ -225,6 +225,13 @@ pub struct NetworkInfo {
     /// Undirected triadic census: 003, 102, 201, 300 (the other 12 types are 0).
     #[serde(deserialize_with = "census_from_json")]
     pub triad_census: BTreeMap<String, u128>,
+    /// How the network's pairs were decided (`lanes`, `sweep` or `pairwise`: the same network
+    /// whichever ran); absent in records written before it was kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<String>,
+    /// The lanes' vector level (`avx2` or `scalar`), when the lanes ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simd: Option<String>,
 }
 
 /// Reads the census back. A struct with a flattened part is buffered by serde, whose buffer has
@@ -817,6 +824,8 @@ mod tests {
                 .filter(|(_, c)| *c > 0)
                 .map(|(n, c)| (n.to_string(), c))
                 .collect(),
+            algorithm: Some("lanes".into()),
+            simd: Some("avx2".into()),
         };
         let json = serde_json::to_value(&info).unwrap();
         assert_eq!(json["edges"], 4);
@@ -824,7 +833,13 @@ mod tests {
         assert_eq!(json["connected_triples"], 5);
         assert_eq!(json["triad_census"]["300"], 1);
         assert!(json.get("measures").is_none(), "flattened: {json}");
-        let back: NetworkInfo = serde_json::from_value(json).unwrap();
+        let back: NetworkInfo = serde_json::from_value(json.clone()).unwrap();
         assert_eq!(back, info);
+        // A record from before the algorithm was kept still reads.
+        let mut old = json;
+        old.as_object_mut().unwrap().remove("algorithm");
+        old.as_object_mut().unwrap().remove("simd");
+        let back: NetworkInfo = serde_json::from_value(old).unwrap();
+        assert_eq!((back.algorithm, back.simd), (None, None));
     }
 }

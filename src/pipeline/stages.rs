@@ -19,7 +19,7 @@ use semvis_measures::phase::{
 use semvis_measures::triads::undirected_census_from_triangles;
 use semvis_measures::{extreme_number, measure, ExtremeNumber};
 use semvis_visibility::graph::Csr;
-use semvis_visibility::network::Terrain;
+use semvis_visibility::network::{Algorithm, PairStats, Terrain};
 use semvis_visibility::nodes::{Node, NodeSpec};
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -354,6 +354,8 @@ pub struct NetworkStage {
     pub terrain: Terrain,
     /// The exact 3D visibility network over `nodes`.
     pub graph: Csr,
+    /// How its pairs were decided (algorithm, vector level, pairs walked).
+    pub stats: PairStats,
 }
 
 /// Network: the exact 3D visibility network over the node set, on the resampled field (in
@@ -379,8 +381,8 @@ pub fn network_stage(
         .build(&small.heights, seed)
         .map_err(|e| e.to_string())?;
     let terrain = Terrain::new(&small.heights).map_err(|e| e.to_string())?;
-    let graph = terrain
-        .network(&nodes, options.criterion)
+    let (graph, stats) = terrain
+        .network_with(&nodes, options.criterion, Algorithm::Auto)
         .map_err(|e| e.to_string())?;
     Ok(NetworkStage {
         field: small,
@@ -388,6 +390,7 @@ pub fn network_stage(
         nodes,
         terrain,
         graph,
+        stats,
     })
 }
 
@@ -413,6 +416,8 @@ pub fn measures_stage(
         resample_factor: net.field.provenance.resample_factor,
         measures,
         triad_census,
+        algorithm: Some(net.stats.algorithm.name().to_string()),
+        simd: net.stats.simd.map(|s| s.name().to_string()),
     };
     (network, extreme_number(&field.heights))
 }

@@ -134,14 +134,20 @@ impl Lean {
             (a.min(v as f64), b.max(v as f64))
         });
         let lo = if field.is_empty() { 0.0 } else { lo };
-        // Integer fields in range keep their heights (offset 0), as 8/16-bit images are.
-        let offset = if lo >= 0.0 && hi <= 65535.0 { 0.0 } else { lo };
-        let scale = (0..=16).map(|k| (1u32 << k) as f64).find(|&scale| {
-            (hi - offset) * scale <= 65535.0
-                && field
-                    .iter()
-                    .all(|&v| ((v as f64 - offset) * scale).fract() == 0.0)
-        })?;
+        let scale_for = |offset: f64| {
+            (0..=16).map(|k| (1u32 << k) as f64).find(|&scale| {
+                (hi - offset) * scale <= 65535.0
+                    && field
+                        .iter()
+                        .all(|&v| ((v as f64 - offset) * scale).fract() == 0.0)
+            })
+        };
+        // 8/16-bit images keep their heights (offset 0); others are lifted from their lowest.
+        // (Whatever lifts with offset 0 lifts from the lowest too: the rule is "from the lowest".)
+        let (offset, scale) = match (lo >= 0.0).then(|| scale_for(0.0)).flatten() {
+            Some(scale) => (0.0, scale),
+            None => (lo, scale_for(lo)?),
+        };
         // The lifted heights; `max_z` bounds them all.
         let lift = |v: f32| ((v as f64 - offset) * scale) as u32;
         let both = field.iter().chain(t.views[1].z.iter());
