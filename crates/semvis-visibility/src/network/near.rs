@@ -19,6 +19,7 @@
 //! where the walk would find a block, so the edge set is unchanged (`tests/lanes.rs`).
 
 use super::lanes::Lean;
+use super::End;
 use crate::nodes::Node;
 
 /// Node sets at least this large get the tables (below, building them costs more than they
@@ -78,8 +79,8 @@ impl Horizons {
         }
         let bin = ((e as u32 * BINS as u32) / d as u32).min(BINS as u32 - 1) as usize;
         Some((
-            (ix * 8 + octant(dx, dy)) * BINS + bin,
-            (iy * 8 + octant(-dx, -dy)) * BINS + bin,
+            (ix * 8 + End::octant(dx, dy)) * BINS + bin,
+            (iy * 8 + End::octant(-dx, -dy)) * BINS + bin,
             d,
         ))
     }
@@ -91,17 +92,6 @@ impl Horizons {
         let packed = self.bounds[slot];
         let (num, j) = ((packed >> 8) as i64, (packed & 0xff) as i64);
         (zy - zx) * j <= num * d
-    }
-}
-
-/// The octant of `(dx, dy)` as `End::octant` numbers it.
-#[inline(always)]
-fn octant(dx: i64, dy: i64) -> usize {
-    let (nx, ny) = ((dx < 0) as usize, (dy < 0) as usize);
-    if dx.abs() >= dy.abs() {
-        2 * nx + ny
-    } else {
-        4 + 2 * ny + nx
     }
 }
 
