@@ -418,7 +418,8 @@ fn walk_scalar<T: Height>(z: &[T], segs: &[(u32, LaneSeg)], out: &mut Vec<u32>) 
 
 /// Pushes to `cand` the targets `v` of `targets` (all `> u`) that neither certificate settles: the
 /// first crossing from either end (no terrain read), then the near-end horizons of both ends.
-pub(super) fn candidates(
+/// The scalar form of [`candidates_at`], which calls it for what the vector form leaves.
+fn candidates(
     near: Option<&Horizons>,
     nodes: &[Node],
     ends: &[End],
